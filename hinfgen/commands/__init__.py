@@ -1,0 +1,4 @@
+"""Sub-commands of ``hinfgen``; each module has ``register(subparsers)``."""
+from . import model
+
+COMMANDS = [model]

@@ -1,0 +1,110 @@
+"""Print a CasADi SX function as straight-line C89 statements, counting the operations.
+
+CasADi's SX algorithm is already free of common subexpressions and reuses its
+work slots; each slot becomes a local ``w<k>``. Inputs and constants are used
+in place, never copied into a slot. Literals go through the ``<P>_LIT`` macro
+and functions through ``<P>_SIN``-style macros, so that the precision is
+chosen in one place (the generated header).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+
+BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
+CALLS = {ca.OP_SIN: "SIN", ca.OP_COS: "COS", ca.OP_SQRT: "SQRT", ca.OP_FABS: "FABS"}
+KIND = {ca.OP_ADD: "adds", ca.OP_SUB: "adds", ca.OP_NEG: "adds", ca.OP_MUL: "multiplies",
+        ca.OP_SQ: "multiplies", ca.OP_TWICE: "adds", ca.OP_DIV: "divisions", ca.OP_INV: "divisions",
+        ca.OP_SIN: "calls", ca.OP_COS: "calls", ca.OP_SQRT: "calls", ca.OP_FABS: "calls"}
+
+
+@dataclasses.dataclass(frozen=True)
+class OpCount:
+    adds: int = 0
+    multiplies: int = 0
+    divisions: int = 0
+    calls: int = 0
+
+    @property
+    def total(self) -> int:
+        return self.adds + self.multiplies + self.divisions + self.calls
+
+    def __add__(self, other: "OpCount") -> "OpCount":
+        return OpCount(*(getattr(self, f.name) + getattr(other, f.name) for f in dataclasses.fields(self)))
+
+    def __str__(self) -> str:
+        return (f"{self.total} ({self.adds} add/sub, {self.multiplies} mul, "
+                f"{self.divisions} div, {self.calls} calls)")
+
+
+@dataclasses.dataclass(frozen=True)
+class PrintedBody:
+    """The statements of one function body and what they cost."""
+
+    declarations: list[str]
+    statements: list[str]
+    ops: OpCount
+
+
+def literal(value: float, macro: str) -> str:
+    """A C literal with all 17 significant digits (repr round-trips exactly)."""
+    text = repr(float(value))
+    if text in ("inf", "-inf", "nan"):
+        raise ValueError(f"non-finite constant {text} in the generated expression")
+    if "." not in text and "e" not in text:
+        text += ".0"
+    if text.startswith("-"):
+        return f"(-{macro}({text[1:]}))"
+    return f"{macro}({text})"
+
+
+def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
+                   prefix_upper: str, real: str) -> PrintedBody:
+    """C statements computing ``function``; ``inputs``/``outputs`` are the C array names."""
+    lit = f"{prefix_upper}_LIT"
+    expr: dict[int, str] = {}
+    assigned: set[int] = set()
+    statements: list[str] = []
+    counts = {"adds": 0, "multiplies": 0, "divisions": 0, "calls": 0}
+    for k in range(function.n_instructions()):
+        op = function.instruction_id(k)
+        args = function.instruction_input(k)
+        outs = function.instruction_output(k)
+        if op == ca.OP_INPUT:
+            expr[outs[0]] = f"{inputs[args[0]]}[{args[1]}]"
+            continue
+        if op == ca.OP_CONST:
+            expr[outs[0]] = literal(function.instruction_constant(k), lit)
+            continue
+        if op == ca.OP_OUTPUT:
+            statements.append(f"{outputs[outs[0]]}[{outs[1]}] = {expr[args[0]]};")
+            continue
+        a = expr[args[0]]
+        if op in BINARY:
+            rhs = f"{a} {BINARY[op]} {expr[args[1]]}"
+        elif op == ca.OP_NEG:
+            rhs = f"-{a}"
+        elif op == ca.OP_SQ:
+            rhs = f"{a} * {a}"
+        elif op == ca.OP_TWICE:
+            rhs = f"{a} + {a}"
+        elif op == ca.OP_INV:
+            rhs = f"{lit}(1.0) / {a}"
+        elif op in CALLS:
+            rhs = f"{prefix_upper}_{CALLS[op]}({a})"
+        elif op == ca.OP_ASSIGN:
+            expr[outs[0]] = a
+            continue
+        else:
+            raise NotImplementedError(f"CasADi operation {op} has no C form in hinfgen")
+        counts[KIND[op]] += 1
+        name = f"w{outs[0]}"
+        statements.append(f"{name} = {rhs};")
+        assigned.add(outs[0])
+        expr[outs[0]] = name
+    declarations = []
+    names = [f"w{i}" for i in sorted(assigned)]
+    for start in range(0, len(names), 12):
+        declarations.append(f"{real} {', '.join(names[start:start + 12])};")
+    return PrintedBody(declarations, statements, OpCount(**counts))

@@ -1,0 +1,32 @@
+"""Errors that reach the user as a clear message and exit code 2, never a traceback."""
+from __future__ import annotations
+
+import dataclasses
+
+
+class HinfgenError(Exception):
+    """An input the user can fix. ``str(err)`` is the whole message."""
+
+    exit_code = 2
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """One thing wrong with an input file: where it is and what is allowed."""
+
+    file: str
+    line: int | None
+    field: str
+    message: str
+
+    def __str__(self) -> str:
+        where = self.file if self.line is None else f"{self.file}:{self.line}"
+        return f"{where}: {self.field}: {self.message}" if self.field else f"{where}: {self.message}"
+
+
+class InputFileError(HinfgenError):
+    """Every problem found in one input file (robot file, weights file, URDF)."""
+
+    def __init__(self, problems: list[Problem]):
+        self.problems = list(problems)
+        super().__init__("\n".join(str(p) for p in self.problems))

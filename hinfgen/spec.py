@@ -1,0 +1,43 @@
+"""The frozen description of one controller to generate: robot, design, sample time, precision."""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from typing import Literal
+
+from . import __version__
+from .model import Robot
+
+Precision = Literal["double", "float"]
+Target = Literal["host", "ds1103"]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ControllerSpec:
+    """Everything that determines the generated files, and nothing else (no dates, no paths)."""
+
+    robot: Robot
+    design: object  # gains.Design
+    dt: float = 1e-3
+    precision: Precision = "double"
+    target: Target = "host"
+
+    @property
+    def prefix(self) -> str:
+        return self.robot.name
+
+    def to_dict(self) -> dict:
+        return {
+            "hinfgen_version": __version__,
+            "robot": self.robot.to_dict(),
+            "design": self.design.to_dict(),
+            "dt": self.dt,
+            "precision": self.precision,
+            "target": self.target,
+        }
+
+    def digest(self) -> str:
+        """SHA-256 over the sorted JSON of the spec: the same inputs always give the same hash."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
