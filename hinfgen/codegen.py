@@ -18,7 +18,7 @@ from pathlib import Path
 import jinja2
 import numpy as np
 
-from . import __version__, lawgraph
+from . import __version__, lawgraph, sampling
 from .cprinter import OpCount, PrintedBody, literal, print_function
 from .errors import HinfgenError
 from .spec import ControllerSpec
@@ -160,4 +160,16 @@ def write(rendered: Rendered, out: Path) -> Path:
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+    return out
+
+
+def warnings(spec: ControllerSpec) -> list[str]:
+    """What a user should know before running the generated controller."""
+    out = []
+    limit = sampling.dt_limit(spec.robot, spec.design)
+    if spec.dt >= limit:
+        out.append(f"dt = {spec.dt:g} s is above the estimated zero-order-hold stability limit "
+                   f"{limit:.3g} s of the fast s-loop (notes section 6); expect an unstable closed loop")
+    elif spec.dt > 0.5 * limit:
+        out.append(f"dt = {spec.dt:g} s is more than half the estimated stability limit {limit:.3g} s")
     return out

@@ -50,8 +50,8 @@ def load_robot(spec: str | Path, *, base: str | None = None, tip: str | None = N
     ``base`` and ``tip`` pick the chain of a URDF file (``urdf.load_urdf``); YAML ignores them."""
     text_spec = str(spec)
     if text_spec in BUILTIN_ALIASES:
-        base, reduction = BUILTIN_ALIASES[text_spec]
-        return load_robot(base).with_reduction(reduction)
+        builtin, reduction = BUILTIN_ALIASES[text_spec]
+        return load_robot(builtin).with_reduction(reduction)
     path = Path(text_spec)
     if path.suffix.lower() == ".urdf":
         from .urdf import load_urdf  # imports this module

@@ -13,6 +13,15 @@ Precision = Literal["double", "float"]
 Target = Literal["host", "ds1103"]
 
 
+DESIGN_FIELDS = ("law", "case", "n", "gamma", "rho", "rho_rule", "weights", "a2", "a3", "ku")
+
+
+def design_fingerprint(design) -> dict:
+    """What of a ``gains.Design`` reaches the C (solver timings and the like do not)."""
+    data = design.to_dict()
+    return {key: data[key] for key in DESIGN_FIELDS}
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class ControllerSpec:
     """Everything that determines the generated files, and nothing else (no dates, no paths)."""
@@ -31,7 +40,7 @@ class ControllerSpec:
         return {
             "hinfgen_version": __version__,
             "robot": self.robot.to_dict(),
-            "design": self.design.to_dict(),
+            "design": design_fingerprint(self.design),
             "dt": self.dt,
             "precision": self.precision,
             "target": self.target,

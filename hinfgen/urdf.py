@@ -9,7 +9,8 @@ attributes, which it would turn into a ``KeyError`` or a silent default).
 URDF and ``model.py`` use the same convention, so the mapping is direct:
 
 * the chain runs from ``base`` (default: the root link) to ``tip`` (default:
-  the single leaf below ``base``; a tree that branches needs ``tip``);
+  the single leaf below ``base``, where a branch counts only if a joint in it
+  moves; a tree that branches needs ``tip``);
 * each ``revolute``, ``continuous`` (one coordinate, like ``revolute``) and
   ``prismatic`` joint becomes a ``Joint`` whose ``origin`` is the product of the
   fixed joints since the previous moving joint times its own ``<origin>``; its
@@ -330,9 +331,11 @@ class _Extraction:
             tip = base
             while self.child_joints[tip]:
                 children = self.child_joints[tip]
-                if len(children) > 1:
+                if len(children) > 1:  # follow the one branch that moves; the rest are rigid attachments
+                    children = [j for j in children if self._moves(j)]
+                if len(children) != 1:
                     leaves = self._leaves(base)
-                    branches = ", ".join(f"{j.name} -> {j.child}" for j in children)
+                    branches = ", ".join(f"{j.name} -> {j.child}" for j in self.child_joints[tip])
                     raise InputFileError([Problem(
                         self.file, self.xml.line("link", tip), f"link[name={tip}]",
                         f"the chain branches here ({branches}); choose its end with --tip "
@@ -349,6 +352,10 @@ class _Extraction:
             link = joint.parent
         self.path_joints = path[::-1]
         return base, tip
+
+    def _moves(self, joint) -> bool:
+        """Whether ``joint`` or a joint below it is not fixed."""
+        return joint.type != "fixed" or any(self._moves(j) for j in self.child_joints[joint.child])
 
     def _leaves(self, start: str) -> list[str]:
         out, stack = [], [start]

@@ -1,0 +1,132 @@
+"""``hinfgen gains``: synthesise and certify the H-infinity PID (or PD) gains."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from .. import gains
+from ..errors import HinfgenError
+from ..gains_report import format_design
+from ..weights import GeneralWeights, ParticularWeights, load_weights, table2
+from . import common
+
+EPILOG = """\
+examples:
+  hinfgen gains rm10                                   # the paper's Table 2 weights
+  hinfgen gains rm10 --w1 0.5 --w2 1 --w3 3 --wu 0.4   # particular case (section 4)
+  hinfgen gains rm10 --weights design.yaml --gamma 0.6 # general case: full Q, R, Cbar
+  hinfgen gains rm10 --weights design.yaml --min-gamma # smallest certified gamma
+  hinfgen gains rm10 --law pd                          # no integral term (Feng-Postlethwaite)
+"""
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "gains", help="synthesise the certified nonlinear H-infinity PID gains",
+        description=__doc__ + " Prints a, b, r (particular case) or T1 = rho I, T2, T3, S, Y, Z (general "
+                              "case), the gain formulas and a certificate of eq. (15).",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    common.add_robot_argument(parser)
+    w = parser.add_argument_group("particular-case weights (Q_i = w_i^2 I, R = wu^2 I; defaults: Table 2)")
+    for name, helptext in (("w1", "speed-error weight"), ("w2", "position-error weight"),
+                           ("w3", "integral-error weight (PID only)"), ("wu", "control-effort weight")):
+        w.add_argument(f"--{name}", type=float, default=None, metavar="W", help=helptext)
+    parser.add_argument("--weights", metavar="FILE",
+                        help="weights file (YAML): w1, w2, w3, wu or full Q, R, Cbar (see hinfgen.weights)")
+    g = parser.add_mutually_exclusive_group()
+    g.add_argument("--gamma", type=float, default=None,
+                   help="attenuation level (default: the file's gamma; particular case sqrt(2)*wu)")
+    g.add_argument("--min-gamma", action="store_true",
+                   help="smallest certified gamma by bisection (general algorithm, inflation rule)")
+    parser.add_argument("--inflate", action="store_true",
+                        help="general case at a fixed gamma: raise Q1 to the smallest admissible Q1'(rho) "
+                             "and certify the HJ inequality (notes section 2(c))")
+    parser.add_argument("--tol", type=float, default=1e-4, help="--min-gamma: tolerance on gamma (default 1e-4)")
+    parser.add_argument("--gamma-hi", type=float, default=None,
+                        help="--min-gamma: upper end of the bisection (default: found by doubling)")
+    parser.add_argument("--law", choices=["pid", "pd"], default=None,
+                        help="pid (default) or pd, the predecessor without integral term")
+    parser.add_argument("--json", action="store_true", help="machine-readable output")
+    parser.set_defaults(func=run)
+
+
+def _weights_from_args(args, n: int):
+    flags = {k: getattr(args, k) for k in ("w1", "w2", "w3", "wu") if getattr(args, k) is not None}
+    if args.weights and flags:
+        raise HinfgenError(f"give either --weights or --{', --'.join(flags)}, not both")
+    if args.weights:
+        weights = load_weights(args.weights, n, law=args.law)
+        if isinstance(weights, GeneralWeights) and args.law == "pd":
+            raise HinfgenError("the PD law is available with the particular weights (w1, w2, wu) only")
+        return weights
+    law = args.law or "pid"
+    if law == "pd" and "w3" in flags:
+        raise HinfgenError("--w3 weights the integral error, which the PD law does not have")
+    base = table2(law)
+    return ParticularWeights(flags.get("w1", base.w1), flags.get("w2", base.w2),
+                             flags.get("w3", base.w3) if law == "pid" else None, flags.get("wu", base.wu),
+                             law=law, source="command line" if flags else base.source)
+
+
+def _progress_printer():
+    start = time.perf_counter()
+
+    def say(message: str) -> None:
+        if time.perf_counter() - start > 1.5:
+            print(message, file=sys.stderr, flush=True)
+    return say
+
+
+def design_from_args(args, n: int) -> gains.Design:
+    weights = _weights_from_args(args, n)
+    if args.inflate and not isinstance(weights, GeneralWeights):
+        raise HinfgenError("--inflate applies to a general weights file (Q, R, Cbar); the particular case "
+                           "satisfies the (1,1) block exactly for every gamma > wu")
+    if args.min_gamma:
+        if weights.law == "pd":
+            raise HinfgenError("--min-gamma uses the general PID algorithm; the PD law is certified for every "
+                               "gamma > wu")
+        if isinstance(weights, ParticularWeights):
+            Q, R, Cbar = gains.particular_matrices(n, weights.w1, weights.w2, weights.w3, weights.wu)
+        else:
+            Q, R, Cbar = weights.Q, weights.R, weights.Cbar
+        return gains.min_gamma_design(Q, R, Cbar, tol=args.tol, gamma_hi=args.gamma_hi,
+                                      progress=_progress_printer())
+    gamma = args.gamma if args.gamma is not None else weights.gamma
+    if isinstance(weights, ParticularWeights):
+        if weights.law == "pd":
+            return gains.pd_design(n, weights.w1, weights.w2, weights.wu, gamma)
+        return gains.particular_design(n, weights.w1, weights.w2, weights.w3, weights.wu, gamma)
+    if gamma is None:
+        raise HinfgenError(f"{weights.source}: the general case needs gamma: give --gamma, a 'gamma:' field in "
+                           f"the weights file, or --min-gamma")
+    return gains.general_design(weights.Q, weights.R, weights.Cbar, gamma, inflate=args.inflate)
+
+
+def dumps(obj, indent: int = 0) -> str:
+    """JSON with sorted keys, one matrix row (or vector) per line."""
+    pad, inner = "  " * indent, "  " * (indent + 1)
+    if isinstance(obj, dict):
+        if not obj:
+            return "{}"
+        items = [f"{inner}{json.dumps(str(k))}: {dumps(obj[k], indent + 1)}" for k in sorted(obj)]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    if isinstance(obj, list):
+        if all(not isinstance(v, (dict, list)) for v in obj):
+            return json.dumps(obj)
+        return "[\n" + ",\n".join(inner + dumps(v, indent + 1) for v in obj) + "\n" + pad + "]"
+    return json.dumps(obj)
+
+
+def run(args: argparse.Namespace) -> int:
+    robot = common.robot_from_args(args, show_warnings=not args.json)
+    design = design_from_args(args, robot.ndof)
+    if args.json:
+        out = design.to_dict()
+        out["robot"] = {"name": robot.name, "ndof": robot.ndof, "digest": robot.digest()}
+        sys.stdout.write(dumps(out) + "\n")
+    else:
+        sys.stdout.write(format_design(design, robot.name))
+    return 0

@@ -1,0 +1,47 @@
+"""``hinfgen generate``: derive, synthesise, render and write the embedded C controller."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .. import codegen
+from ..errors import HinfgenError
+from ..spec import ControllerSpec
+from . import common
+from .gains import add_design_arguments, design_from_args
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("generate", help="write the C controller into generated/<robot>/",
+                                   description=__doc__)
+    common.add_robot_argument(parser)
+    add_design_arguments(parser)
+    parser.add_argument("--out", type=Path, default=None, help="output directory (default generated/<name>)")
+    parser.add_argument("--dt", type=float, default=1e-3, help="sample time in seconds (default 1e-3)")
+    parser.add_argument("--precision", choices=["double", "float"], default="double")
+    parser.add_argument("--target", choices=["host", "ds1103"], default="host",
+                        help="ds1103 adds the real-time main and its board adapter")
+    parser.set_defaults(func=run)
+
+
+def spec_from_args(args: argparse.Namespace) -> ControllerSpec:
+    robot = common.robot_from_args(args)
+    if not (args.dt > 0 and args.dt < 1.0):
+        raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {args.dt}")
+    design = design_from_args(args, robot.ndof)
+    return ControllerSpec(robot=robot, design=design, dt=args.dt, precision=args.precision, target=args.target)
+
+
+def run(args: argparse.Namespace) -> int:
+    spec = spec_from_args(args)
+    out = args.out or Path("generated") / spec.prefix
+    rendered = codegen.render(spec)
+    codegen.write(rendered, out)
+    print(f"wrote {out}/ ({', '.join(sorted(n for n in rendered.files if not n.startswith('.')))})")
+    print(f"  spec {rendered.digest[:16]}, {spec.precision}, dt = {spec.dt:g} s, law {spec.design.law}")
+    for name, ops in sorted(rendered.ops.items()):
+        print(f"  {spec.prefix}_{'control_law' if name == 'law' else name}: {ops} operations")
+    for warning in codegen.warnings(spec):
+        print(f"warning: {warning}", file=sys.stderr)
+    return 0

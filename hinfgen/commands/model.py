@@ -1,0 +1,61 @@
+"""``hinfgen model``: derive a robot's dynamics and print a summary, or ``--check`` a robot file."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from ..dynamics import BACKENDS, derive
+from .common import add_robot_argument, robot_from_args
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("model", help="derive M, G, Mdot, N, C and print a summary",
+                                   description=__doc__)
+    add_robot_argument(parser)
+    parser.add_argument("--check", action="store_true",
+                        help="only validate the robot file and print every problem found")
+    parser.add_argument("--backend", choices=BACKENDS, default="casadi", help="symbolic back end")
+    parser.add_argument("--latex", metavar="FILE", help="write M, G and C as LaTeX (sympy back end)")
+    parser.add_argument("--json", action="store_true", help="machine-readable summary")
+    parser.set_defaults(func=run)
+
+
+def run(args) -> int:
+    robot = robot_from_args(args)
+    if args.check:
+        print(f"{args.robot}: valid ({robot.ndof} joints, {len(robot.warnings)} warnings)")
+        return 0
+    backend = "sympy" if args.latex else args.backend
+    dyn = derive(robot, backend)
+    ops = dyn.op_counts()
+    summary = {
+        "name": robot.name,
+        "dof": robot.ndof,
+        "joints": [j.kind for j in robot.joints],
+        "masses_kg": list(robot.masses),
+        "model_reduction": robot.model_reduction,
+        "backend": backend,
+        "derivation_seconds": round(dyn.seconds, 3),
+        "op_counts_after_cse": ops,
+        "digest": robot.digest(),
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2, sort_keys=True))
+    else:
+        print(f"robot {robot.name}: {robot.ndof} DOF ({', '.join(summary['joints'])}), "
+              f"model {robot.model_reduction}")
+        if robot.description:
+            print(f"  {robot.description}")
+        if str(args.robot).lower().endswith(".urdf"):
+            from ..urdf import describe_chain
+            print(describe_chain(args.robot, args.base, args.tip))
+        print("  masses (kg): " + ", ".join(f"{m:g}" for m in robot.masses))
+        print(f"  derived M, G, Mdot (eq. 9), N (eq. 10), C = Mdot/2 + N with {backend} "
+              f"in {dyn.seconds:.3f} s")
+        print("  operations after CSE: " + ", ".join(f"{k} {v}" for k, v in ops.items()))
+    if args.latex:
+        tex = dyn.latex()
+        Path(args.latex).write_text("".join(f"% {k}\n\\[ {k} = {v} \\]\n" for k, v in tex.items()))
+        print(f"  LaTeX written to {args.latex}", file=sys.stderr)
+    return 0

@@ -1,0 +1,40 @@
+"""Sample-time limit of the zero-order-hold controller (notes §6).
+
+The stiff part of the closed loop is the sliding variable s = ed + A2 e + A3 ei,
+whose nominal dynamics are M sdot = -(C + Ku_ed) s. Frozen at a posture and
+sampled with a zero-order hold it stays stable only while
+
+    DT < 2 / (r lambda_max(M^-1) + a),
+
+with r the largest eigenvalue of the velocity feedback Ku[:, :n] (1/wu^2 in the
+particular case) and a the largest eigenvalue magnitude of A2. This module
+estimates the bound over postures drawn inside the joint limits.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .dynamics import derive
+from .model import Robot
+
+
+def postures(robot: Robot, count: int, seed: int = 0) -> np.ndarray:
+    """Joint positions drawn uniformly inside the position limits (+-pi where none)."""
+    rng = np.random.default_rng(seed)
+    low, high = [], []
+    for joint in robot.joints:
+        lo, hi = joint.limits.position or ((-np.pi, np.pi) if joint.kind == "revolute" else (-0.5, 0.5))
+        low.append(lo)
+        high.append(hi)
+    return rng.uniform(low, high, size=(count, robot.ndof))
+
+
+def dt_limit(robot: Robot, design, samples: int = 64) -> float:
+    """Smallest 2 / (r / lambda_min(M) + a) over sampled postures (seconds)."""
+    dyn = derive(robot, "casadi")
+    n = robot.ndof
+    r = float(np.max(np.linalg.eigvals(np.asarray(design.ku)[:, :n]).real))
+    a = float(np.max(np.abs(np.linalg.eigvals(np.asarray(design.a2)))))
+    zero = np.zeros(n)
+    lam_min = min(float(np.linalg.eigvalsh(dyn.evaluate(q, zero)["M"])[0]) for q in postures(robot, samples))
+    return 2.0 / (r / lam_min + a)
