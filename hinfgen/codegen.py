@@ -16,7 +16,6 @@ import tempfile
 from pathlib import Path
 
 import jinja2
-import numpy as np
 
 from . import __version__, lawgraph, sampling
 from .cprinter import OpCount, PrintedBody, literal, print_function
@@ -67,8 +66,8 @@ def build_functions(spec: ControllerSpec) -> dict[str, FunctionBody]:
     upper, real = spec.prefix.upper(), f"{spec.prefix}_real"
     law_params = ("q", "qd", "qr", "qdr", "qddr", "ei")
     graphs = {
-        "control_law": (lawgraph.control_law_function(robot, np.asarray(design.a2), np.asarray(design.a3),
-                                                      np.asarray(design.ku)), law_params, ("tau",)),
+        "control_law": (lawgraph.control_law_function(robot, *lawgraph.law_matrices(design)), law_params,
+                        ("tau",)),
         "mass_matrix": (lawgraph.mass_matrix_function(robot), ("q",), ("M",)),
         "coriolis_matrix": (lawgraph.coriolis_matrix_function(robot), ("q", "qd"), ("C",)),
         "gravity": (lawgraph.gravity_function(robot), ("q",), ("G",)),

@@ -1,11 +1,17 @@
 """CasADi SX graphs of the functions the generated C exports.
 
-The control law is emitted in its factored form (notes §4, section 4 of the paper):
+Every law hinfgen emits has the affine form
+
+    tau = M(q) (qdd_r - Ka x) + C(q, qd) (qd - Kv x) + G(q) - Ku x,   x = [ed; e; ei],
+
+with constant n x 3n matrices (``law_matrices``). The H-infinity laws are the
+factored form of notes §4 (paper, section 4), Ka = [A2, A3, 0], Kv = [I, A2, A3]:
 
     tau = M(q) a_r + C(q, qd) v + G(q) - Ku x,
-    a_r = qdd_r - A2 ed - A3 e,   v = qd_r - A2 e - A3 ei,   x = [ed; e; ei],
+    a_r = qdd_r - A2 ed - A3 e,   v = qd_r - A2 e - A3 ei,
 
-with the constant matrices A2, A3, Ku of the design (``gains.Design``). For the
+with the constant matrices A2, A3, Ku of the design (``gains.Design``);
+computed torque with a constant PID is Ka = [KD, KP, KI], Kv = Ku = 0. For the
 full model, M a_r + C v + G is computed with two Newton–Euler passes and no
 matrix at all: the Christoffel C(q, qd) w is the symmetric bilinear form B(qd, w)
 with B(w, w) = V(q, w), so
@@ -50,18 +56,30 @@ def _christoffel_product(robot: Robot, poses, qd: list, w: list, acceleration: l
     return [kin.sub(a, b) for a, b in zip(first, second)]
 
 
-def control_law_function(robot: Robot, a2: np.ndarray, a3: np.ndarray, ku: np.ndarray) -> ca.Function:
-    """(q, qd, qr, qdr, qddr, ei) -> tau, the factored law above."""
+def law_matrices(design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Ka, Kv, Ku) of a design: its own, or those of the H-infinity factored form."""
+    if hasattr(design, "ka"):
+        return np.asarray(design.ka, float), np.asarray(design.kv, float), np.asarray(design.ku, float)
+    a2, a3 = np.asarray(design.a2, float), np.asarray(design.a3, float)
+    n = a2.shape[0]
+    zero, eye = np.zeros((n, n)), np.eye(n)
+    return np.hstack([a2, a3, zero]), np.hstack([eye, a2, a3]), np.asarray(design.ku, float)
+
+
+def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.ndarray) -> ca.Function:
+    """(q, qd, qr, qdr, qddr, ei) -> tau, the affine law above."""
     n = robot.ndof
     symbols = _symbols(n, "q", "qd", "qr", "qdr", "qddr", "ei")
     q, qd, qr, qdr, qddr, ei = (_elements(s) for s in symbols)
     e = [kin.sub(a, b) for a, b in zip(q, qr)]
     ed = [kin.sub(a, b) for a, b in zip(qd, qdr)]
-    a2_ed, a3_e = _const_matvec(a2, ed), _const_matvec(a3, e)
-    a2_e, a3_ei = _const_matvec(a2, e), _const_matvec(a3, ei)
-    a_ref = [kin.sub(kin.sub(r, x), y) for r, x, y in zip(qddr, a2_ed, a3_e)]
-    v = [kin.sub(kin.sub(r, x), y) for r, x, y in zip(qdr, a2_e, a3_ei)]
-    feedback = _const_matvec(ku, ed + e + ei)
+    x = ed + e + ei
+    a_ref = [kin.sub(r, k) for r, k in zip(qddr, _const_matvec(ka, x))]
+    if np.array_equal(kv[:, :n], np.eye(n)):  # qd - ed = qd_r exactly: skip 2n operations
+        v = [kin.sub(r, k) for r, k in zip(qdr, _const_matvec(kv[:, n:], e + ei))]
+    else:
+        v = [kin.sub(r, k) for r, k in zip(qd, _const_matvec(kv, x))]
+    feedback = _const_matvec(ku, x)
     if robot.model_reduction == "full":
         poses = kin.link_poses(robot, q, ca.cos, ca.sin)
         model_part = _christoffel_product(robot, poses, qd, v, a_ref, gravity=True)
