@@ -140,14 +140,20 @@ def world_poses(poses: Sequence[LinkPose]) -> list[tuple[list, list]]:
     return out
 
 
-def newton_euler(robot, poses: Sequence[LinkPose], qd: Sequence, qdd: Sequence, gravity: bool) -> list:
-    """Recursive Newton–Euler in link frames: returns M(q) qdd + V(q, qd) + [G(q)] (eq. 6).
+def newton_euler(robot, poses: Sequence[LinkPose], velocities: Sequence[tuple[float, Sequence]],
+                 qdd: Sequence, gravity: bool) -> list:
+    """Recursive Newton–Euler in link frames (eq. 6), for a weighted sum of velocity states.
 
-    ``qd`` and ``qdd`` may be any symbolic vectors (the factored control law
-    calls it with reference velocities and accelerations).
+    Returns ``M(q) qdd + sum_k c_k V(q, w_k) [+ G(q)]`` for ``velocities = [(c_k, w_k), ...]``.
+    The equations are linear in accelerations and forces and quadratic in the
+    velocities, so each velocity state only adds its own quadratic terms
+    (``w x u qd``, ``w x (w x p)``, ``w x I w``) and the linear chain and the
+    backward pass run once. With ``[(1, qd)]`` this is the plain inverse
+    dynamics; with ``[(1, (qd + v)/2), (-1, (qd - v)/2)]`` it is
+    ``M qdd + C(q, qd) v`` for the Christoffel C (``lawgraph``).
     """
     n = robot.ndof
-    omega = [0.0, 0.0, 0.0]
+    omegas = [[0.0, 0.0, 0.0] for _ in velocities]
     alpha = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
     forces, moments = [], []
@@ -155,21 +161,31 @@ def newton_euler(robot, poses: Sequence[LinkPose], qd: Sequence, qdd: Sequence, 
         joint, pose = robot.joints[i], poses[i]
         u = [float(a) for a in joint.axis]
         rt = pose.rotation
-        accel = matTvec(rt, vadd(accel, vadd(cross(alpha, pose.position),
-                                             cross(omega, cross(omega, pose.position)))))
-        omega_in = matTvec(rt, omega)
-        alpha_in = matTvec(rt, alpha)
-        if joint.kind == "revolute":
-            omega = vadd(omega_in, vscale(u, qd[i]))
-            alpha = vadd(vadd(alpha_in, vscale(u, qdd[i])), cross(omega_in, vscale(u, qd[i])))
-        else:
-            omega, alpha = omega_in, alpha_in
-            accel = vadd(vadd(accel, vscale(cross(omega, u), mul(2.0, qd[i]))), vscale(u, qdd[i]))
+        coriolis = [0.0, 0.0, 0.0]
+        for (weight, _), omega in zip(velocities, omegas):
+            coriolis = vadd(coriolis, vscale(cross(omega, cross(omega, pose.position)), weight))
+        accel = matTvec(rt, vadd(vadd(accel, cross(alpha, pose.position)), coriolis))
+        alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i]))
+        revolute = joint.kind == "revolute"
+        for k, (weight, w) in enumerate(velocities):
+            omega_in = matTvec(rt, omegas[k])
+            if revolute:
+                omegas[k] = vadd(omega_in, vscale(u, w[i]))
+                alpha = vadd(alpha, vscale(cross(omega_in, vscale(u, w[i])), weight))
+            else:
+                omegas[k] = omega_in
+                accel = vadd(accel, vscale(cross(omega_in, u), mul(2.0 * weight, w[i])))
+        if not revolute:
+            accel = vadd(accel, vscale(u, qdd[i]))
         com = [float(c) for c in joint.com]
         inertia = [[float(v) for v in row] for row in joint.inertia]
-        accel_com = vadd(accel, vadd(cross(alpha, com), cross(omega, cross(omega, com))))
+        accel_com = vadd(accel, cross(alpha, com))
+        moment = matvec(inertia, alpha)
+        for (weight, _), omega in zip(velocities, omegas):
+            accel_com = vadd(accel_com, vscale(cross(omega, cross(omega, com)), weight))
+            moment = vadd(moment, vscale(cross(omega, matvec(inertia, omega)), weight))
         forces.append(vscale(accel_com, float(joint.mass)))
-        moments.append(vadd(matvec(inertia, alpha), cross(omega, matvec(inertia, omega))))
+        moments.append(moment)
     tau = [None] * n
     f_next, n_next = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
     for i in reversed(range(n)):

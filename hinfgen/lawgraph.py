@@ -48,12 +48,10 @@ def _column(values: list) -> ca.SX:
 
 
 def _christoffel_product(robot: Robot, poses, qd: list, w: list, acceleration: list, gravity: bool) -> list:
-    """M acceleration + C(q, qd) w (+ G) by two Newton–Euler passes (exact for the Christoffel C)."""
+    """M acceleration + C(q, qd) w (+ G): Newton–Euler with the velocity pair of the identity above."""
     plus = [kin.mul(0.5, kin.add(a, b)) for a, b in zip(qd, w)]
     minus = [kin.mul(0.5, kin.sub(a, b)) for a, b in zip(qd, w)]
-    first = kin.newton_euler(robot, poses, plus, acceleration, gravity=gravity)
-    second = kin.newton_euler(robot, poses, minus, [0.0] * robot.ndof, gravity=False)
-    return [kin.sub(a, b) for a, b in zip(first, second)]
+    return kin.newton_euler(robot, poses, [(1.0, plus), (-1.0, minus)], acceleration, gravity=gravity)
 
 
 def law_matrices(design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -121,4 +119,4 @@ def gravity_function(robot: Robot) -> ca.Function:
     q = _elements(q_sym)
     poses = kin.link_poses(robot, q, ca.cos, ca.sin)
     zeros = [0.0] * robot.ndof
-    return ca.Function("gravity", [q_sym], [_column(kin.newton_euler(robot, poses, zeros, zeros, gravity=True))])
+    return ca.Function("gravity", [q_sym], [_column(kin.newton_euler(robot, poses, [], zeros, gravity=True))])

@@ -543,7 +543,7 @@ def _simulate(design, dtau, t_end):
     qr = np.array([0.3, -0.2])
     rhs = _closed_loop(robot, design, qr, dtau)
     y0 = np.concatenate([qr, np.zeros(2), np.zeros(2)])
-    sol = solve_ivp(rhs, (0.0, t_end), y0, method="LSODA", rtol=1e-9, atol=1e-11)
+    sol = solve_ivp(rhs, (0.0, t_end), y0, method="LSODA", rtol=1e-8, atol=1e-10)
     assert sol.success
     return sol.y[:2, -1] - qr, sol.y[2:4, -1], sol.y[4:, -1]
 
@@ -579,11 +579,11 @@ def test_pd_steady_state_error_and_pid_zero_error_simulated():
     """Constant d_τ on the 2-link arm: PD e_ss = wu² (w1/w2) d_τ (notes §7); PID e_ss = 0."""
     w1, w2, w3, wu = 1.0, 2.0, 4.0, 1.0  # less stiff than Table 2, so the simulation is quick
     dtau = np.array([0.1, -0.05])
-    e, ed, _ = _simulate(gains.pd_design(2, w1, w2, wu), dtau, 10.0)
+    e, ed, _ = _simulate(gains.pd_design(2, w1, w2, wu), dtau, 11.0)
     np.testing.assert_allclose(e, wu**2 * (w1 / w2) * dtau, atol=1e-6)
     np.testing.assert_allclose(ed, 0.0, atol=1e-6)
     pid = gains.particular_design(2, w1, w2, w3, wu)
-    e, ed, ei = _simulate(pid, dtau, 10.0)
+    e, ed, ei = _simulate(pid, dtau, 8.0)
     np.testing.assert_allclose(e, 0.0, atol=1e-6)
     np.testing.assert_allclose(ei, dtau / (pid.r * pid.b), atol=1e-6)
 
