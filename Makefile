@@ -13,12 +13,31 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
+# The committed controllers in generated/ and how they are made (check-generated compares).
+GENERATED := rm10 puma560
+GEN_ARGS  := --target ds1103
+
 demo: $(STAMP)
 	$(HINFGEN) model rm10
+	$(HINFGEN) gains rm10
+	$(HINFGEN) generate rm10 $(GEN_ARGS) --out build/demo/rm10
+	$(MAKE) -s -C build/demo/rm10
+	@echo "controller library: build/demo/rm10/librm10_hinf.a ($$(wc -c < build/demo/rm10/librm10_hinf.a) bytes)"
 
-test: $(STAMP)
-	$(PY) -m pytest -q -m "not slow" tests
-	$(PY) -m pytest -q -m slow tests
+regenerate: $(STAMP)
+	for robot in $(GENERATED); do $(HINFGEN) generate $$robot $(GEN_ARGS) --out generated/$$robot || exit 1; done
+
+check-generated: $(STAMP)
+	rm -rf build/check-generated
+	for robot in $(GENERATED); do \
+	  $(HINFGEN) generate $$robot $(GEN_ARGS) --out build/check-generated/$$robot 2>/dev/null || exit 1; \
+	  diff -r generated/$$robot build/check-generated/$$robot || \
+	    { echo "generated/$$robot is stale: run 'make regenerate'"; exit 1; }; \
+	done
+	@echo "generated/ matches the templates"
+
+test: $(STAMP) check-generated
+	$(PY) -m pytest -q tests
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow" -x tests

@@ -1,4 +1,4 @@
 """Sub-commands of ``hinfgen``; each module has ``register(subparsers)``."""
-from . import model
+from . import model, generate
 
-COMMANDS = [model]
+COMMANDS = [model, generate]

@@ -29,6 +29,13 @@ def register(subparsers) -> None:
                               "case), the gain formulas and a certificate of eq. (15).",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     common.add_robot_argument(parser)
+    add_design_arguments(parser)
+    parser.add_argument("--json", action="store_true", help="machine-readable output")
+    parser.set_defaults(func=run)
+
+
+def add_design_arguments(parser: argparse.ArgumentParser) -> None:
+    """The weights, gamma and law options, shared with ``generate``, ``verify`` and ``simulate``."""
     w = parser.add_argument_group("particular-case weights (Q_i = w_i^2 I, R = wu^2 I; defaults: Table 2)")
     for name, helptext in (("w1", "speed-error weight"), ("w2", "position-error weight"),
                            ("w3", "integral-error weight (PID only)"), ("wu", "control-effort weight")):
@@ -48,8 +55,6 @@ def register(subparsers) -> None:
                         help="--min-gamma: upper end of the bisection (default: found by doubling)")
     parser.add_argument("--law", choices=["pid", "pd"], default=None,
                         help="pid (default) or pd, the predecessor without integral term")
-    parser.add_argument("--json", action="store_true", help="machine-readable output")
-    parser.set_defaults(func=run)
 
 
 def _weights_from_args(args, n: int):
