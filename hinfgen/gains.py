@@ -444,8 +444,8 @@ def weight_problems(Q, R, Cbar, n: int | None = None, blocks: int = 3) -> list[t
         asym = _amax(X - X.T)
         if asym > SYMMETRY_TOL * max(1.0, _amax(X)):
             i, j = np.unravel_index(np.argmax(np.abs(X - X.T)), X.shape)
-            out.append((name, f"is not symmetric: {name}[{i}][{j}] = {X[i, j]:.6g} but "
-                              f"{name}[{j}][{i}] = {X[j, i]:.6g}"))
+            out.append((f"{name}[{i}][{j}]", f"{name} is not symmetric: {name}[{i}][{j}] = {X[i, j]:.6g} but "
+                                             f"{name}[{j}][{i}] = {X[j, i]:.6g}"))
     if out:
         return out
     r_min = float(np.linalg.eigvalsh(_sym(R)).min())

@@ -445,7 +445,7 @@ def test_general_refusal_nonsymmetric_Q():
     Q, R, Cbar = _good()
     Q = Q.copy()
     Q[0, 3] += 0.1
-    with pytest.raises(HinfgenError, match="Q: is not symmetric"):
+    with pytest.raises(HinfgenError, match=r"Q\[0\]\[3\]: Q is not symmetric"):
         gains.general_design(Q, R, Cbar, 0.7)
 
 
@@ -453,7 +453,7 @@ def test_general_refusal_nonsymmetric_R():
     Q, R, Cbar = _good()
     R = R.copy()
     R[0, 1] += 0.01
-    with pytest.raises(HinfgenError, match="R: is not symmetric"):
+    with pytest.raises(HinfgenError, match=r"R\[0\]\[1\]: R is not symmetric"):
         gains.general_design(Q, R, Cbar, 0.7)
 
 
@@ -543,7 +543,7 @@ def _simulate(design, dtau, t_end):
     qr = np.array([0.3, -0.2])
     rhs = _closed_loop(robot, design, qr, dtau)
     y0 = np.concatenate([qr, np.zeros(2), np.zeros(2)])
-    sol = solve_ivp(rhs, (0.0, t_end), y0, method="LSODA", rtol=1e-8, atol=1e-10)
+    sol = solve_ivp(rhs, (0.0, t_end), y0, method="LSODA", rtol=1e-7, atol=1e-9)
     assert sol.success
     return sol.y[:2, -1] - qr, sol.y[2:4, -1], sol.y[4:, -1]
 
@@ -577,13 +577,14 @@ def test_steady_state_equilibrium_and_local_stability_table2(law):
 
 def test_pd_steady_state_error_and_pid_zero_error_simulated():
     """Constant d_τ on the 2-link arm: PD e_ss = wu² (w1/w2) d_τ (notes §7); PID e_ss = 0."""
-    w1, w2, w3, wu = 1.0, 2.0, 4.0, 1.0  # less stiff than Table 2, so the simulation is quick
-    dtau = np.array([0.1, -0.05])
-    e, ed, _ = _simulate(gains.pd_design(2, w1, w2, wu), dtau, 11.0)
+    # faster error filters than Table 2 (PD pole -4.24, PID double pole -3) keep the simulation short
+    w1, w2, w3, wu = 1.0, 3 * math.sqrt(2), 9.0, 0.5
+    dtau = np.array([0.4, -0.2])
+    e, ed, _ = _simulate(gains.pd_design(2, w1, w2, wu), dtau, 5.0)
     np.testing.assert_allclose(e, wu**2 * (w1 / w2) * dtau, atol=1e-6)
     np.testing.assert_allclose(ed, 0.0, atol=1e-6)
     pid = gains.particular_design(2, w1, w2, w3, wu)
-    e, ed, ei = _simulate(pid, dtau, 8.0)
+    e, ed, ei = _simulate(pid, dtau, 5.0)
     np.testing.assert_allclose(e, 0.0, atol=1e-6)
     np.testing.assert_allclose(ei, dtau / (pid.r * pid.b), atol=1e-6)
 

@@ -1,4 +1,4 @@
 """Sub-commands of ``hinfgen``; each module has ``register(subparsers)``."""
-from . import model, generate
+from . import model, gains, generate
 
-COMMANDS = [model, generate]
+COMMANDS = [model, gains, generate]

@@ -1,0 +1,423 @@
+"""Build a generated controller with the test-vector driver for the host, under sanitizers or for
+the PowerPC 750 (the DS1103's processor family), and run it (under ``qemu-ppc`` for the 750).
+
+Toolchains (``/work/shared/notes/targets.md``): ``apt-get install gcc-powerpc-linux-gnu
+libc6-dev-powerpc-cross qemu-user`` gives ``powerpc-linux-gnu-gcc`` and ``qemu-ppc``. The 750 build
+is C89, pedantic, warnings as errors, ``-mcpu=750``, linked ``-static`` so that it runs under
+``qemu-ppc`` without a PowerPC sysroot.
+
+The one gotcha: glibc's static PowerPC libm (``sin``, ``cos``, ...) contains the ISA 3.0 forms of
+``mffs`` (``mffsce``, ``mffsl``, ``mffscrn``, ...: primary opcode 63, extended opcode 583, with
+non-zero bits in the RA/B fields). Processors before POWER9, the 750 included, ignore those bits
+and execute a plain ``mffs``, and glibc relies on that; ``qemu-ppc`` 7.2 raises SIGILL instead.
+:func:`patch_isa3_mffs` does to the linked executable what the 750 does: it clears those bits in
+every such word of the executable sections. It is applied to the linked binary only; the
+project's own objects (the controller and the driver) are checked to contain no such word
+(:func:`find_isa3_mffs`), since code gcc compiles with ``-mcpu=750`` never does.
+
+ELF files are read with :mod:`struct` (32/64-bit, either byte order): sections, symbols, and
+the per-function code sizes that :func:`object_sizes` reports (what ``nm -S`` and ``size`` show).
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+import os
+import platform
+import resource
+import shutil
+import signal
+import struct
+import subprocess
+from pathlib import Path
+
+from .binding import read_prefix
+from .errors import HinfgenError
+
+__all__ = [
+    "APT_PACKAGES",
+    "C_FLAGS",
+    "HOST",
+    "PPC750",
+    "Toolchain",
+    "DriverBuild",
+    "ElfFile",
+    "ObjectSizes",
+    "driver_source",
+    "missing_tools",
+    "sanitizer_toolchain",
+    "compile_object",
+    "build_driver",
+    "run_driver",
+    "find_isa3_mffs",
+    "patch_isa3_mffs",
+    "is_isa3_mffs",
+    "object_sizes",
+]
+
+#: Debian packages that provide the PowerPC cross compiler, its static C library and qemu-ppc.
+APT_PACKAGES = ("gcc-powerpc-linux-gnu", "libc6-dev-powerpc-cross", "qemu-user")
+#: The embedded contract: C89, pedantic, every warning an error.
+C_FLAGS = ("-O2", "-std=c89", "-pedantic", "-Wall", "-Wextra", "-Werror")
+
+EM_PPC = 20
+EM_X86_64 = 62
+SHF_EXECINSTR = 0x4
+SHT_SYMTAB = 2
+SHT_NOBITS = 8
+SHN_UNDEF = 0
+SHN_LORESERVE = 0xFF00
+SHN_XINDEX = 0xFFFF
+STT_NAMES = {0: "NOTYPE", 1: "OBJECT", 2: "FUNC", 3: "SECTION", 4: "FILE", 5: "COMMON", 6: "TLS"}
+STB_NAMES = {0: "LOCAL", 1: "GLOBAL", 2: "WEAK"}
+
+# mffs and its ISA 3.0 variants: X-form, primary opcode 63, extended opcode 583. The variants put a
+# sub-opcode in the RA field (bits 16-20, counting from the least significant bit) and an operand in
+# the B field (bits 11-15); a plain mffs has both zero.
+MFFS_PRIMARY = 63
+MFFS_XO = 583
+MFFS_RA_B_MASK = 0x3FF << 11
+
+
+@dataclasses.dataclass(frozen=True)
+class Toolchain:
+    """A C compiler, its flags, and how to run what it links (``runner`` + executable)."""
+
+    name: str  # shown in reports: 'x86-64', 'ppc750', ...
+    cc: str
+    flags: tuple[str, ...]  # compile flags (the link step gets them too)
+    link_flags: tuple[str, ...] = ()
+    runner: tuple[str, ...] = ()
+    machine: int | None = None  # expected ELF e_machine of the objects
+    env: tuple[tuple[str, str], ...] = ()  # extra environment of the run
+
+    @property
+    def emulated(self) -> bool:
+        return bool(self.runner)
+
+
+def _host_name() -> str:
+    machine = platform.machine().lower()
+    return {"x86_64": "x86-64", "amd64": "x86-64"}.get(machine, machine or "host")
+
+
+HOST = Toolchain(_host_name(), os.environ.get("CC", "cc"), C_FLAGS,
+                 machine=EM_X86_64 if _host_name() == "x86-64" else None)
+PPC750 = Toolchain("ppc750", "powerpc-linux-gnu-gcc", ("-mcpu=750", *C_FLAGS), link_flags=("-static",),
+                   runner=("qemu-ppc", "-cpu", "750"), machine=EM_PPC)
+
+
+def sanitizer_toolchain(base: Toolchain = HOST) -> Toolchain:
+    """``base`` with AddressSanitizer and UndefinedBehaviorSanitizer, every report fatal."""
+    sanitize = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
+    flags = tuple(f for f in base.flags if not f.startswith("-O")) + ("-O1", *sanitize)
+    env = (("ASAN_OPTIONS", "abort_on_error=0:detect_leaks=1:halt_on_error=1"),
+           ("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1"))
+    return dataclasses.replace(base, name=f"{base.name}+asan+ubsan", flags=flags,
+                               link_flags=base.link_flags + sanitize, env=env)
+
+
+def missing_tools(toolchain: Toolchain) -> list[str]:
+    """The programs of ``toolchain`` that are not on PATH."""
+    programs = [toolchain.cc] + ([toolchain.runner[0]] if toolchain.runner else [])
+    return [p for p in programs if shutil.which(p) is None]
+
+
+def _require(toolchain: Toolchain) -> None:
+    missing = missing_tools(toolchain)
+    if missing:
+        hint = f" (apt-get install {' '.join(APT_PACKAGES)})" if toolchain.emulated else ""
+        raise HinfgenError(f"{toolchain.name}: {', '.join(missing)} not found{hint}")
+
+
+def driver_source() -> Path:
+    """The test-vector driver ``hinfgen/cdrivers/vectors.c``."""
+    path = importlib.resources.files("hinfgen") / "cdrivers" / "vectors.c"
+    return Path(str(path))
+
+
+# --------------------------------------------------------------------------- ELF
+
+@dataclasses.dataclass(frozen=True)
+class Section:
+    index: int
+    name: str
+    type: int
+    flags: int
+    addr: int
+    offset: int
+    size: int
+    link: int
+    entsize: int
+
+    @property
+    def executable(self) -> bool:
+        return bool(self.flags & SHF_EXECINSTR)
+
+
+@dataclasses.dataclass(frozen=True)
+class Symbol:
+    name: str
+    value: int
+    size: int
+    kind: str  # FUNC, OBJECT, ...
+    bind: str  # LOCAL, GLOBAL, WEAK
+    section: int  # index; 0 = undefined
+
+
+class ElfFile:
+    """The sections and symbols of an ELF file (executable, shared or relocatable object)."""
+
+    def __init__(self, data: bytes, name: str = "<elf>"):
+        if data[:4] != b"\x7fELF":
+            raise HinfgenError(f"{name}: not an ELF file")
+        self.name = name
+        self.data = data
+        ei_class, ei_data = data[4], data[5]
+        if ei_class not in (1, 2) or ei_data not in (1, 2):
+            raise HinfgenError(f"{name}: unknown ELF class {ei_class} or data encoding {ei_data}")
+        self.bits = 32 if ei_class == 1 else 64
+        self.endian = "<" if ei_data == 1 else ">"
+        e = self.endian
+        if self.bits == 32:
+            (self.type, self.machine, _, _, _, shoff, _, _, _, _, shentsize, shnum,
+             shstrndx) = struct.unpack_from(e + "HHIIIIIHHHHHH", data, 16)
+        else:
+            (self.type, self.machine, _, _, _, shoff, _, _, _, _, shentsize, shnum,
+             shstrndx) = struct.unpack_from(e + "HHIQQQIHHHHHH", data, 16)
+        raw = []
+        if shoff:
+            first = self._section_header(shoff, shentsize, 0)
+            if shnum == 0:  # extended numbering: the count is in section 0's sh_size
+                shnum = first[5]
+            if shstrndx == SHN_XINDEX:
+                shstrndx = first[6]
+            raw = [self._section_header(shoff, shentsize, i) for i in range(shnum)]
+        names = raw[shstrndx] if raw and shstrndx < len(raw) else None
+        self.sections = tuple(
+            Section(i, self._string(names[4], h[0]) if names else "", h[1], h[2], h[3], h[4], h[5], h[6], h[8])
+            for i, h in enumerate(raw))
+
+    @classmethod
+    def read(cls, path) -> "ElfFile":
+        return cls(Path(path).read_bytes(), str(path))
+
+    def _section_header(self, shoff: int, shentsize: int, index: int) -> tuple:
+        fmt = "IIIIIIIIII" if self.bits == 32 else "IIQQQQIIQQ"
+        # (name, type, flags, addr, offset, size, link, info, addralign, entsize)
+        return struct.unpack_from(self.endian + fmt, self.data, shoff + index * shentsize)
+
+    def _string(self, table_offset: int, offset: int) -> str:
+        start = table_offset + offset
+        end = self.data.index(b"\0", start)
+        return self.data[start:end].decode("utf-8", "replace")
+
+    def section_bytes(self, section: Section) -> bytes:
+        if section.type == SHT_NOBITS:
+            return b""
+        return self.data[section.offset:section.offset + section.size]
+
+    def symbols(self) -> list[Symbol]:
+        out = []
+        for table in self.sections:
+            if table.type != SHT_SYMTAB:
+                continue
+            strtab = self.sections[table.link].offset
+            entsize = table.entsize or (16 if self.bits == 32 else 24)
+            for offset in range(table.offset + entsize, table.offset + table.size, entsize):
+                if self.bits == 32:
+                    name, value, size, info, _, shndx = struct.unpack_from(self.endian + "IIIBBH", self.data, offset)
+                else:
+                    name, info, _, shndx, value, size = struct.unpack_from(self.endian + "IBBHQQ", self.data, offset)
+                out.append(Symbol(self._string(strtab, name), value, size, STT_NAMES.get(info & 0xF, str(info & 0xF)),
+                                  STB_NAMES.get(info >> 4, str(info >> 4)), shndx))
+        return out
+
+
+# --------------------------------------------------------------------------- the mffs patch
+
+def is_isa3_mffs(word: int) -> bool:
+    """True for an ISA 3.0 form of mffs (mffsce, mffsl, mffscrn, ...), False for plain mffs."""
+    return (word >> 26) == MFFS_PRIMARY and ((word >> 1) & 0x3FF) == MFFS_XO and bool(word & MFFS_RA_B_MASK)
+
+
+def _instruction_words(elf: ElfFile):
+    """(section, file offset, word) of every aligned word of the executable sections."""
+    if elf.machine != EM_PPC or elf.bits != 32:
+        raise HinfgenError(f"{elf.name}: not a 32-bit PowerPC ELF file (e_machine {elf.machine})")
+    if not elf.sections:
+        raise HinfgenError(f"{elf.name}: no section headers (stripped?); cannot find the code")
+    for section in elf.sections:
+        if not section.executable or section.type == SHT_NOBITS:
+            continue
+        start = section.offset + (-section.addr % 4)
+        end = section.offset + section.size
+        for offset in range(start, end - 3, 4):
+            yield section, offset, struct.unpack_from(">I", elf.data, offset)[0]
+
+
+def find_isa3_mffs(path) -> list[tuple[str, int, int]]:
+    """(section, file offset, word) of every ISA 3.0 mffs in the executable sections of ``path``."""
+    elf = ElfFile.read(path)
+    return [(s.name, off, w) for s, off, w in _instruction_words(elf) if is_isa3_mffs(w)]
+
+
+def patch_isa3_mffs(path) -> int:
+    """Turn every ISA 3.0 mffs of ``path``'s executable sections into the plain mffs a pre-POWER9
+    processor executes (clear the RA and B fields); rewrites ``path`` and returns the count."""
+    path = Path(path)
+    elf = ElfFile.read(path)
+    data = bytearray(elf.data)
+    count = 0
+    for _, offset, word in _instruction_words(elf):
+        if is_isa3_mffs(word):
+            struct.pack_into(">I", data, offset, word & ~MFFS_RA_B_MASK)
+            count += 1
+    if count:
+        staged = path.with_name(path.name + ".patched")
+        staged.write_bytes(bytes(data))
+        os.chmod(staged, path.stat().st_mode)
+        os.replace(staged, path)
+    return count
+
+
+# --------------------------------------------------------------------------- sizes
+
+@dataclasses.dataclass(frozen=True)
+class ObjectSizes:
+    """Code and data sizes (bytes) of one object file: per function (``nm -S``) and per section
+    class (``size``: text = executable sections, rodata, data, bss)."""
+
+    toolchain: str
+    flags: tuple[str, ...]
+    functions: dict[str, int]
+    text: int
+    rodata: int
+    data: int
+    bss: int
+
+    def function(self, name: str) -> int:
+        return self.functions.get(name, 0)
+
+    def to_dict(self) -> dict:
+        return {"bss": self.bss, "data": self.data, "flags": list(self.flags),
+                "functions": dict(sorted(self.functions.items())), "rodata": self.rodata, "text": self.text,
+                "toolchain": self.toolchain}
+
+
+def object_sizes(path, toolchain: Toolchain | str = "") -> ObjectSizes:
+    """Sizes of the functions and sections of the object file ``path``."""
+    elf = ElfFile.read(path)
+    functions = {s.name: s.size for s in elf.symbols() if s.kind == "FUNC" and s.section != SHN_UNDEF}
+    text = rodata = data = bss = 0
+    for s in elf.sections:
+        allocated = s.flags & 0x2  # SHF_ALLOC
+        if not allocated:
+            continue
+        if s.executable:
+            text += s.size
+        elif s.type == SHT_NOBITS:
+            bss += s.size
+        elif s.flags & 0x1:  # SHF_WRITE
+            data += s.size
+        else:
+            rodata += s.size
+    name = toolchain.name if isinstance(toolchain, Toolchain) else toolchain
+    flags = toolchain.flags if isinstance(toolchain, Toolchain) else ()
+    return ObjectSizes(name, tuple(flags), functions, text, rodata, data, bss)
+
+
+# --------------------------------------------------------------------------- build and run
+
+def _compile(toolchain: Toolchain, source: Path, obj: Path, includes: list[Path], defines=()) -> Path:
+    command = [toolchain.cc, *toolchain.flags, *(f"-D{d}" for d in defines),
+               *(f"-I{d}" for d in includes), "-c", str(source), "-o", str(obj)]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise HinfgenError(f"{toolchain.name}: compiling {source.name} failed:\n{' '.join(command)}\n"
+                           f"{result.stderr[:4000]}")
+    return obj
+
+
+def compile_object(directory, work, toolchain: Toolchain = HOST) -> Path:
+    """Compile ``<p>_hinf.c`` of a generated controller with ``toolchain``; the object's path."""
+    _require(dataclasses.replace(toolchain, runner=()))
+    directory, work = Path(directory), Path(work)
+    p, _, _ = read_prefix(directory)
+    work.mkdir(parents=True, exist_ok=True)
+    return _compile(toolchain, directory / f"{p}_hinf.c", work / f"{p}_hinf.{toolchain.name}.o", [directory])
+
+
+@dataclasses.dataclass(frozen=True)
+class DriverBuild:
+    """A linked driver executable and what went into it."""
+
+    toolchain: Toolchain
+    executable: Path
+    controller_object: Path
+    driver_object: Path
+    patched_words: int  # ISA 3.0 mffs words cleared in the linked binary (PowerPC only)
+
+    def sizes(self) -> ObjectSizes:
+        return object_sizes(self.controller_object, self.toolchain)
+
+
+def build_driver(directory, work, toolchain: Toolchain = HOST) -> DriverBuild:
+    """Compile the controller in ``directory`` and the vector driver with ``toolchain``, link them
+    into ``work``; for the PowerPC, check the objects and patch the binary (module docstring)."""
+    _require(toolchain)
+    directory, work = Path(directory), Path(work)
+    p, _, _ = read_prefix(directory)
+    controller = compile_object(directory, work, toolchain)
+    driver = _compile(toolchain, driver_source(), work / f"vectors.{toolchain.name}.o", [directory],
+                      defines=(f"HP={p}", f"HPU={p.upper()}"))
+    if toolchain.machine is not None:
+        for obj in (controller, driver):
+            machine = ElfFile.read(obj).machine
+            if machine != toolchain.machine:
+                raise HinfgenError(f"{obj}: ELF machine {machine}, expected {toolchain.machine}")
+    patched = 0
+    if toolchain.machine == EM_PPC:
+        for obj in (controller, driver):
+            found = find_isa3_mffs(obj)
+            if found:
+                raise HinfgenError(f"{obj}: contains {len(found)} ISA 3.0 mffs instruction(s) (first "
+                                   f"0x{found[0][2]:08x} in {found[0][0]}), which a PowerPC 750 does not have")
+    exe = work / f"vectors-{p}.{toolchain.name}"
+    command = [toolchain.cc, *toolchain.flags, *toolchain.link_flags, str(driver), str(controller), "-lm",
+               "-o", str(exe)]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise HinfgenError(f"{toolchain.name}: linking failed:\n{' '.join(command)}\n{result.stderr[:4000]}")
+    if toolchain.machine == EM_PPC:
+        patched = patch_isa3_mffs(exe)
+    return DriverBuild(toolchain, exe, controller, driver, patched)
+
+
+def _no_core_dumps() -> None:
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+
+
+def run_driver(build: DriverBuild, vectors: str, timeout: float = 600.0) -> str:
+    """Run the driver on the text ``vectors``; its standard output. Raises on any failure,
+    including any output on standard error (a sanitizer report)."""
+    command = [*build.toolchain.runner, str(build.executable)]
+    env = dict(os.environ, **dict(build.toolchain.env))
+    try:
+        result = subprocess.run(command, input=vectors, capture_output=True, text=True, timeout=timeout, env=env,
+                                preexec_fn=_no_core_dumps)
+    except subprocess.TimeoutExpired as err:
+        raise HinfgenError(f"{build.toolchain.name}: {' '.join(command)} timed out after {timeout:g} s") from err
+    if result.returncode != 0 or result.stderr.strip():
+        code = result.returncode
+        why = f"exit status {code}"
+        if code < 0 or code > 128:
+            number = -code if code < 0 else code - 128
+            try:
+                why = f"killed by {signal.Signals(number).name}"
+            except ValueError:
+                pass
+            if number == signal.SIGILL and build.toolchain.emulated:
+                why += " (an instruction the emulated processor does not have; see hinfgen.cross)"
+        raise HinfgenError(f"{build.toolchain.name}: {' '.join(command)}: {why}\n{result.stderr[-4000:]}")
+    return result.stdout
