@@ -195,7 +195,7 @@ class ElfFile:
             raw = [self._section_header(shoff, shentsize, i) for i in range(shnum)]
         names = raw[shstrndx] if raw and shstrndx < len(raw) else None
         self.sections = tuple(
-            Section(i, self._string(names[4], h[0]) if names else "", h[1], h[2], h[3], h[4], h[5], h[6], h[8])
+            Section(i, self._string(names[4], h[0]) if names else "", h[1], h[2], h[3], h[4], h[5], h[6], h[9])
             for i, h in enumerate(raw))
 
     @classmethod

@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import time
 from typing import Callable, Literal
 
 import numpy as np
@@ -846,9 +845,7 @@ def _general_core(Q, R, Cbar, gamma, *, inflate: bool, starts: int, exhaustive: 
         Q_solved = Q
         rule = "exact"
     solver = _PidSolver(Q_solved, R, Cbar, gamma, rho)
-    t0 = time.perf_counter()
     roots, stats = _solve_symmetry(solver, starts=starts, exhaustive=exhaustive, warm=warm)
-    elapsed = time.perf_counter() - t0
     admissible = [r for r in roots if r["admissible"]]
     if not admissible:
         if not roots:
@@ -863,7 +860,7 @@ def _general_core(Q, R, Cbar, gamma, *, inflate: bool, starts: int, exhaustive: 
             f"(required > 0) and max Re(filter pole) = {best['max_re']:.6g} (required < 0)")
     root = admissible[0]
     info = {"roots_found": len(roots), "admissible_roots": len(admissible), "solves": stats["solves"],
-            "starts_per_component": starts, "exhaustive": exhaustive, "seconds": round(elapsed, 3),
+            "starts_per_component": starts, "exhaustive": exhaustive,
             "rho_mismatch": mismatch, "component": list(root["component"])}
     return dict(gamma=gamma, rho=rho, Q_solved=Q_solved, rule=rule, info=info), root
 
@@ -967,16 +964,15 @@ def min_gamma_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | None 
         if best is None:
             raise HinfgenError(f"no certified design at gamma_hi = {_fmt(hi)}: {evaluations[-1]['reason']}")
     else:
-        hi, best, warm = 2 * lo, None, None
+        # doubling from 2·√λmax(R); the last uncertified γ becomes the lower end
+        hi, best = 2 * lo, None
         for _ in range(40):
             best, warm = attempt(hi)
             if best is not None:
                 break
-            lo_prev, hi = hi, hi * 2
+            lo, hi = hi, hi * 2
         if best is None:
             raise HinfgenError(f"no certified γ up to {_fmt(hi)}: {evaluations[-1]['reason']}")
-        if len(evaluations) > 1:
-            lo = lo_prev
     bound = math.sqrt(float(np.linalg.eigvalsh(R).max()))
     steps = max(0, math.ceil(math.log2(max((hi - lo) / tol, 1.0))))
     k = 0

@@ -1,0 +1,114 @@
+"""NumPy reference of the generated ``<p>_step`` (the rule of ``templates/c/hinf.c.j2``).
+
+Built only from the independent numerical dynamics (:mod:`hinfgen.reference`: M, C, G) and the
+factored control law :func:`hinfgen.gains.control_torque`; nothing of the symbolic path
+(``dynamics``, ``lawgraph``, ``codegen``) is used, so agreement with the generated C is evidence.
+
+One call of :meth:`StepReference.step`, in the template's order:
+
+1. If no fault is latched and an input (q, qd, qr, qdr, qddr) has a non-finite entry, latch
+   ``FAULT_INPUT``.
+2. If no fault is latched: ``tau = law(q, qd, qr, qdr, qddr, ei)`` and, forward Euler,
+   ``ei_next = ei + dt (q - qr)``; if ``tau`` (before saturation) or ``ei_next`` has a non-finite
+   entry, latch ``FAULT_RESULT``.
+3. If a fault is latched: return it with the safe torque, ``G(q_safe)`` saturated when a step has
+   succeeded since the reset and that torque is finite, zero otherwise; ``ei``, ``q_safe`` and
+   ``saturated`` are left as they were. The fault stays until :meth:`reset`.
+4. Otherwise clamp ``tau`` to ``±tau_max`` (when the robot gives torque limits for every joint),
+   ``saturated`` = the number of clamped joints, and per joint take ``ei_i = ei_next_i`` unless
+   the joint is clamped high with ``q_i < qr_i`` or clamped low with ``q_i > qr_i`` (conditional
+   integration: ``dtau/dei = -KI``, so integrating would push it further into saturation);
+   ``q_safe = q``. Return ``FAULT_NONE``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import reference
+from .gains import control_torque
+from .model import Robot
+
+__all__ = ["FAULT_NONE", "FAULT_INPUT", "FAULT_RESULT", "model_terms", "reference_law", "saturate",
+           "StepReference"]
+
+FAULT_NONE = 0
+FAULT_INPUT = 1
+FAULT_RESULT = 2
+
+
+def model_terms(robot: Robot, q, qd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(M(q), C(q, qd), G(q))`` of the controller model (the robot's model reduction applies)."""
+    return (reference.mass_matrix(robot, q), reference.coriolis_matrix(robot, q, qd), reference.gravity(robot, q))
+
+
+def reference_law(robot: Robot, design, q, qd, qr, qdr, qddr, ei, terms=None) -> np.ndarray:
+    """The control law (no state, no saturation); ``terms`` = precomputed :func:`model_terms`."""
+    M, C, G = model_terms(robot, q, qd) if terms is None else terms
+    return control_torque(design, M, C, G, q, qd, qr, qdr, qddr, ei)
+
+
+def saturate(tau: np.ndarray, tau_max: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """``(clamped tau, dir)`` with ``dir`` = +1 / -1 where clamped high / low, 0 elsewhere."""
+    tau = np.array(tau, dtype=float)
+    direction = np.zeros(tau.shape, dtype=int)
+    if tau_max is not None:
+        high, low = tau > tau_max, tau < -tau_max
+        tau[high], tau[low] = tau_max[high], -tau_max[low]
+        direction[high], direction[low] = 1, -1
+    return tau, direction
+
+
+def _finite(*vectors) -> bool:
+    return all(bool(np.all(np.isfinite(v))) for v in vectors)
+
+
+class StepReference:
+    """The state and step rule of ``<p>_step`` for ``robot`` and ``design`` at sample time ``dt``.
+
+    ``torque_limits`` defaults to ``robot.torque_limits`` (what the generated C is built with).
+    """
+
+    def __init__(self, robot: Robot, design, dt: float, torque_limits="robot"):
+        self.robot, self.design, self.dt = robot, design, float(dt)
+        limits = robot.torque_limits if isinstance(torque_limits, str) and torque_limits == "robot" else torque_limits
+        self.tau_max = None if limits is None else np.asarray(limits, dtype=float)
+        self.reset()
+
+    def reset(self) -> None:
+        """``<p>_init``: clear the integral, the fault and the safe posture."""
+        n = self.robot.ndof
+        self.ei = np.zeros(n)
+        self.q_safe = np.zeros(n)
+        self.safe_valid = False
+        self.saturated = 0
+        self.fault = FAULT_NONE
+        self.held = np.zeros(n, dtype=bool)  # joints whose integral the last good step held
+
+    def safe_torque(self) -> np.ndarray:
+        if self.safe_valid:
+            with np.errstate(all="ignore"):
+                tau, _ = saturate(reference.gravity(self.robot, self.q_safe), self.tau_max)
+            if _finite(tau):
+                return tau
+        return np.zeros(self.robot.ndof)
+
+    def step(self, q, qd, qr, qdr, qddr, terms=None) -> tuple[int, np.ndarray]:
+        """One control period; ``(code, tau)``. ``terms``: precomputed ``model_terms(q, qd)``."""
+        q, qd, qr, qdr, qddr = (np.asarray(v, dtype=float) for v in (q, qd, qr, qdr, qddr))
+        if self.fault == FAULT_NONE and not _finite(q, qd, qr, qdr, qddr):
+            self.fault = FAULT_INPUT
+        if self.fault == FAULT_NONE:
+            with np.errstate(all="ignore"):
+                tau = reference_law(self.robot, self.design, q, qd, qr, qdr, qddr, self.ei, terms)
+                ei_next = self.ei + self.dt * (q - qr)
+            if not _finite(tau, ei_next):
+                self.fault = FAULT_RESULT
+        if self.fault != FAULT_NONE:
+            return self.fault, self.safe_torque()
+        tau, direction = saturate(tau, self.tau_max)
+        self.saturated = int(np.count_nonzero(direction))
+        self.held = ((direction > 0) & (q < qr)) | ((direction < 0) & (q > qr))
+        self.ei = np.where(self.held, self.ei, ei_next)
+        self.q_safe = q.copy()
+        self.safe_valid = True
+        return FAULT_NONE, tau
