@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.resources
+import math
 import os
 import shutil
 import tempfile
@@ -33,7 +34,26 @@ FILES = (
     ("c/traj.h.j2", "{p}_traj.h", ("host", "ds1103")),
     ("c/traj.c.j2", "{p}_traj.c", ("host", "ds1103")),
     ("c/Makefile.j2", "Makefile", ("host", "ds1103")),
+    # the target-independent real-time step, its board-adapter interface and the host SIL harness
+    ("sil/rt.h.j2", "{p}_rt.h", ("host", "ds1103")),
+    ("sil/rt.c.j2", "{p}_rt.c", ("host", "ds1103")),
+    ("sil/board.h.j2", "{p}_board.h", ("host", "ds1103")),
+    ("sil/board_sil.h.j2", "{p}_board_sil.h", ("host", "ds1103")),
+    ("sil/board_sil.c.j2", "{p}_board_sil.c", ("host", "ds1103")),
+    ("sil/sil_main.c.j2", "{p}_sil_main.c", ("host", "ds1103")),
+    # the hand-coded DS1103 application, its board adapter, and the RTLib declarations for the host check
+    ("ds1103/board_ds1103.c.j2", "{p}_board_ds1103.c", ("ds1103",)),
+    ("ds1103/ds1103_main.c.j2", "{p}_ds1103_main.c", ("ds1103",)),
+    ("ds1103/rtlib_decl.h.j2", "ds1103_rtlib_decl.h", ("ds1103",)),
 )
+
+#: Digital incremental-encoder channels of the DS1103 (1-6; channel 7 is the analogue sin/cos interface).
+DS1103_ENCODERS = 6
+#: Counter range in encoder lines (4 counts a line): channels 1-5 count 24 bits, channel 6 32 bits
+#: (the board adapter selects its 32-bit mode).
+DS1103_COUNTER_LINES = {ch: (2 ** 23 if ch <= 5 else 2 ** 31) / 4 for ch in range(1, DS1103_ENCODERS + 1)}
+#: Default velocity-filter cutoff as a fraction of the sample rate (see the rt header).
+VEL_CUTOFF_PER_RATE = 0.25
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,6 +107,54 @@ def design_summary(design) -> str:
     return ", ".join(f"{k}={data[k]}" for k in keys)
 
 
+def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
+    """Drive, limit and default-tuning data of the real-time step, the board adapters and the SIL."""
+    robot, dt = spec.robot, spec.dt
+    if spec.target == "ds1103" and robot.ndof > DS1103_ENCODERS:
+        raise HinfgenError(f"{robot.name} has {robot.ndof} joints; the DS1103 has {DS1103_ENCODERS} digital "
+                           "incremental-encoder channels (1-6; channel 7 is the analogue sin/cos interface)")
+    big = 1e30  # 'no limit' in the C tables
+    joints = []
+    for i, joint in enumerate(robot.joints):
+        drive, limits = joint.drive, joint.limits
+        for field in ("encoder_lines", "gear_ratio", "torque_full_scale"):
+            value = getattr(drive, field)
+            if not (math.isfinite(value) and value > 0):
+                raise HinfgenError(f"joint {i + 1} ({joint.name}): drive {field} must be a positive number, "
+                                   f"got {value!r}")
+        lines = drive.encoder_lines * drive.gear_ratio / (2 * math.pi)
+        unit = "rad" if joint.kind == "revolute" else "m"
+        span = DS1103_COUNTER_LINES[min(i + 1, DS1103_ENCODERS)] / lines
+        if spec.target == "ds1103" and limits.position is not None and max(map(abs, limits.position)) >= span:
+            raise HinfgenError(f"joint {i + 1} ({joint.name}): the DS1103 counter of channel {i + 1} covers "
+                               f"+-{span:.4g} {unit} of joint motion, less than the position limits")
+        q_min, q_max = limits.position if limits.position is not None else (-big, big)
+        tau_ref = limits.torque if limits.torque is not None else drive.torque_full_scale
+        joints.append({
+            "index": i, "name": joint.name, "kind": joint.kind, "unit": unit, "channel": i + 1,
+            "encoder_lines": f"{drive.encoder_lines:g}", "gear_ratio": f"{drive.gear_ratio:g}",
+            "lines_per_unit": literal(lines, ""), "lines_per_unit_text": f"{lines:.6g}",
+            "counts_per_unit": literal(4 * lines, lit), "counter_span": f"{span:.4g}",
+            "full_scale": literal(drive.torque_full_scale, lit), "full_scale_text": f"{drive.torque_full_scale:g}",
+            "q_min": literal(q_min, lit), "q_max": literal(q_max, lit),
+            "qd_max": literal(limits.velocity if limits.velocity is not None else big, lit),
+            "e_max": literal(0.25 if joint.kind == "revolute" else 0.05, lit),
+            "tau_ref": literal(tau_ref, lit),
+        })
+    alpha = 1.0 - math.exp(-2 * math.pi * VEL_CUTOFF_PER_RATE)
+    ka, kv, ku = (m.reshape(-1).tolist() for m in lawgraph.law_matrices(spec.design))
+    return {
+        "joints": joints,
+        "vel_alpha": literal(alpha, lit), "vel_alpha_text": f"{alpha:.4g}",
+        "vel_cutoff_text": f"{VEL_CUTOFF_PER_RATE / dt:.4g}",
+        "turnaround_max": literal(0.9 * dt, lit),
+        "watchdog": literal(5 * dt, lit),
+        "gains": {"ka": [literal(v, lit) for v in ka], "kv": [literal(v, lit) for v in kv],
+                  "ku": [literal(v, lit) for v in ku]},
+        "sil_time": literal(PAPER_T + 1.0, lit),
+    }
+
+
 def render(spec: ControllerSpec) -> Rendered:
     """All files of the controller, as text."""
     robot, p = spec.robot, spec.prefix
@@ -116,6 +184,8 @@ def render(spec: ControllerSpec) -> Rendered:
         "torque_limits": [literal(v, lit) for v in limits] if limits is not None else [],
         "paper": {"qf": [literal(v, lit) for v in paper_qf], "zero": [literal(0.0, lit)] * n,
                   "T_literal": literal(PAPER_T, lit)},
+        "target": spec.target,
+        "rt": _realtime_context(spec, lit),
     }
     env = _environment()
     files = {}

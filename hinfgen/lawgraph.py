@@ -77,7 +77,11 @@ def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.nd
         v = [kin.sub(r, k) for r, k in zip(qdr, _const_matvec(kv[:, n:], e + ei))]
     else:
         v = [kin.sub(r, k) for r, k in zip(qd, _const_matvec(kv, x))]
-    feedback = _const_matvec(ku, x)
+    velocity_gain = ku[:, :n]
+    if np.allclose(ku, velocity_gain @ kv, rtol=1e-15, atol=0.0):  # Ku x = K (qd - v), e.g. r s
+        feedback = _const_matvec(velocity_gain, [kin.sub(a, b) for a, b in zip(qd, v)])
+    else:
+        feedback = _const_matvec(ku, x)
     if robot.model_reduction == "full":
         poses = kin.link_poses(robot, q, ca.cos, ca.sin)
         model_part = _christoffel_product(robot, poses, qd, v, a_ref, gravity=True)

@@ -37,8 +37,9 @@ typedef struct {
     double a, b, r;
     int nstates;         /* stored states, each q qd qr qdr qddr ei (6 n numbers) */
     double *states;
-    int batches;         /* measured batches per timed function */
-    int warmup;          /* batches run before measuring */
+    int batches;         /* measured batches per timed function, in all */
+    int rounds;          /* the batches are taken in this many rounds, every function in turn */
+    int warmup;          /* batches run before measuring (first round only) */
     int ncheck;          /* states written to the check file */
 } hb_input;
 
@@ -52,6 +53,17 @@ double hb_now_ns(void);
 void hb_stats_of(double *samples, int count, hb_stats *out);  /* sorts samples */
 void hb_print(const char *name, double *samples, int count);  /* "time NAME median p10 p90 mean min n" */
 void hb_print_vector(void *file, const char *tag, int k, const double *v, int count);
+
+/* A timed function: fills in->batches samples (ns per call), returns 0 or a fault code. */
+typedef int (*hb_timer)(const hb_input *in, double *samples);
+typedef struct {
+    const char *name;
+    hb_timer run;
+    double *samples;
+} hb_case;
+/* Run the cases interleaved, round by round (so that a change of machine load hits all of them
+ * alike), then print one "time" line per case. Returns 0 or the first nonzero timer result. */
+int hb_run_cases(const hb_input *in, hb_case *cases, int count);
 
 /* Implemented per robot by the generated glue (glue.c.in). */
 const char *hb_prefix(void);
