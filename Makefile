@@ -45,5 +45,10 @@ test-fast: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m hinfgen.bench
 
+# The host SIL: the generated real-time step at a fixed DT against the simulated RM-10 (SIL_ARGS="-h").
+sil: $(STAMP)
+	$(HINFGEN) generate rm10 --target ds1103 --out build/sil/rm10
+	$(MAKE) -C build/sil/rm10 sil SIL_ARGS="$(SIL_ARGS)"
+
 clean:
 	rm -rf $(VENV) build *.egg-info

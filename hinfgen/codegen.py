@@ -35,9 +35,9 @@ FILES = (
     ("c/traj.c.j2", "{p}_traj.c", ("host", "ds1103")),
     ("c/Makefile.j2", "Makefile", ("host", "ds1103")),
     # the target-independent real-time step, its board-adapter interface and the host SIL harness
-    ("sil/rt.h.j2", "{p}_rt.h", ("host", "ds1103")),
-    ("sil/rt.c.j2", "{p}_rt.c", ("host", "ds1103")),
-    ("sil/board.h.j2", "{p}_board.h", ("host", "ds1103")),
+    ("rt/rt.h.j2", "{p}_rt.h", ("host", "ds1103")),
+    ("rt/rt.c.j2", "{p}_rt.c", ("host", "ds1103")),
+    ("rt/board.h.j2", "{p}_board.h", ("host", "ds1103")),
     ("sil/board_sil.h.j2", "{p}_board_sil.h", ("host", "ds1103")),
     ("sil/board_sil.c.j2", "{p}_board_sil.c", ("host", "ds1103")),
     ("sil/sil_main.c.j2", "{p}_sil_main.c", ("host", "ds1103")),
@@ -54,6 +54,9 @@ DS1103_ENCODERS = 6
 DS1103_COUNTER_LINES = {ch: (2 ** 23 if ch <= 5 else 2 ** 31) / 4 for ch in range(1, DS1103_ENCODERS + 1)}
 #: Default velocity-filter cutoff as a fraction of the sample rate (see the rt header).
 VEL_CUTOFF_PER_RATE = 0.25
+#: Default pass bounds of the SIL program: max |q - qr| over the run and at its end (rad or m).
+SIL_E_MAX = 0.02
+SIL_E_FINAL = 0.002
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,13 +148,15 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
     ka, kv, ku = (m.reshape(-1).tolist() for m in lawgraph.law_matrices(spec.design))
     return {
         "joints": joints,
+        "dt_text": f"{dt:g}",
         "vel_alpha": literal(alpha, lit), "vel_alpha_text": f"{alpha:.4g}",
         "vel_cutoff_text": f"{VEL_CUTOFF_PER_RATE / dt:.4g}",
-        "turnaround_max": literal(0.9 * dt, lit),
-        "watchdog": literal(5 * dt, lit),
+        "turnaround_max": literal(float(f"{0.9 * dt:.12g}"), lit),
+        "watchdog": literal(float(f"{5 * dt:.12g}"), lit),
         "gains": {"ka": [literal(v, lit) for v in ka], "kv": [literal(v, lit) for v in kv],
                   "ku": [literal(v, lit) for v in ku]},
-        "sil_time": literal(PAPER_T + 1.0, lit),
+        "sil": {"e_max": literal(SIL_E_MAX, ""), "e_max_text": f"{SIL_E_MAX:g}",
+                "e_final": literal(SIL_E_FINAL, ""), "e_final_text": f"{SIL_E_FINAL:g}"},
     }
 
 

@@ -86,7 +86,9 @@ def test_c_check_program(outputs, tmp_path, name, precision):
 def test_exported_symbols_are_prefixed_and_only_libm_is_undefined(outputs, tmp_path):
     directory = outputs[("rm10", "double")]
     compile_c(directory, "gcc", "c89", "-O2", "double", tmp_path)
-    for obj in sorted(tmp_path.glob("*.o")):
+    # the embedded code; the SIL harness (host program with main and stdio) is checked in test_targets
+    embedded = [tmp_path / f"rm10_{part}.o" for part in ("hinf", "traj", "rt")]
+    for obj in embedded:
         table = subprocess.run(["nm", "-P", str(obj)], capture_output=True, text=True, check=True).stdout
         for line in table.splitlines():
             symbol, kind = line.split()[:2]

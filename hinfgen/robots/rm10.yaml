@@ -3,14 +3,15 @@ description: >-
   System Robot RM-10, the six-axis revolute industrial arm of the paper (section 5), with a
   spherical wrist, standard DH. ONLY THE LINK MASSES ARE PUBLISHED (the paper's Table 1).
   Everything else here is ASSUMED: a plausible anthropomorphic geometry for an arm of this size
-  (shoulder offset 0.15 m, upper arm 0.60 m, forearm 0.65 m, flange 0.10 m), centres of mass
+  (shoulder offset 0.15 m, upper arm 0.60 m, forearm 0.65 m, flange 0.10 m; q = 0 is the home
+  posture with the upper arm vertical and the forearm horizontal), centres of mass
   inside each link, inertias of solid boxes and cylinders with the published masses and those
   dimensions, torque limits and drive data (encoder lines, gear ratios, DAC full scale).
   Replace them with identified values before using the controller on the real arm.
 source: >-
   Masses: paper Table 1 (38.65, 51.80, 84.10, 33.89, 7.36, 5.00 kg). Geometry, COMs, inertias,
   limits and drives: assumed (see description).
-assumed: [alpha, a, d, com, inertia, limits, drive]
+assumed: [alpha, a, d, theta, com, inertia, limits, drive]
 convention: standard_dh
 gravity: [0.0, 0.0, -9.81]
 links:
@@ -27,6 +28,7 @@ links:
     alpha: 0.0
     a: 0.60
     d: 0.0
+    theta: -1.5707963267948966
     mass: 51.80
     com: [-0.30, 0.0, 0.05]
     inertia: [[0.28317, 0.0, 0.0], [0.0, 1.72667, 0.0], [0.0, 0.0, 1.66451]]
