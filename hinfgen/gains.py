@@ -447,17 +447,21 @@ def weight_problems(Q, R, Cbar, n: int | None = None, blocks: int = 3) -> list[t
                                              f"{name}[{j}][{i}] = {X[j, i]:.6g}"))
     if out:
         return out
-    r_min = float(np.linalg.eigvalsh(_sym(R)).min())
-    if r_min <= 0:
-        out.append(("R", f"must be positive definite (R > 0), smallest eigenvalue {r_min:.6g}"))
+    # the same margin as the certificate (STRICT_MARGIN relative to the largest eigenvalue)
+    r_eig = np.linalg.eigvalsh(_sym(R))
+    r_min = float(r_eig.min())
+    if r_min <= STRICT_MARGIN * max(1.0, _amax(r_eig)):
+        out.append(("R", f"must be positive definite (R > 0), smallest eigenvalue {r_min:.6g}"
+                         + (" (numerically singular)" if r_min > 0 else "")))
         return out
     schur = _sym(Q) - Cbar @ np.linalg.solve(_sym(R), Cbar.T)
-    s_min = float(np.linalg.eigvalsh(_sym(schur)).min())
-    if s_min <= 0:
+    s_eig = np.linalg.eigvalsh(_sym(schur))
+    s_min = float(s_eig.min())
+    if s_min <= STRICT_MARGIN * max(1.0, _amax(s_eig)):
         field = "Q" if not np.any(Cbar) else "Q, Cbar"
         what = "Q" if not np.any(Cbar) else "Q − Cbar R⁻¹ Cbarᵀ"
         out.append((field, f"{what} must be positive definite (WᵀW > 0, paper section 2), "
-                           f"smallest eigenvalue {s_min:.6g}"))
+                           f"smallest eigenvalue {s_min:.6g}" + (" (numerically singular)" if s_min > 0 else "")))
     return out
 
 

@@ -176,6 +176,9 @@ def test_refusal_nonsymmetric_and_indefinite(capsys, tmp_path):
     path = write(tmp_path, {"Q": Qbad.tolist(), "R": R.tolist(), "gamma": GAMMA}, "nonsym.yaml")
     err = fails(capsys, "planar2", "--weights", path)
     assert "nonsym.yaml:3: Q[1][4]: Q is not symmetric" in err
+    path = write(tmp_path, {"Q": Q.tolist(), "R": [[0.16, 0.01], [0.0, 0.25]], "gamma": GAMMA}, "rsym.yaml")
+    err = fails(capsys, "planar2", "--weights", path)
+    assert "rsym.yaml:9: R[0][1]: R is not symmetric" in err
     path = write(tmp_path, {"Q": Q.tolist(), "R": [[0.16, 0.0], [0.0, -0.2]], "gamma": GAMMA}, "indef.yaml")
     err = fails(capsys, "planar2", "--weights", path)
     assert "indef.yaml:9: R: must be positive definite (R > 0), smallest eigenvalue -0.2" in err

@@ -12,6 +12,15 @@ from ..gains_report import format_design
 from ..weights import GeneralWeights, ParticularWeights, load_weights, table2
 from . import common
 
+DESCRIPTION = """\
+Synthesise and certify the nonlinear H-infinity PID (or PD) gains of the paper.
+Prints a, b, r (particular case) or T1 = rho I, T2, T3, S, Y, Z (general case),
+the gains K_D, K_P, K_I in terms of M and C, and a certificate: the residual of
+eq. (15), V > 0 (eq. 14), R > 0, Q - Cbar R^-1 Cbar^T > 0, gamma^2 > lambda_max(R),
+the error-filter poles and gamma*rho. A design that fails any check is refused
+(exit code 2). The weights file format is described in hinfgen/weights.py.
+"""
+
 EPILOG = """\
 examples:
   hinfgen gains rm10                                   # the paper's Table 2 weights
@@ -25,8 +34,7 @@ examples:
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "gains", help="synthesise the certified nonlinear H-infinity PID gains",
-        description=__doc__ + " Prints a, b, r (particular case) or T1 = rho I, T2, T3, S, Y, Z (general "
-                              "case), the gain formulas and a certificate of eq. (15).",
+        description=DESCRIPTION,
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     common.add_robot_argument(parser)
     add_design_arguments(parser)
