@@ -14,8 +14,11 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The committed controllers in generated/ and how they are made (check-generated compares).
+# (the PUMA 560 has no motor armature in the model: wu = 10 keeps its fast loop stable at 1 ms)
 GENERATED := rm10 puma560
 GEN_ARGS  := --target ds1103
+GEN_ARGS_rm10 :=
+GEN_ARGS_puma560 := --wu 10
 
 demo: $(STAMP)
 	$(HINFGEN) model rm10
@@ -25,15 +28,14 @@ demo: $(STAMP)
 	@echo "controller library: build/demo/rm10/librm10_hinf.a ($$(wc -c < build/demo/rm10/librm10_hinf.a) bytes)"
 
 regenerate: $(STAMP)
-	for robot in $(GENERATED); do $(HINFGEN) generate $$robot $(GEN_ARGS) --out generated/$$robot || exit 1; done
+	$(foreach robot,$(GENERATED),$(HINFGEN) generate $(robot) $(GEN_ARGS) $(GEN_ARGS_$(robot)) --out generated/$(robot) &&) true
 
 check-generated: $(STAMP)
 	rm -rf build/check-generated
-	for robot in $(GENERATED); do \
-	  $(HINFGEN) generate $$robot $(GEN_ARGS) --out build/check-generated/$$robot 2>/dev/null || exit 1; \
-	  diff -r generated/$$robot build/check-generated/$$robot || \
-	    { echo "generated/$$robot is stale: run 'make regenerate'"; exit 1; }; \
-	done
+	$(foreach robot,$(GENERATED),$(HINFGEN) generate $(robot) $(GEN_ARGS) $(GEN_ARGS_$(robot)) \
+	  --out build/check-generated/$(robot) >/dev/null 2>&1 && \
+	  { diff -r generated/$(robot) build/check-generated/$(robot) || \
+	    { echo "generated/$(robot) is stale: run 'make regenerate'"; exit 1; }; } &&) true
 	@echo "generated/ matches the templates"
 
 test: $(STAMP) check-generated
