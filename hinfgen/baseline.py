@@ -101,9 +101,9 @@ class ComputedTorqueDesign:
         """Roots of ``λ³ + KD λ² + KP λ + KI`` (every joint has the same)."""
         return np.roots([1.0, self.kd, self.kp, self.ki])
 
-    def dt_limit(self) -> float:
+    def dt_limit(self, delay: bool = False) -> float:
         """Zero-order-hold stability limit of the nominal error loop (:func:`zoh_dt_limit`)."""
-        return zoh_dt_limit(self.kp, self.kd, self.ki)
+        return zoh_dt_limit(self.kp, self.kd, self.ki, delay=delay)
 
     def to_dict(self) -> dict:
         """JSON-serialisable and deterministic (keys sorted at every level)."""
@@ -151,20 +151,24 @@ def computed_torque_design(n: int, *, bandwidth: float | None = None, w1: float 
     return ComputedTorqueDesign(n=n, kp=3 * omega**2, kd=3 * omega, ki=omega**3, bandwidth=omega, source=source)
 
 
-def _zoh_spectral_radius(kp: float, kd: float, ki: float, dt: float) -> float:
+def _zoh_spectral_radius(kp: float, kd: float, ki: float, dt: float, delay: bool = False) -> float:
     """Spectral radius of the sampled nominal error loop of one joint.
 
     Plant ``ë = u`` (exact computed torque) with ``u`` held over a sample;
     controller ``u = −(KD ė + KP e + KI ei)`` and ``ei`` by forward Euler,
-    updated after ``u`` as in ``<p>_step``.
+    updated after ``u`` as in ``<p>_step``; ``delay``: ``u`` applied one sample late.
     """
     A = np.array([[1.0, dt, 0.0], [0.0, 1.0, 0.0], [dt, 0.0, 1.0]])  # [e, ė, ei]
     B = np.array([[dt**2 / 2], [dt], [0.0]])
     K = np.array([[kp, kd, ki]])
-    return float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
+    if not delay:
+        return float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
+    # state [e, ė, ei, u_prev]: the plant sees the previous command, the new one is stored
+    Ad = np.block([[A, B], [-K, np.zeros((1, 1))]])
+    return float(np.max(np.abs(np.linalg.eigvals(Ad))))
 
 
-def zoh_dt_limit(kp: float, kd: float, ki: float, dt_max: float = 10.0) -> float:
+def zoh_dt_limit(kp: float, kd: float, ki: float, dt_max: float = 10.0, delay: bool = False) -> float:
     """Largest sample time for which the sampled nominal CT loop is stable (bisection, seconds).
 
     With an exact model the computed-torque loop is the double integrator of
@@ -172,11 +176,11 @@ def zoh_dt_limit(kp: float, kd: float, ki: float, dt_max: float = 10.0) -> float
     on the robot (model errors, friction and noise are not in it).
     """
     lo, hi = 0.0, dt_max
-    if _zoh_spectral_radius(kp, kd, ki, hi) < 1.0:
+    if _zoh_spectral_radius(kp, kd, ki, hi, delay) < 1.0:
         return hi
     for _ in range(80):
         mid = (lo + hi) / 2
-        if _zoh_spectral_radius(kp, kd, ki, mid) < 1.0:
+        if _zoh_spectral_radius(kp, kd, ki, mid, delay) < 1.0:
             lo = mid
         else:
             hi = mid

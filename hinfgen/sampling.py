@@ -7,7 +7,8 @@ sampled with a zero-order hold it stays stable only while
     DT < 2 / (r lambda_max(M^-1) + a),
 
 with r the largest eigenvalue of the velocity feedback Ku[:, :n] (1/wu^2 in the
-particular case) and a the largest eigenvalue magnitude of A2. This module
+particular case) and a the largest eigenvalue magnitude of the acceleration
+feedback Ka[:, :n] (A2; KD for computed torque, where r = 0). This module
 estimates the bound over postures drawn inside the joint limits.
 """
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from .dynamics import derive
+from .lawgraph import law_matrices
 from .model import Robot
 
 
@@ -33,8 +35,9 @@ def dt_limit(robot: Robot, design, samples: int = 64) -> float:
     """Smallest 2 / (r / lambda_min(M) + a) over sampled postures (seconds)."""
     dyn = derive(robot, "casadi")
     n = robot.ndof
-    r = float(np.max(np.linalg.eigvals(np.asarray(design.ku)[:, :n]).real))
-    a = float(np.max(np.abs(np.linalg.eigvals(np.asarray(design.a2)))))
+    ka, _, ku = law_matrices(design)
+    r = max(0.0, float(np.max(np.linalg.eigvals(ku[:, :n]).real)))
+    a = float(np.max(np.abs(np.linalg.eigvals(ka[:, :n]))))
     zero = np.zeros(n)
     lam_min = min(float(np.linalg.eigvalsh(dyn.evaluate(q, zero)["M"])[0]) for q in postures(robot, samples))
     return 2.0 / (r / lam_min + a)

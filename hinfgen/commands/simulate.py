@@ -1,0 +1,159 @@
+"""``hinfgen simulate``: the generated C controller in closed loop with the robot's true dynamics."""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+from .. import gains
+from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, Scenario, friction_model, make_design, simulate
+from . import common
+
+EPILOG = """\
+examples:
+  hinfgen simulate rm10                      # the paper's experiment (H-inf PID, Table 2, DT = 1 ms)
+  hinfgen simulate rm10 --law pid --law pd --law ct
+  hinfgen simulate rm10 --payload 10 --friction coulomb --mismatch 0.2 --noise 1e-4 --law pd --law pid --law ct
+  hinfgen simulate planar2 --time 3 --delay --encoder --out results/planar2-delay
+
+writes results/<robot>/ (or --out): position_errors.png, speed_errors.png, torques.png (the paper's
+figures 2-4), summary.md, summary.json and data.csv.
+"""
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "simulate", help="closed-loop simulation of the generated C controller (figures 2-4 of the paper)",
+        description=__doc__ + " The controller is generated and compiled (cffi), sampled with a zero-order "
+                              "hold; the plant is integrated with RK4 between samples.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    common.add_robot_argument(parser)
+    laws = parser.add_argument_group("laws and weights")
+    laws.add_argument("--law", action="append", choices=LAWS, default=None,
+                      help="pid: this paper's H-inf PID; pd: the Feng-Postlethwaite H-inf PD; ct: computed torque "
+                           "with a constant PID. Repeat to compare (default: pid)")
+    for name, helptext in (("w1", "speed-error weight"), ("w2", "position-error weight"),
+                           ("w3", "integral-error weight"), ("wu", "control-effort weight")):
+        laws.add_argument(f"--{name}", type=float, default=gains.TABLE2[name], metavar="W",
+                          help=f"{helptext} (default {gains.TABLE2[name]:g}, Table 2)")
+    laws.add_argument("--gamma", type=float, default=None, help="attenuation level (default sqrt(2) wu)")
+    laws.add_argument("--ct-bandwidth", type=float, default=None, metavar="RAD_S",
+                      help="ct: pole of the critically damped triple (default sqrt(w3/w1), the H-inf filter's)")
+    run = parser.add_argument_group("experiment")
+    run.add_argument("--dt", type=float, default=1e-3, help="controller sample time, s (default 1e-3)")
+    run.add_argument("--time", type=float, default=6.0, help="simulated time, s (default 6)")
+    run.add_argument("--transition", type=float, default=PAPER_TRANSITION,
+                     help=f"duration of the quintic reference, s (default {PAPER_TRANSITION:g})")
+    run.add_argument("--qf", type=float, nargs="+", default=None, metavar="Q",
+                     help="final posture, one value per joint (default: the paper's 0.6 -0.3 -0.3 0.6 0.6 0.6)")
+    run.add_argument("--initial-error", type=float, nargs="+", default=None, metavar="E",
+                     help="plant starts at q0 + E (rad)")
+    run.add_argument("--substeps", type=int, default=None,
+                     help="RK4 sub-steps per sample (default: 0.25 ms sub-steps, more with stiff viscous friction)")
+    run.add_argument("--plant", choices=["casadi", "reference"], default="casadi",
+                     help="plant evaluation: compiled CasADi graphs (default) or the NumPy reference (slow)")
+    run.add_argument("--precision", choices=["double", "float"], default="double")
+    dist = parser.add_argument_group("disturbances and faults (plant only; the controller keeps the nominal model)")
+    dist.add_argument("--payload", type=float, default=0.0, metavar="KG", help="point mass at the tool flange")
+    dist.add_argument("--payload-offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "Z"),
+                      help="payload position in the flange frame, m")
+    dist.add_argument("--mismatch", type=float, default=0.0, metavar="M",
+                      help="plant link masses and inertias x (1 + M)")
+    dist.add_argument("--friction", choices=["none", "viscous", "coulomb"], default="none",
+                      help="coulomb: Karnopp Coulomb + viscous friction with stiction (2%%/3%%/1%% of the torque "
+                           "limits)")
+    dist.add_argument("--friction-scale", type=float, default=1.0, help="multiply the friction values")
+    dist.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
+                      help="Gaussian noise on the measured q, rad (standard deviation)")
+    dist.add_argument("--velocity-noise", type=float, default=0.0, metavar="SIGMA",
+                      help="Gaussian noise on the measured qd, rad/s")
+    dist.add_argument("--encoder", action="store_true",
+                      help="quantise the measured q to each joint's encoder resolution (robot file drive data)")
+    dist.add_argument("--delay", action="store_true", help="apply each torque one sample late")
+    dist.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    dist.add_argument("--no-torque-limits", action="store_true",
+                      help="generate the controller without the robot file's torque limits (no saturation)")
+    out = parser.add_argument_group("output")
+    out.add_argument("--out", type=Path, default=None, help="output directory (default results/<robot>)")
+    out.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    out.add_argument("--quiet", action="store_true", help="no progress bar and no table on stdout")
+    parser.set_defaults(func=run_command)
+
+
+class Progress:
+    """A plain text progress bar on stderr, shown only once a law's run has taken ``delay`` seconds."""
+
+    def __init__(self, stream=None, delay: float = 2.0, width: int = 30):
+        self.stream = stream or sys.stderr
+        self.delay, self.width = delay, width
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.start = self.last = 0.0
+        self.shown = False
+
+    def __call__(self, law: str, k: int, total: int) -> None:
+        now = time.perf_counter()
+        if k == 0:
+            self.start, self.last, self.shown = now, now, False
+            return
+        elapsed = now - self.start
+        done = k >= total
+        if elapsed < self.delay or (not done and now - self.last < (0.25 if self.tty else 5.0)):
+            return
+        if done and not self.shown:
+            return
+        self.last, self.shown = now, True
+        frac = min(1.0, k / max(total, 1))
+        filled = int(round(frac * self.width))
+        eta = elapsed / frac - elapsed if frac > 0 else 0.0
+        text = (f"  {law:>3} [{'#' * filled}{'.' * (self.width - filled)}] {frac * 100:3.0f}%  "
+                f"{elapsed:5.1f} s" + ("" if done else f", ~{eta:.0f} s left"))
+        if self.tty:
+            self.stream.write("\r" + text + ("\n" if done else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+
+def _without_torque_limits(robot):
+    joints = tuple(dataclasses.replace(j, limits=dataclasses.replace(j.limits, torque=None)) for j in robot.joints)
+    return dataclasses.replace(robot, joints=joints)
+
+
+def scenario_from_args(args, robot) -> Scenario:
+    friction = friction_model(robot, args.friction, args.friction_scale)
+    return Scenario(duration=args.time, dt=args.dt, substeps=args.substeps, plant=args.plant, qf=args.qf,
+                    transition=args.transition, initial_error=args.initial_error, payload=args.payload,
+                    payload_offset=tuple(args.payload_offset), mismatch=args.mismatch, friction=friction,
+                    noise=args.noise, velocity_noise=args.velocity_noise, quantize=args.encoder, delay=args.delay,
+                    seed=args.seed, precision=args.precision)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    robot = common.robot_from_args(args, show_warnings=not args.quiet)
+    if args.no_torque_limits:
+        robot = _without_torque_limits(robot)
+    scenario = scenario_from_args(args, robot)
+    laws = list(dict.fromkeys(args.law or ["pid"]))
+    designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
+                                gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
+    out = args.out or Path("results") / robot.name
+    from ..results import _check_destination, write_results
+
+    _check_destination(out)  # fail before the run, not after it
+    progress = None if args.quiet else Progress()
+    sim = simulate(robot, designs, scenario, progress=progress,
+                   warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True))
+    write_results(sim, out, plots=not args.no_plots)
+    if not args.quiet:
+        metrics = sim.metrics()
+        print(f"wrote {out}/ ({robot.name}, {', '.join(laws)}; {scenario.duration:g} s at dt = {scenario.dt:g} s, "
+              f"wall time {sim.wall_time:.1f} s)")
+        print(f"  {'law':28s} {'max|e| rad':>11s} {'RMS e rad':>11s} {'|e(end)| rad':>12s} {'sat s':>7s} "
+              f"{'faults':>6s} {'wall s':>7s}")
+        for law, m in metrics.items():
+            print(f"  {LAW_TITLES[law]:28s} {max(m['max_abs_e']):11.3g} {max(m['rms_e']):11.3g} "
+                  f"{max(abs(v) for v in m['final_e']):12.3g} {m['saturation_time_any']:7.3g} {m['faults']:6d} "
+                  f"{m['wall_time']:7.1f}")
+    return 0
