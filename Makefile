@@ -26,6 +26,8 @@ demo: $(STAMP)
 	$(HINFGEN) generate rm10 $(GEN_ARGS) --out build/demo/rm10
 	$(MAKE) -s -C build/demo/rm10
 	@echo "controller library: build/demo/rm10/librm10_hinf.a ($$(wc -c < build/demo/rm10/librm10_hinf.a) bytes)"
+	$(HINFGEN) simulate rm10 --law pid --law pd --law ct --out build/demo/results
+	@echo "plots of the paper's experiment: build/demo/results/*.png (summary: build/demo/results/summary.md)"
 
 regenerate: $(STAMP)
 	$(foreach robot,$(GENERATED),$(HINFGEN) generate $(robot) $(GEN_ARGS) $(GEN_ARGS_$(robot)) --out generated/$(robot) &&) true
