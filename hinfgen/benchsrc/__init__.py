@@ -1,0 +1,1 @@
+"""C and C++ sources of the benchmark harness (read by hinfgen.bench through importlib.resources)."""
