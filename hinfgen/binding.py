@@ -27,7 +27,8 @@ CACHE_ENV = "HINFGEN_CACHE"
 
 
 def cache_root() -> Path:
-    return Path(os.environ.get(CACHE_ENV, Path.home() / ".cache" / "hinfgen")) / "cffi"
+    """hinfgen's cache directory (``$HINFGEN_CACHE``, default ``~/.cache/hinfgen``)."""
+    return Path(os.environ.get(CACHE_ENV, Path.home() / ".cache" / "hinfgen"))
 
 
 def read_prefix(directory: Path) -> tuple[str, int, str]:
@@ -122,7 +123,7 @@ def load_controller(path, flags: tuple[str, ...] = DEFAULT_FLAGS) -> "Controller
         digest.update(name.encode() + b"\0" + (directory / name).read_bytes() + b"\0")
     digest.update(" ".join(flags).encode())
     key = digest.hexdigest()
-    target = cache_root() / key
+    target = cache_root() / "cffi" / key
     module = f"_hinfgen_{p}_{key[:16]}"
     mod = _import(module, target)
     if mod is None:

@@ -9,6 +9,7 @@ only when complete; a destination that hinfgen did not create is never touched.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.resources
 import math
 import os
@@ -16,9 +17,11 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import casadi as ca
 import jinja2
 
 from . import __version__, lawgraph, sampling
+from .binding import cache_root
 from .cprinter import OpCount, PrintedBody, literal, print_function
 from .errors import HinfgenError
 from .spec import ControllerSpec
@@ -83,25 +86,43 @@ def _body(printed: PrintedBody, params: tuple[str, ...]) -> FunctionBody:
     return FunctionBody(params, tuple(printed.declarations), tuple(printed.statements), printed.ops)
 
 
-def build_functions(spec: ControllerSpec) -> dict[str, FunctionBody]:
-    """Symbolic graphs of the exported functions, printed as C."""
-    robot, design = spec.robot, spec.design
-    upper, real = spec.prefix.upper(), f"{spec.prefix}_real"
+def build_graphs(spec: ControllerSpec) -> dict[str, tuple[ca.Function, tuple[str, ...], tuple[str, ...]]]:
+    """Symbolic graphs of the exported functions with their C parameter names."""
+    robot = spec.robot
     law_params = ("q", "qd", "qr", "qdr", "qddr", "ei")
-    graphs = {
-        "control_law": (lawgraph.control_law_function(robot, *lawgraph.law_matrices(design)), law_params,
+    return {
+        "control_law": (lawgraph.control_law_function(robot, *lawgraph.law_matrices(spec.design)), law_params,
                         ("tau",)),
         "mass_matrix": (lawgraph.mass_matrix_function(robot), ("q",), ("M",)),
         "coriolis_matrix": (lawgraph.coriolis_matrix_function(robot), ("q", "qd"), ("C",)),
         "gravity": (lawgraph.gravity_function(robot), ("q",), ("G",)),
     }
-    return {name: _body(print_function(fn, list(ins), list(outs), upper, real), ins)
+
+
+def build_functions(spec: ControllerSpec, graphs=None) -> dict[str, FunctionBody]:
+    """The exported functions printed as C."""
+    graphs = graphs or build_graphs(spec)
+    upper, real = spec.prefix.upper(), f"{spec.prefix}_real"
+    return {name: _body(print_function(fn, list(ins), list(outs), upper, real, spec.precision), ins)
             for name, (fn, ins, outs) in graphs.items()}
 
 
+def inputs_reach_outputs(law: ca.Function) -> bool:
+    """True when every entry of q, qd, qr, qdr, qddr reaches tau (q and qr also reach the integral).
+
+    The law has no division, comparison or min/max, so a non-finite value anywhere in its
+    inputs' paths stays non-finite up to tau: a structural dependency is enough."""
+    if any(law.instruction_id(k) in (ca.OP_DIV, ca.OP_INV) for k in range(law.n_instructions())):
+        return False
+    inputs = law.sx_in()
+    tau = law.call(inputs)[0]
+    reaches = [ca.which_depends(tau, inputs[i], 1, True) for i in (1, 3, 4)]  # qd, qdr, qddr
+    return all(all(flags) for flags in reaches)
+
+
 def step_overhead(n: int) -> OpCount:
-    """Arithmetic that step adds to the law: 7n finiteness tests and the integral update."""
-    return OpCount(adds=7 * n + 2 * n, multiplies=n)
+    """Arithmetic that a normal step adds to the law: 2n finiteness tests and the integral update."""
+    return OpCount(adds=2 * n + 2 * n, multiplies=n)
 
 
 def design_summary(design) -> str:
@@ -153,8 +174,8 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
         "vel_cutoff_text": f"{VEL_CUTOFF_PER_RATE / dt:.4g}",
         "turnaround_max": literal(float(f"{0.9 * dt:.12g}"), lit),
         "watchdog": literal(float(f"{5 * dt:.12g}"), lit),
-        "gains": {"ka": [literal(v, lit) for v in ka], "kv": [literal(v, lit) for v in kv],
-                  "ku": [literal(v, lit) for v in ku]},
+        "gains": {name: [literal(v, lit, spec.precision) for v in values]
+                  for name, values in (("ka", ka), ("kv", kv), ("ku", ku))},
         "sil": {"e_max": literal(SIL_E_MAX, ""), "e_max_text": f"{SIL_E_MAX:g}",
                 "e_final": literal(SIL_E_FINAL, ""), "e_final_text": f"{SIL_E_FINAL:g}"},
     }
@@ -165,7 +186,8 @@ def render(spec: ControllerSpec) -> Rendered:
     robot, p = spec.robot, spec.prefix
     upper = p.upper()
     lit = f"{upper}_LIT"
-    functions = build_functions(spec)
+    graphs = build_graphs(spec)
+    functions = build_functions(spec, graphs)
     n = robot.ndof
     ops = {"law": functions["control_law"].ops, "step": functions["control_law"].ops + step_overhead(n)}
     limits = robot.torque_limits
@@ -185,6 +207,7 @@ def render(spec: ControllerSpec) -> Rendered:
         "dt_literal": literal(spec.dt, lit),
         "ops": {k: str(v) for k, v in ops.items()},
         "functions": functions,
+        "inputs_reach_outputs": inputs_reach_outputs(graphs["control_law"][0]),
         "has_torque_limits": limits is not None,
         "torque_limits": [literal(v, lit) for v in limits] if limits is not None else [],
         "paper": {"qf": [literal(v, lit) for v in paper_qf], "zero": [literal(0.0, lit)] * n,
@@ -201,9 +224,13 @@ def render(spec: ControllerSpec) -> Rendered:
     return Rendered(p, files, {k: v for k, v in ops.items()}, digest)
 
 
+@functools.lru_cache(maxsize=None)
 def _environment() -> jinja2.Environment:
     root = importlib.resources.files("hinfgen.templates")
+    compiled = cache_root() / "jinja"  # compiled templates: parsing them costs more than rendering
+    compiled.mkdir(parents=True, exist_ok=True)
     return jinja2.Environment(loader=jinja2.FileSystemLoader(str(root)), undefined=jinja2.StrictUndefined,
+                              bytecode_cache=jinja2.FileSystemBytecodeCache(str(compiled)),
                               autoescape=False, keep_trailing_newline=True, trim_blocks=True,
                               lstrip_blocks=True)
 

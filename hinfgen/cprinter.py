@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 
 import casadi as ca
+import numpy as np
 
 BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
 CALLS = {ca.OP_SIN: "SIN", ca.OP_COS: "COS", ca.OP_SQRT: "SQRT", ca.OP_FABS: "FABS"}
@@ -47,11 +48,19 @@ class PrintedBody:
     ops: OpCount
 
 
-def literal(value: float, macro: str) -> str:
-    """A C literal with all 17 significant digits (repr round-trips exactly)."""
-    text = repr(float(value))
+def literal(value: float, macro: str, precision: str = "double") -> str:
+    """A C literal with all 17 significant digits (repr round-trips exactly).
+
+    In float precision a value too small for a float (it would round to zero, and
+    compilers reject such a literal) is written as the zero it becomes."""
+    value = float(value)
+    if precision == "float" and value != 0.0 and np.float32(value) == 0.0:
+        value = 0.0
+    text = repr(value)
     if text in ("inf", "-inf", "nan"):
         raise ValueError(f"non-finite constant {text} in the generated expression")
+    if precision == "float" and not np.isfinite(np.float32(value)):
+        raise ValueError(f"constant {text} does not fit in a float: generate with --precision double")
     if "." not in text and "e" not in text:
         text += ".0"
     if text.startswith("-"):
@@ -60,7 +69,7 @@ def literal(value: float, macro: str) -> str:
 
 
 def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
-                   prefix_upper: str, real: str) -> PrintedBody:
+                   prefix_upper: str, real: str, precision: str = "double") -> PrintedBody:
     """C statements computing ``function``; ``inputs``/``outputs`` are the C array names."""
     lit = f"{prefix_upper}_LIT"
     expr: dict[int, str] = {}
@@ -75,7 +84,7 @@ def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
             expr[outs[0]] = f"{inputs[args[0]]}[{args[1]}]"
             continue
         if op == ca.OP_CONST:
-            expr[outs[0]] = literal(function.instruction_constant(k), lit)
+            expr[outs[0]] = literal(function.instruction_constant(k), lit, precision)
             continue
         if op == ca.OP_OUTPUT:
             statements.append(f"{outputs[outs[0]]}[{outs[1]}] = {expr[args[0]]};")

@@ -20,7 +20,6 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import sympy as sp
 
 from . import kinematics
 from .model import Robot
@@ -62,6 +61,8 @@ class Dynamics:
         outputs = [getattr(self, k) for k in self._NAMES]
         if self.backend == "casadi":
             return ca.Function("dynamics", [self.q, self.qd], outputs)
+        import sympy as sp
+
         return sp.lambdify([list(self.q), list(self.qd)], outputs, modules="numpy", cse=True)
 
     def op_counts(self) -> dict[str, int]:
@@ -69,6 +70,8 @@ class Dynamics:
         if self.backend == "casadi":
             return {name: ca.Function("f", [self.q, self.qd], [getattr(self, name)]).n_instructions()
                     for name in ("M", "C", "G")}
+        import sympy as sp
+
         out = {}
         for name in ("M", "C", "G"):
             replacements, reduced = sp.cse(list(getattr(self, name)), order="none")
@@ -79,6 +82,8 @@ class Dynamics:
         """LaTeX of M, G and C (SymPy back end)."""
         if self.backend != "sympy":
             raise ValueError("LaTeX needs the sympy back end")
+        import sympy as sp
+
         return {name: sp.latex(getattr(self, name)) for name in ("M", "G", "C")}
 
 
@@ -99,6 +104,8 @@ def derive(robot: Robot, backend: str = "casadi") -> Dynamics:
         def dM(i, j, k):
             return partials[j][i, k]
     else:
+        import sympy as sp  # imported only for this back end: it costs 0.4 s at start-up
+
         q, qd = sp.Matrix(sp.symbols(f"q0:{n}")), sp.Matrix(sp.symbols(f"qd0:{n}"))
         mass, grav = kinematics.jacobian_mass_matrix(robot, list(q), sp.cos, sp.sin)
         M = sp.Matrix(n, n, lambda i, j: sp.sympify(mass[i][j]))

@@ -49,8 +49,6 @@ import math
 from typing import Callable, Literal
 
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 
 from .errors import HinfgenError
 
@@ -88,6 +86,16 @@ Case = Literal["particular", "general"]
 
 
 # ------------------------------------------------------------------ small linear algebra
+
+def _block_diag(*blocks: np.ndarray) -> np.ndarray:
+    size = sum(b.shape[0] for b in blocks)
+    out = np.zeros((size, size))
+    k = 0
+    for b in blocks:
+        out[k:k + b.shape[0], k:k + b.shape[0]] = b
+        k += b.shape[0]
+    return out
+
 
 def _sym(X: np.ndarray) -> np.ndarray:
     return (X + X.T) / 2
@@ -490,7 +498,7 @@ def _gamma_vs_R(gamma: float, R: np.ndarray, label: str = "λmax(R)") -> None:
 def particular_matrices(n: int, w1: float, w2: float, w3: float, wu: float):
     """``(Q, R, C̄)`` of the particular case: ``diag(w1²I, w2²I, w3²I)``, ``wu²I``, 0."""
     I = np.eye(n)
-    Q = scipy.linalg.block_diag(w1**2 * I, w2**2 * I, w3**2 * I)
+    Q = _block_diag(w1**2 * I, w2**2 * I, w3**2 * I)
     return Q, wu**2 * I, np.zeros((3 * n, n))
 
 
@@ -569,7 +577,7 @@ def pd_design(n: int, w1: float, w2: float, wu: float, gamma: float | None = Non
     I, Z0 = np.eye(n), np.zeros((n, n))
     T2 = a * rho * I
     Y = w1 * w2 * I
-    Q2 = scipy.linalg.block_diag(w1**2 * I, w2**2 * I)
+    Q2 = _block_diag(w1**2 * I, w2**2 * I)
     R = wu**2 * I
     Cbar2 = np.zeros((2 * n, n))
     cert = certify(law="pd", Q=Q2, R=R, Cbar=Cbar2, gamma=gamma, rho=rho, T2=T2, Y=Y)
@@ -594,6 +602,8 @@ def _rho_inflated(Q1, A, B1, D1) -> float:
     n = A.shape[0]
     K = D1 - Q1
     I, Z0 = np.eye(n), np.zeros((n, n))
+    import scipy.linalg  # imported here: it costs 0.3 s at start-up and only the general case needs it
+
     lam = scipy.linalg.eigvals(np.block([[Z0, I], [-K, -B1]]), np.block([[I, Z0], [Z0, A]]))
     lam = lam[np.isfinite(lam)]
     real = lam.real[(np.abs(lam.imag) <= 1e-8 * np.maximum(1.0, np.abs(lam))) & (lam.real > 0)]

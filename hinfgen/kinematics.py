@@ -165,8 +165,8 @@ def newton_euler(robot, poses: Sequence[LinkPose], velocities: Sequence[tuple[fl
         for (weight, _), omega in zip(velocities, omegas):
             coriolis = vadd(coriolis, vscale(cross(omega, cross(omega, pose.position)), weight))
         accel = matTvec(rt, vadd(vadd(accel, cross(alpha, pose.position)), coriolis))
-        alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i]))
         revolute = joint.kind == "revolute"
+        alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
         for k, (weight, w) in enumerate(velocities):
             omega_in = matTvec(rt, omegas[k])
             if revolute:

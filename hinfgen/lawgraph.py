@@ -95,9 +95,16 @@ def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.nd
 
 
 def mass_matrix_function(robot: Robot) -> ca.Function:
-    """q -> M(q), row-major n x n (symmetric entries are one node)."""
-    dyn = derive(robot, "casadi")
-    return ca.Function("mass_matrix", [dyn.q], [ca.reshape(dyn.M.T, -1, 1)])
+    """q -> M(q), row-major n x n: column j is Newton–Euler at rest with qdd = e_j, no gravity;
+    each symmetric pair of entries is one node. The diagonal reduction keeps the diagonal."""
+    n = robot.ndof
+    (q_sym,) = _symbols(n, "q")
+    poses = kin.link_poses(robot, _elements(q_sym), ca.cos, ca.sin)
+    columns = [kin.newton_euler(robot, poses, [], [1.0 if k == j else 0.0 for k in range(n)], gravity=False)
+               for j in range(n)]
+    keep_all = robot.model_reduction == "full"
+    row_major = [columns[max(i, j)][min(i, j)] if keep_all or i == j else 0.0 for i in range(n) for j in range(n)]
+    return ca.Function("mass_matrix", [q_sym], [_column(row_major)])
 
 
 def coriolis_matrix_function(robot: Robot) -> ca.Function:

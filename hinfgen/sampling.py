@@ -15,8 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dynamics import derive
-from .lawgraph import law_matrices
+from .lawgraph import law_matrices, mass_matrix_function
 from .model import Robot
 
 
@@ -33,11 +32,11 @@ def postures(robot: Robot, count: int, seed: int = 0) -> np.ndarray:
 
 def dt_limit(robot: Robot, design, samples: int = 64) -> float:
     """Smallest 2 / (r / lambda_min(M) + a) over sampled postures (seconds)."""
-    dyn = derive(robot, "casadi")
+    mass_matrix = mass_matrix_function(robot)
     n = robot.ndof
     ka, _, ku = law_matrices(design)
     r = max(0.0, float(np.max(np.linalg.eigvals(ku[:, :n]).real)))
     a = float(np.max(np.abs(np.linalg.eigvals(ka[:, :n]))))
-    zero = np.zeros(n)
-    lam_min = min(float(np.linalg.eigvalsh(dyn.evaluate(q, zero)["M"])[0]) for q in postures(robot, samples))
+    lam_min = min(float(np.linalg.eigvalsh(np.array(mass_matrix(q)).reshape(n, n))[0])
+                  for q in postures(robot, samples))
     return 2.0 / (r / lam_min + a)

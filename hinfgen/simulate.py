@@ -454,7 +454,7 @@ def _compile_functions(functions: dict) -> dict:
         source = (work / "hinfgen_plant.c").read_bytes()
         compiler = os.environ.get("CC", "cc")
         key = hashlib.sha256(source + " ".join((compiler,) + PLANT_CFLAGS).encode()).hexdigest()
-        target = cache_root().parent / "plant" / key
+        target = cache_root() / "plant" / key
         library = target / "hinfgen_plant.so"
         if not library.is_file():
             built = work / "hinfgen_plant.so"

@@ -190,3 +190,48 @@ def test_pd_law_has_no_integral_gain(tmp_path):
     a = ctrl.control_law(q, qd, qr, qdr, qddr, np.zeros(2))
     b = ctrl.control_law(q, qd, qr, qdr, qddr, np.full(2, 5.0))
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
+MASSLESS = """\
+name: massless
+convention: standard_dh
+gravity: [0.0, 0.0, -9.81]
+links:
+  - {joint: revolute, alpha: 0.0, a: 0.3, d: 0.0, mass: 0.0, com: [0, 0, 0],
+     inertia: [[0, 0, 0], [0, 0, 0], [0, 0, 0]]}
+"""
+
+
+@pytest.mark.parametrize("robot_text", [None, MASSLESS])
+def test_every_non_finite_input_is_a_fault(tmp_path, robot_text):
+    """Normally a non-finite input is caught where it reaches tau; when an input cannot reach tau
+    (a massless arm: qdd_r has no effect), the inputs are checked before the law instead."""
+    from hinfgen.robotfile import parse_robot
+
+    robot = load_robot("planar2") if robot_text is None else parse_robot(robot_text, "massless.yaml")
+    rendered = codegen.render(ControllerSpec(robot, table2_design(robot.ndof)))
+    source = rendered.files[f"{robot.name}_hinf.c"]
+    assert ("inspected only to name the fault" in source) == (robot_text is None)
+    ctrl = load_controller(codegen.write(rendered, tmp_path / robot.name))
+    n = robot.ndof
+    for which in range(5):
+        for bad in (np.nan, np.inf, -np.inf):
+            ctrl.reset()
+            args = [np.full(n, 0.1) for _ in range(5)]
+            assert ctrl.step(*args)[0] == 0
+            before = ctrl.ei
+            args[which] = args[which].copy()
+            args[which][-1] = bad
+            code, tau = ctrl.step(*args)
+            assert code == 1 and ctrl.fault == 1, (which, bad)
+            assert np.all(np.isfinite(tau)) and np.array_equal(ctrl.ei, before)
+
+
+def test_float_literals_that_underflow_become_zero_and_overflow_is_refused():
+    from hinfgen.cprinter import literal
+
+    assert literal(1e-50, "P_LIT", "float") == "P_LIT(0.0)"
+    assert literal(1e-50, "P_LIT", "double") == "P_LIT(1e-50)"
+    assert literal(-2.5e-3, "P_LIT", "float") == "(-P_LIT(0.0025))"
+    with pytest.raises(ValueError, match="does not fit in a float"):
+        literal(1e40, "P_LIT", "float")

@@ -13,7 +13,7 @@
  * Integral: forward Euler after tau, ei += DT e, per joint held while that joint's torque is
  *   saturated and integrating would push it further into saturation (conditional integration).
  * Operation count per puma560_control_law: 789 (341 add/sub, 438 mul, 0 div, 10 calls)
- * Operation count per puma560_step (law + saturation, integral, checks): 849 (395 add/sub, 444 mul, 0 div, 10 calls)
+ * Operation count per puma560_step (law + saturation, integral, checks): 819 (365 add/sub, 444 mul, 0 div, 10 calls)
  *
  * Faults: a non-finite input or result sets state->fault (PUMA560_FAULT_INPUT or
  * PUMA560_FAULT_RESULT), latches until puma560_init, leaves the integral untouched and writes the
