@@ -46,7 +46,13 @@ test: $(STAMP) check-generated
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow" -x tests
 
-bench: $(STAMP)
+BENCH_STAMP := $(VENV)/.installed-bench
+
+$(BENCH_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,bench]'
+	touch $(BENCH_STAMP)
+
+bench: $(BENCH_STAMP)
 	$(PY) -m hinfgen.bench
 
 # The host SIL: the generated real-time step at a fixed DT against the simulated RM-10 (SIL_ARGS="-h").
