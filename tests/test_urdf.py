@@ -469,10 +469,10 @@ def robot_data(relative: str) -> Path:
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed (pip install -e '.[test]')")
+        pytest.fail("example-robot-data is not installed (pip install -e '.[test]')")
     path = Path(dist.locate_file(f"cmeel.prefix/share/example-robot-data/robots/{relative}"))
     if not path.is_file():
-        pytest.skip(f"example-robot-data has no {relative}")
+        pytest.fail(f"example-robot-data has no {relative}")
     return path
 
 
@@ -534,3 +534,20 @@ def test_panda_hand_is_merged_and_fingers_left_out():
     assert robot.joints[-1].mass == pytest.approx(0.735522 + 0.73)
     (problem,) = problems_of(path)  # without --tip: the fingers branch
     assert problem.field == "link[name=panda_hand]"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("relative, base, tip", [(UR5, "base_link", "tool0"), (PANDA, "panda_link0", "panda_link8")])
+def test_third_party_urdf_generates_verified_c(tmp_path, relative, base, tip):
+    """The whole path for a real URDF: hinfgen generate, then the C against the NumPy reference."""
+    from hinfgen import gains
+    from hinfgen.cli import main
+    from hinfgen.verify import verify_controller
+
+    path = robot_data(relative)
+    out = tmp_path / "ctrl"
+    assert main(["generate", str(path), "--base", base, "--tip", tip, "--out", str(out)]) == 0
+    assert any(out.glob("*_hinf.c"))
+    robot = load_urdf(path, base=base, tip=tip)
+    report = verify_controller(robot, gains.particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4), states=50, steps=100)
+    assert report.passed, report
