@@ -111,7 +111,9 @@ def sanitizer_toolchain(base: Toolchain = HOST) -> Toolchain:
     """``base`` with AddressSanitizer and UndefinedBehaviorSanitizer, every report fatal."""
     sanitize = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
     flags = tuple(f for f in base.flags if not f.startswith("-O")) + ("-O1", *sanitize)
-    env = (("ASAN_OPTIONS", "abort_on_error=0:detect_leaks=1:halt_on_error=1"),
+    # LeakSanitizer is off: it needs ptrace, which containers often forbid, and the controller has
+    # no heap (test_codegen checks that it calls nothing but libm)
+    env = (("ASAN_OPTIONS", "abort_on_error=0:detect_leaks=0:halt_on_error=1"),
            ("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1"))
     return dataclasses.replace(base, name=f"{base.name}+asan+ubsan", flags=flags,
                                link_flags=base.link_flags + sanitize, env=env)
@@ -132,7 +134,10 @@ def _require(toolchain: Toolchain) -> None:
 
 def driver_source() -> Path:
     """The test-vector driver ``hinfgen/cdrivers/vectors.c``."""
-    path = importlib.resources.files("hinfgen") / "cdrivers" / "vectors.c"
+    path = importlib.resources.files("hinfgen.cdrivers") / "vectors.c"
+    if not path.is_file():
+        raise HinfgenError(f"{path}: the vector driver is missing from the installation "
+                           "(package data of hinfgen.cdrivers)")
     return Path(str(path))
 
 
@@ -285,8 +290,10 @@ def patch_isa3_mffs(path) -> int:
 
 @dataclasses.dataclass(frozen=True)
 class ObjectSizes:
-    """Code and data sizes (bytes) of one object file: per function (``nm -S``) and per section
-    class (``size``: text = executable sections, rodata, data, bss)."""
+    """Code and data sizes (bytes) of one object file: per function (what ``nm -S`` shows) and
+    per kind of allocated section: ``text`` (executable), ``rodata`` (constants: ``.rodata*``,
+    ``.sdata2``), ``data`` and ``bss`` (writable variables), ``other`` (unwind tables, the
+    PowerPC ``.got2`` address table and the like)."""
 
     toolchain: str
     flags: tuple[str, ...]
@@ -295,36 +302,48 @@ class ObjectSizes:
     rodata: int
     data: int
     bss: int
+    other: int
 
     def function(self, name: str) -> int:
         return self.functions.get(name, 0)
 
     def to_dict(self) -> dict:
         return {"bss": self.bss, "data": self.data, "flags": list(self.flags),
-                "functions": dict(sorted(self.functions.items())), "rodata": self.rodata, "text": self.text,
-                "toolchain": self.toolchain}
+                "functions": dict(sorted(self.functions.items())), "other": self.other, "rodata": self.rodata,
+                "text": self.text, "toolchain": self.toolchain}
+
+
+SHF_WRITE = 0x1
+SHF_ALLOC = 0x2
+CONSTANT_SECTIONS = (".rodata", ".sdata2")
+VARIABLE_SECTIONS = (".data", ".sdata", ".bss", ".sbss", ".tdata", ".tbss")
+
+
+def _section_kind(section: Section) -> str | None:
+    if not section.flags & SHF_ALLOC:
+        return None
+    if section.executable:
+        return "text"
+    name = section.name
+    if any(name == p or name.startswith(p + ".") for p in CONSTANT_SECTIONS) and not section.flags & SHF_WRITE:
+        return "rodata"
+    if any(name == p or name.startswith(p + ".") for p in VARIABLE_SECTIONS) and section.flags & SHF_WRITE:
+        return "bss" if section.type == SHT_NOBITS else "data"
+    return "other"
 
 
 def object_sizes(path, toolchain: Toolchain | str = "") -> ObjectSizes:
     """Sizes of the functions and sections of the object file ``path``."""
     elf = ElfFile.read(path)
     functions = {s.name: s.size for s in elf.symbols() if s.kind == "FUNC" and s.section != SHN_UNDEF}
-    text = rodata = data = bss = 0
-    for s in elf.sections:
-        allocated = s.flags & 0x2  # SHF_ALLOC
-        if not allocated:
-            continue
-        if s.executable:
-            text += s.size
-        elif s.type == SHT_NOBITS:
-            bss += s.size
-        elif s.flags & 0x1:  # SHF_WRITE
-            data += s.size
-        else:
-            rodata += s.size
+    totals = {"text": 0, "rodata": 0, "data": 0, "bss": 0, "other": 0}
+    for section in elf.sections:
+        kind = _section_kind(section)
+        if kind is not None:
+            totals[kind] += section.size
     name = toolchain.name if isinstance(toolchain, Toolchain) else toolchain
     flags = toolchain.flags if isinstance(toolchain, Toolchain) else ()
-    return ObjectSizes(name, tuple(flags), functions, text, rodata, data, bss)
+    return ObjectSizes(name, tuple(flags), functions, **totals)
 
 
 # --------------------------------------------------------------------------- build and run

@@ -4,7 +4,9 @@ Built only from the independent numerical dynamics (:mod:`hinfgen.reference`: M,
 factored control law :func:`hinfgen.gains.control_torque`; nothing of the symbolic path
 (``dynamics``, ``lawgraph``, ``codegen``) is used, so agreement with the generated C is evidence.
 
-One call of :meth:`StepReference.step`, in the template's order:
+One call of :meth:`StepReference.step` (the template's observable behaviour; when every input
+entry provably reaches tau or ``ei_next``, the generated C skips the explicit input check of step 1
+and classifies a non-finite result by its inputs instead, which gives the same codes and outputs):
 
 1. If no fault is latched and an input (q, qd, qr, qdr, qddr) has a non-finite entry, latch
    ``FAULT_INPUT``.

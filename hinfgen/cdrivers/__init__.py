@@ -1,0 +1,1 @@
+"""C drivers of hinfgen verify (read through importlib.resources; see hinfgen/cross.py)."""
