@@ -12,14 +12,17 @@ factored form of notes §4 (paper, section 4), Ka = [A2, A3, 0], Kv = [I, A2, A3
 
 with the constant matrices A2, A3, Ku of the design (``gains.Design``);
 computed torque with a constant PID is Ka = [KD, KP, KI], Kv = Ku = 0. For the
-full model, M a_r + C v + G is computed with two Newton–Euler passes and no
-matrix at all: the Christoffel C(q, qd) w is the symmetric bilinear form B(qd, w)
+full model, M a_r + C v + G is computed by Newton–Euler with no matrix at all: the Christoffel C(q, qd) w is the symmetric bilinear form B(qd, w)
 with B(w, w) = V(q, w), so
 
-    M a_r + C(q, qd) v + G = NE(q, (qd + v)/2, a_r, g) - NE(q, (qd - v)/2, 0, 0).
+    M a_r + C(q, qd) v + G = NE(q, (qd + v)/2, a_r, g) - NE(q, (qd - v)/2, 0, 0),
 
-The same identity gives the columns of C for ``coriolis_matrix``. With the
-diagonal model reduction the explicit diagonal M and C of ``dynamics`` are used.
+evaluated as one Newton–Euler pass with the two velocity states.
+
+The same identity gives the columns of C for ``coriolis_matrix``; the columns of M
+are Newton–Euler at rest with unit accelerations. With the diagonal model
+reduction, M_ii comes from those columns and C_ii = Mdot_ii / 2 from its exact
+directional derivative.
 """
 from __future__ import annotations
 
@@ -27,7 +30,6 @@ import casadi as ca
 import numpy as np
 
 from . import kinematics as kin
-from .dynamics import derive
 from .model import Robot
 
 
@@ -41,6 +43,12 @@ def _elements(vector: ca.SX) -> list:
 
 def _const_matvec(matrix: np.ndarray, vector: list) -> list:
     return [kin.dot([float(v) for v in row], vector) for row in matrix]
+
+
+def _function(name: str, inputs: list, output: ca.SX) -> ca.Function:
+    """A CasADi function of one output after a final common-subexpression pass (nodes built
+    twice, e.g. cos(q) by differentiation, become one)."""
+    return ca.Function(name, inputs, [ca.cse(output)])
 
 
 def _column(values: list) -> ca.SX:
@@ -86,12 +94,31 @@ def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.nd
         poses = kin.link_poses(robot, q, ca.cos, ca.sin)
         model_part = _christoffel_product(robot, poses, qd, v, a_ref, gravity=True)
     else:
-        dyn = derive(robot, "casadi")
-        M, C, G = (ca.substitute(x, ca.vertcat(dyn.q, dyn.qd), ca.vertcat(symbols[0], symbols[1]))
-                   for x in (dyn.M, dyn.C, dyn.G))
-        model_part = _elements(ca.mtimes(M, _column(a_ref)) + ca.mtimes(C, _column(v)) + G)
+        mass, coriolis, grav = _diagonal_model(robot, symbols[0], symbols[1])
+        model_part = [kin.add(kin.add(kin.mul(m, a), kin.mul(c, w)), g)
+                      for m, c, a, w, g in zip(mass, coriolis, a_ref, v, grav)]
     tau = [kin.sub(m, f) for m, f in zip(model_part, feedback)]
-    return ca.Function("control_law", symbols, [_column(tau)])
+    return _function("control_law", symbols, _column(tau))
+
+
+def _mass_columns(robot: Robot, q: list) -> list[list]:
+    """Column j of M(q): Newton–Euler at rest with qdd = e_j and no gravity."""
+    n = robot.ndof
+    poses = kin.link_poses(robot, q, ca.cos, ca.sin)
+    return [kin.newton_euler(robot, poses, [], [1.0 if k == j else 0.0 for k in range(n)], gravity=False)
+            for j in range(n)]
+
+
+def _diagonal_model(robot: Robot, q_sym: ca.SX, qd_sym: ca.SX) -> tuple[list, list, list]:
+    """Diagonal reduction (paper, section 5): M_ii, C_ii = Mdot_ii / 2 (eq. 9; N_ii = 0) and G."""
+    n = robot.ndof
+    q = _elements(q_sym)
+    columns = _mass_columns(robot, q)
+    mass = [columns[i][i] for i in range(n)]
+    mass_dot = _elements(ca.jtimes(_column(mass), q_sym, qd_sym))  # sum_k dM_ii/dq_k qd_k
+    poses = kin.link_poses(robot, q, ca.cos, ca.sin)
+    grav = kin.newton_euler(robot, poses, [], [0.0] * n, gravity=True)
+    return mass, [kin.mul(0.5, md) for md in mass_dot], grav
 
 
 def mass_matrix_function(robot: Robot) -> ca.Function:
@@ -99,21 +126,20 @@ def mass_matrix_function(robot: Robot) -> ca.Function:
     each symmetric pair of entries is one node. The diagonal reduction keeps the diagonal."""
     n = robot.ndof
     (q_sym,) = _symbols(n, "q")
-    poses = kin.link_poses(robot, _elements(q_sym), ca.cos, ca.sin)
-    columns = [kin.newton_euler(robot, poses, [], [1.0 if k == j else 0.0 for k in range(n)], gravity=False)
-               for j in range(n)]
+    columns = _mass_columns(robot, _elements(q_sym))
     keep_all = robot.model_reduction == "full"
     row_major = [columns[max(i, j)][min(i, j)] if keep_all or i == j else 0.0 for i in range(n) for j in range(n)]
-    return ca.Function("mass_matrix", [q_sym], [_column(row_major)])
+    return _function("mass_matrix", [q_sym], _column(row_major))
 
 
 def coriolis_matrix_function(robot: Robot) -> ca.Function:
     """(q, qd) -> C(q, qd) = Mdot/2 + N (eqs. 9, 10), row-major."""
     n = robot.ndof
-    if robot.model_reduction != "full":
-        dyn = derive(robot, "casadi")
-        return ca.Function("coriolis_matrix", [dyn.q, dyn.qd], [ca.reshape(dyn.C.T, -1, 1)])
     q_sym, qd_sym = _symbols(n, "q", "qd")
+    if robot.model_reduction != "full":
+        _, coriolis, _ = _diagonal_model(robot, q_sym, qd_sym)
+        row_major = [coriolis[i] if i == j else 0.0 for i in range(n) for j in range(n)]
+        return _function("coriolis_matrix", [q_sym, qd_sym], _column(row_major))
     q, qd = _elements(q_sym), _elements(qd_sym)
     poses = kin.link_poses(robot, q, ca.cos, ca.sin)
     columns = []
@@ -121,7 +147,7 @@ def coriolis_matrix_function(robot: Robot) -> ca.Function:
         unit = [1.0 if k == j else 0.0 for k in range(n)]
         columns.append(_christoffel_product(robot, poses, qd, unit, [0.0] * n, gravity=False))
     row_major = [columns[j][i] for i in range(n) for j in range(n)]
-    return ca.Function("coriolis_matrix", [q_sym, qd_sym], [_column(row_major)])
+    return _function("coriolis_matrix", [q_sym, qd_sym], _column(row_major))
 
 
 def gravity_function(robot: Robot) -> ca.Function:
@@ -130,4 +156,4 @@ def gravity_function(robot: Robot) -> ca.Function:
     q = _elements(q_sym)
     poses = kin.link_poses(robot, q, ca.cos, ca.sin)
     zeros = [0.0] * robot.ndof
-    return ca.Function("gravity", [q_sym], [_column(kin.newton_euler(robot, poses, [], zeros, gravity=True))])
+    return _function("gravity", [q_sym], _column(kin.newton_euler(robot, poses, [], zeros, gravity=True)))

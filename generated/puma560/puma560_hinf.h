@@ -12,8 +12,8 @@
  *   This equals tau = M qdd_r + C qd + G - (KD ed + KP e + KI ei) with the paper's gains.
  * Integral: forward Euler after tau, ei += DT e, per joint held while that joint's torque is
  *   saturated and integrating would push it further into saturation (conditional integration).
- * Operation count per puma560_control_law: 789 (341 add/sub, 438 mul, 0 div, 10 calls)
- * Operation count per puma560_step (law + saturation, integral, checks): 819 (365 add/sub, 444 mul, 0 div, 10 calls)
+ * Operation count per puma560_control_law: 783 (335 add/sub, 438 mul, 0 div, 10 calls)
+ * Operation count per puma560_step (law + saturation, integral, checks): 813 (359 add/sub, 444 mul, 0 div, 10 calls)
  *
  * Faults: a non-finite input or result sets state->fault (PUMA560_FAULT_INPUT or
  * PUMA560_FAULT_RESULT), latches until puma560_init, leaves the integral untouched and writes the

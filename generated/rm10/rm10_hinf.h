@@ -12,8 +12,8 @@
  *   This equals tau = M qdd_r + C qd + G - (KD ed + KP e + KI ei) with the paper's gains.
  * Integral: forward Euler after tau, ei += DT e, per joint held while that joint's torque is
  *   saturated and integrating would push it further into saturation (conditional integration).
- * Operation count per rm10_control_law: 822 (354 add/sub, 458 mul, 0 div, 10 calls)
- * Operation count per rm10_step (law + saturation, integral, checks): 852 (378 add/sub, 464 mul, 0 div, 10 calls)
+ * Operation count per rm10_control_law: 816 (348 add/sub, 458 mul, 0 div, 10 calls)
+ * Operation count per rm10_step (law + saturation, integral, checks): 846 (372 add/sub, 464 mul, 0 div, 10 calls)
  *
  * Faults: a non-finite input or result sets state->fault (RM10_FAULT_INPUT or
  * RM10_FAULT_RESULT), latches until rm10_init, leaves the integral untouched and writes the
