@@ -54,13 +54,14 @@ def literal(value: float, macro: str, precision: str = "double") -> str:
     In float precision a value too small for a float (it would round to zero, and
     compilers reject such a literal) is written as the zero it becomes."""
     value = float(value)
-    if precision == "float" and value != 0.0 and np.float32(value) == 0.0:
-        value = 0.0
     text = repr(value)
     if text in ("inf", "-inf", "nan"):
         raise ValueError(f"non-finite constant {text} in the generated expression")
-    if precision == "float" and not np.isfinite(np.float32(value)):
-        raise ValueError(f"constant {text} does not fit in a float: generate with --precision double")
+    if precision == "float":
+        if abs(value) > float(np.finfo(np.float32).max):
+            raise ValueError(f"constant {text} does not fit in a float: generate with --precision double")
+        if value != 0.0 and np.float32(value) == 0.0:
+            text = "0.0"
     if "." not in text and "e" not in text:
         text += ".0"
     if text.startswith("-"):

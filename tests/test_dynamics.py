@@ -1,6 +1,8 @@
 """Symbolic dynamics (CasADi and SymPy back ends) against the independent NumPy reference."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -64,14 +66,16 @@ def test_sympy_agrees_with_casadi_and_reference(robot):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["puma560"])
-def test_sympy_six_dof_agrees_with_casadi(name):
-    robot = load_robot(name)
+def test_sympy_four_dof_puma_arm_agrees_with_casadi():
+    """The PUMA 560's first four joints (SymPy on all six takes ~100 s: see make bench)."""
+    puma = load_robot("puma560")
+    robot = dataclasses.replace(puma, joints=puma.joints[:4], tool=np.eye(4))
     sym, cas = derive(robot, "sympy"), derive(robot, "casadi")
-    q, qd = np.linspace(-1, 1, 6), np.linspace(0.5, -0.7, 6)
+    q, qd = np.linspace(-1, 1, 4), np.linspace(0.5, -0.7, 4)
     a, b = sym.evaluate(q, qd), cas.evaluate(q, qd)
-    for name_ in QUANTITIES:
-        np.testing.assert_allclose(a[name_], b[name_], rtol=1e-12, atol=1e-12, err_msg=name_)
+    for name in QUANTITIES:
+        np.testing.assert_allclose(a[name], b[name], rtol=1e-12, atol=1e-12, err_msg=name)
+    assert_matches_reference(cas, q, qd)
 
 
 @pytest.mark.parametrize("name", ["planar2", "puma560", "rm10"])

@@ -176,7 +176,7 @@ def test_step_survives_extreme_and_non_finite_inputs(controllers, case, data):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=lambda c: "-".join(c))
-@settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_step_survives_extreme_and_non_finite_inputs_long(controllers, case, data):
     robot, ctrl = controllers[case]

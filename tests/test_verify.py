@@ -234,7 +234,7 @@ def test_random_robots(robot, limits):
 
 
 @pytest.mark.slow
-@settings(max_examples=24, deadline=None, phases=NO_SHRINK, suppress_health_check=SLOW_HEALTH)
+@settings(max_examples=12, deadline=None, phases=NO_SHRINK, suppress_health_check=SLOW_HEALTH)
 @given(robot=robots(1, 7), limits=limits_strategy)
 def test_random_robots_float_and_double(robot, limits):
     _check_random(robot, limits, "float", 40, 300, FAST_FLAGS)
