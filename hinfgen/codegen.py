@@ -12,9 +12,6 @@ import dataclasses
 import functools
 import importlib.resources
 import math
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import casadi as ca
@@ -24,6 +21,7 @@ from . import __version__, lawgraph, sampling
 from .binding import cache_root
 from .cprinter import OpCount, PrintedBody, literal, print_function
 from .errors import HinfgenError
+from .outdir import replace_directory
 from .spec import ControllerSpec
 
 MANIFEST = ".hinfgen-manifest"
@@ -242,26 +240,11 @@ def _manifest(files: dict[str, str], digest: str) -> str:
 
 def write(rendered: Rendered, out: Path) -> Path:
     """Write the files to ``out`` atomically; refuse a directory hinfgen did not create."""
-    out = Path(out)
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / MANIFEST).is_file())):
-        raise HinfgenError(f"{out} exists and was not created by hinfgen (no {MANIFEST}); "
-                           "refusing to overwrite it; choose another --out or remove it")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
+    def fill(staging: Path) -> None:
         for name, text in sorted(rendered.files.items()):
             (staging / name).write_text(text)
-        if out.exists():
-            retired = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-            os.rename(out, retired / "old")
-            os.rename(staging, out)
-            shutil.rmtree(retired)
-        else:
-            os.rename(staging, out)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    return out
+
+    return replace_directory(out, MANIFEST, "hinfgen generate", fill)
 
 
 def warnings(spec: ControllerSpec) -> list[str]:

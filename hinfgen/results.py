@@ -9,15 +9,11 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .errors import HinfgenError
+from . import __version__, outdir
 from .simulate import LAW_TITLES, Simulation, law_metrics
 
 MARKER = ".hinfgen-simulate"
@@ -174,19 +170,14 @@ def summary_markdown(sim: Simulation) -> str:
     return "\n".join(out)
 
 
-def _check_destination(out: Path) -> None:
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / MARKER).is_file())):
-        raise HinfgenError(f"{out} exists and was not written by hinfgen simulate (no {MARKER}); "
-                           "refusing to overwrite it; choose another --out or remove it")
+def check_destination(out) -> None:
+    """Refuse an output directory that ``hinfgen simulate`` did not write."""
+    outdir.check_destination(Path(out), MARKER, "hinfgen simulate")
 
 
 def write_results(sim: Simulation, out, *, plots: bool = True) -> Path:
     """Write summary.md, summary.json, data.csv and (``plots``) the three PNGs into ``out`` atomically."""
-    out = Path(out)
-    _check_destination(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    try:
+    def fill(staging: Path) -> None:
         files = {"summary.md": summary_markdown(sim),
                  "summary.json": json.dumps(summary_data(sim), indent=1, sort_keys=True) + "\n",
                  CSV_NAME: csv_text(sim)}
@@ -198,15 +189,5 @@ def write_results(sim: Simulation, out, *, plots: bool = True) -> Path:
 
             names += [p.name for p in save_figures(sim, staging)]
         (staging / MARKER).write_text(f"hinfgen simulate {__version__}\n" + "\n".join(sorted(names)) + "\n")
-        _check_destination(out)
-        if out.exists():
-            retired = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-            os.rename(out, retired / "old")
-            os.rename(staging, out)
-            shutil.rmtree(retired)
-        else:
-            os.rename(staging, out)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    return out
+
+    return outdir.replace_directory(out, MARKER, "hinfgen simulate", fill)

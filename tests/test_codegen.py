@@ -157,7 +157,7 @@ def test_refuses_to_overwrite_foreign_directory(tmp_path):
     (foreign / "notes.txt").write_text("keep me")
     robot = load_robot("planar2")
     rendered = codegen.render(ControllerSpec(robot, table2_design(2)))
-    with pytest.raises(HinfgenError, match="not created by hinfgen"):
+    with pytest.raises(HinfgenError, match="not written by hinfgen generate"):
         codegen.write(rendered, foreign)
     assert (foreign / "notes.txt").read_text() == "keep me" and len(list(foreign.iterdir())) == 1
     out = codegen.write(rendered, tmp_path / "gen")

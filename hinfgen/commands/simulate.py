@@ -139,9 +139,9 @@ def run_command(args: argparse.Namespace) -> int:
     designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
                                 gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
     out = args.out or Path("results") / robot.name
-    from ..results import _check_destination, write_results
+    from ..results import check_destination, write_results
 
-    _check_destination(out)  # fail before the run, not after it
+    check_destination(out)  # fail before the run, not after it
     progress = None if args.quiet else Progress()
     sim = simulate(robot, designs, scenario, progress=progress,
                    warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True))
