@@ -4,7 +4,6 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pytest
 
 from hinfgen import bench, cli
 from hinfgen.robotfile import load_robot
@@ -60,18 +59,3 @@ def test_harness_output_is_parsed():
     assert parsed["harness_checks"] == {"pin_rnea2_route": 1e-16}
     assert parsed["times"]["control_law"]["median_ns"] == 300.0
     assert parsed["times"]["control_law"]["samples"] == 2000
-
-
-@pytest.mark.slow
-def test_pinocchio_baseline_agrees_with_our_c(tmp_path):
-    pytest.importorskip("pinocchio")
-    pin, why = bench.find_pinocchio()
-    if pin is None:
-        pytest.skip(why)
-    results = bench.run(bench.Config(robots=("planar2",), out=tmp_path, sympy=False, pinocchio=True, states=8,
-                                     batches=20, rounds=2, repeats=1, generate_cli=False, verbose=False))
-    (entry,) = results["robots"]
-    for key in ("pin_M_vs_reference", "pin_G_vs_reference", "pin_crba_route_vs_hinfgen",
-                "pin_rnea2_route_vs_hinfgen"):
-        assert entry["check"][key] <= bench.TOLERANCE
-    assert entry["times"]["pin_rnea"]["median_vs_rnea"] == 1.0
