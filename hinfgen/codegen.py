@@ -17,7 +17,7 @@ from pathlib import Path
 import casadi as ca
 import jinja2
 
-from . import __version__, lawgraph, sampling
+from . import __version__, lawgraph, sampling, sincos
 from .binding import cache_root
 from .cprinter import OpCount, PrintedBody, literal, print_function
 from .errors import HinfgenError
@@ -68,6 +68,7 @@ class FunctionBody:
     declarations: tuple[str, ...]
     statements: tuple[str, ...]
     ops: OpCount
+    uses_sincos: bool
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,7 +82,8 @@ class Rendered:
 
 
 def _body(printed: PrintedBody, params: tuple[str, ...]) -> FunctionBody:
-    return FunctionBody(params, tuple(printed.declarations), tuple(printed.statements), printed.ops)
+    return FunctionBody(params, tuple(printed.declarations), tuple(printed.statements), printed.ops,
+                        printed.uses_sincos)
 
 
 def build_graphs(spec: ControllerSpec) -> dict[str, tuple[ca.Function, tuple[str, ...], tuple[str, ...]]]:
@@ -101,7 +103,8 @@ def build_functions(spec: ControllerSpec, graphs=None) -> dict[str, FunctionBody
     """The exported functions printed as C."""
     graphs = graphs or build_graphs(spec)
     upper, real = spec.prefix.upper(), f"{spec.prefix}_real"
-    return {name: _body(print_function(fn, list(ins), list(outs), upper, real, spec.precision), ins)
+    return {name: _body(print_function(fn, list(ins), list(outs), upper, real, spec.precision,
+                                      sincos=f"{spec.prefix}_sincos"), ins)
             for name, (fn, ins, outs) in graphs.items()}
 
 
@@ -179,6 +182,26 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
     }
 
 
+def _sincos_context(lit: str, precision: str) -> dict:
+    """Literals of the generated ``<p>_sincos`` (``sincos.py``), in the code's precision."""
+    values = sincos.constants(precision)
+
+    def text(value: float) -> str:
+        return literal(value, lit, precision)
+
+    return {
+        "segments": sincos.SEGMENTS,
+        "limit": text(values["limit"]),
+        "round_shift": text(values["round_shift"]),
+        "inverse_step": text(values["inverse_step"]),
+        "c1": text(values["c1"]),
+        "c2": text(values["c2"]),
+        "sin_taylor": [text(v) for v in values["sin_taylor"]],
+        "cos_taylor": [text(v) for v in values["cos_taylor"]],
+        "table": [(text(s), text(c)) for s, c in values["table"]],
+    }
+
+
 def render(spec: ControllerSpec) -> Rendered:
     """All files of the controller, as text."""
     robot, p = spec.robot, spec.prefix
@@ -205,6 +228,7 @@ def render(spec: ControllerSpec) -> Rendered:
         "dt_literal": literal(spec.dt, lit),
         "ops": {k: str(v) for k, v in ops.items()},
         "functions": functions,
+        "sincos": _sincos_context(lit, spec.precision) if any(f.uses_sincos for f in functions.values()) else None,
         "inputs_reach_outputs": inputs_reach_outputs(graphs["control_law"][0]),
         "has_torque_limits": limits is not None,
         "torque_limits": [literal(v, lit) for v in limits] if limits is not None else [],

@@ -4,7 +4,10 @@ CasADi's SX algorithm is already free of common subexpressions and reuses its
 work slots; each slot becomes a local ``w<k>``. Inputs and constants are used
 in place, never copied into a slot. Literals go through the ``<P>_LIT`` macro
 and functions through ``<P>_SIN``-style macros, so that the precision is
-chosen in one place (the generated header).
+chosen in one place (the generated header). The sine and cosine of an input
+entry (a joint angle) are computed together, once, by the generated
+``<p>_sincos`` (``sincos.py``) at the top of the body, into ``sin_q1``,
+``cos_q1``, ...; each such pair counts as one call.
 """
 from __future__ import annotations
 
@@ -46,6 +49,7 @@ class PrintedBody:
     declarations: list[str]
     statements: list[str]
     ops: OpCount
+    uses_sincos: bool = False
 
 
 def literal(value: float, macro: str, precision: str = "double") -> str:
@@ -70,9 +74,12 @@ def literal(value: float, macro: str, precision: str = "double") -> str:
 
 
 def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
-                   prefix_upper: str, real: str, precision: str = "double") -> PrintedBody:
-    """C statements computing ``function``; ``inputs``/``outputs`` are the C array names."""
+                   prefix_upper: str, real: str, precision: str = "double", sincos: str = "sincos") -> PrintedBody:
+    """C statements computing ``function``; ``inputs``/``outputs`` are the C array names and
+    ``sincos`` the name of the generated sine-and-cosine helper."""
     lit = f"{prefix_upper}_LIT"
+    entries: dict[str, str] = {}  # input entry "q[1]" -> its stem "q1"
+    trig: dict[str, tuple[str, str]] = {}  # input entry -> (sin local, cos local)
     expr: dict[int, str] = {}
     assigned: set[int] = set()
     statements: list[str] = []
@@ -83,6 +90,7 @@ def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
         outs = function.instruction_output(k)
         if op == ca.OP_INPUT:
             expr[outs[0]] = f"{inputs[args[0]]}[{args[1]}]"
+            entries[expr[outs[0]]] = f"{inputs[args[0]]}{args[1]}"
             continue
         if op == ca.OP_CONST:
             expr[outs[0]] = literal(function.instruction_constant(k), lit, precision)
@@ -91,6 +99,11 @@ def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
             statements.append(f"{outputs[outs[0]]}[{outs[1]}] = {expr[args[0]]};")
             continue
         a = expr[args[0]]
+        if op in (ca.OP_SIN, ca.OP_COS) and a in entries:
+            if a not in trig:
+                trig[a] = (f"sin_{entries[a]}", f"cos_{entries[a]}")
+            expr[outs[0]] = trig[a][0 if op == ca.OP_SIN else 1]
+            continue
         if op in BINARY:
             rhs = f"{a} {BINARY[op]} {expr[args[1]]}"
         elif op == ca.OP_NEG:
@@ -113,8 +126,8 @@ def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
         statements.append(f"{name} = {rhs};")
         assigned.add(outs[0])
         expr[outs[0]] = name
-    declarations = []
-    names = [f"w{i}" for i in sorted(assigned)]
-    for start in range(0, len(names), 12):
-        declarations.append(f"{real} {', '.join(names[start:start + 12])};")
-    return PrintedBody(declarations, statements, OpCount(**counts))
+    names = [f"w{i}" for i in sorted(assigned)] + [name for pair in trig.values() for name in pair]
+    declarations = [f"{real} {', '.join(names[start:start + 12])};" for start in range(0, len(names), 12)]
+    calls = [f"{sincos}({arg}, &{s}, &{c});" for arg, (s, c) in trig.items()]
+    counts["calls"] += len(calls)
+    return PrintedBody(declarations, calls + statements, OpCount(**counts), uses_sincos=bool(trig))

@@ -140,62 +140,76 @@ def world_poses(poses: Sequence[LinkPose]) -> list[tuple[list, list]]:
     return out
 
 
-def newton_euler(robot, poses: Sequence[LinkPose], velocities: Sequence[tuple[float, Sequence]],
+def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: tuple | None,
                  qdd: Sequence, gravity: bool) -> list:
-    """Recursive Newton–Euler in link frames (eq. 6), for a weighted sum of velocity states.
+    """Recursive Newton–Euler in link frames (eq. 6) with the Christoffel product.
 
-    Returns ``M(q) qdd + sum_k c_k V(q, w_k) [+ G(q)]`` for ``velocities = [(c_k, w_k), ...]``.
-    The equations are linear in accelerations and forces and quadratic in the
-    velocities, so each velocity state only adds its own quadratic terms
-    (``w x u qd``, ``w x (w x p)``, ``w x I w``) and the linear chain and the
-    backward pass run once. With ``[(1, qd)]`` this is the plain inverse
-    dynamics; with ``[(1, (qd + v)/2), (-1, (qd - v)/2)]`` it is
-    ``M qdd + C(q, qd) v`` for the Christoffel C (``lawgraph``).
+    Returns ``M(q) qdd + C(q, a) b [+ G(q)]`` for ``velocities = (a, b)`` (no velocity
+    terms for ``None``), C the Christoffel matrix (eqs. 9, 10). ``C(q, a) b`` is the
+    symmetric bilinear form B(a, b) with B(w, w) = V(q, w), so every product P(w, w)
+    of two velocity terms of the textbook recursion becomes P(a, h) + P(h, a) with
+    h = b / 2; the linear chain (accelerations, forces) and the backward pass run
+    once. With ``(qd, qd)`` this is the plain inverse dynamics.
+
+    ``links`` holds each link's parameters about its frame origin (``inertia.LinkInertia``:
+    m, s = m c, J_O), so the link wrench is ``F = m a + alpha x s + w x (w x s)``,
+    ``N = J_O alpha + w x J_O w + s x a`` with ``a`` the acceleration of the origin
+    (Khalil & Kleinfinger); zero parameters (e.g. regrouped ones, ``inertia.base_parameters``)
+    fold away.
     """
     n = robot.ndof
-    omegas = [[0.0, 0.0, 0.0] for _ in velocities]
+    if velocities is None:
+        rates = []
+    else:
+        a, b = velocities
+        rates = [list(a), [mul(0.5, x) for x in b]]
+    omegas = [[0.0, 0.0, 0.0] for _ in rates]
+
+    def polarised(product):
+        """P(a, h) + P(h, a) for a bilinear product of two angular velocities."""
+        if not rates:
+            return [0.0, 0.0, 0.0]
+        return vadd(product(omegas[0], omegas[1]), product(omegas[1], omegas[0]))
+
     alpha = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
     forces, moments = [], []
     for i in range(n):
-        joint, pose = robot.joints[i], poses[i]
-        u = [float(a) for a in joint.axis]
+        joint, pose, link = robot.joints[i], poses[i], links[i]
+        u = [float(c) for c in joint.axis]
         rt = pose.rotation
-        coriolis = [0.0, 0.0, 0.0]
-        for (weight, _), omega in zip(velocities, omegas):
-            coriolis = vadd(coriolis, vscale(cross(omega, cross(omega, pose.position)), weight))
+        coriolis = polarised(lambda x, y: cross(x, cross(y, pose.position)))
         accel = matTvec(rt, vadd(vadd(accel, cross(alpha, pose.position)), coriolis))
         revolute = joint.kind == "revolute"
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
-        for k, (weight, w) in enumerate(velocities):
-            omega_in = matTvec(rt, omegas[k])
+        omegas_in = [matTvec(rt, omega) for omega in omegas]
+        if rates:
+            (wa, wh), (ra, rh) = omegas_in, rates
+            transport = vadd(vscale(cross(wa, u), rh[i]), vscale(cross(wh, u), ra[i]))
             if revolute:
-                omegas[k] = vadd(omega_in, vscale(u, w[i]))
-                alpha = vadd(alpha, vscale(cross(omega_in, vscale(u, w[i])), weight))
+                alpha = vadd(alpha, transport)
             else:
-                omegas[k] = omega_in
-                accel = vadd(accel, vscale(cross(omega_in, u), mul(2.0 * weight, w[i])))
+                accel = vadd(accel, vscale(transport, 2.0))
+        omegas = [vadd(w, vscale(u, r[i])) if revolute else w for w, r in zip(omegas_in, rates)]
         if not revolute:
             accel = vadd(accel, vscale(u, qdd[i]))
-        com = [float(c) for c in joint.com]
-        inertia = [[float(v) for v in row] for row in joint.inertia]
-        accel_com = vadd(accel, cross(alpha, com))
-        moment = matvec(inertia, alpha)
-        for (weight, _), omega in zip(velocities, omegas):
-            accel_com = vadd(accel_com, vscale(cross(omega, cross(omega, com)), weight))
-            moment = vadd(moment, vscale(cross(omega, matvec(inertia, omega)), weight))
-        forces.append(vscale(accel_com, float(joint.mass)))
+        first = list(link.first_moment)
+        inertia = [list(row) for row in link.inertia]
+        force = vadd(vadd(vscale(accel, link.mass), cross(alpha, first)),
+                     polarised(lambda x, y: cross(x, cross(y, first))))
+        moment = vadd(vadd(matvec(inertia, alpha), cross(first, accel)),
+                      polarised(lambda x, y: cross(x, matvec(inertia, y))))
+        forces.append(force)
         moments.append(moment)
     tau = [None] * n
     f_next, n_next = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
     for i in reversed(range(n)):
         joint = robot.joints[i]
-        com = [float(c) for c in joint.com]
         force = vadd(forces[i], f_next)
-        moment = vadd(vadd(moments[i], n_next), cross(com, forces[i]))
+        moment = vadd(moments[i], n_next)
         if i + 1 < n:
             moment = vadd(moment, cross(poses[i + 1].position, f_next))
-        u = [float(a) for a in joint.axis]
+        u = [float(c) for c in joint.axis]
         tau[i] = dot(moment if joint.kind == "revolute" else force, u)
         f_next = matvec(poses[i].rotation, force)
         n_next = matvec(poses[i].rotation, moment)

@@ -12,14 +12,15 @@ factored form of notes §4 (paper, section 4), Ka = [A2, A3, 0], Kv = [I, A2, A3
 
 with the constant matrices A2, A3, Ku of the design (``gains.Design``);
 computed torque with a constant PID is Ka = [KD, KP, KI], Kv = Ku = 0. For the
-full model, M a_r + C v + G is computed by Newton–Euler with no matrix at all: the Christoffel C(q, qd) w is the symmetric bilinear form B(qd, w)
-with B(w, w) = V(q, w), so
+full model, M a_r + C v + G is computed by Newton–Euler with no matrix at all: the
+Christoffel C(q, qd) w is the symmetric bilinear form B(qd, w) with B(w, w) = V(q, w)
+(the polarisation of the textbook identity
+C(q, qd) w = V(q, (qd + w)/2) - V(q, (qd - w)/2)), so one Newton–Euler pass whose
+velocity products P(w, w) become P(qd, w/2) + P(w/2, qd) gives M a_r + C v + G
+(``kinematics.newton_euler``), on the regrouped base inertial parameters
+(``inertia.base_parameters``).
 
-    M a_r + C(q, qd) v + G = NE(q, (qd + v)/2, a_r, g) - NE(q, (qd - v)/2, 0, 0),
-
-evaluated as one Newton–Euler pass with the two velocity states.
-
-The same identity gives the columns of C for ``coriolis_matrix``; the columns of M
+The same pass gives the columns of C for ``coriolis_matrix``; the columns of M
 are Newton–Euler at rest with unit accelerations. With the diagonal model
 reduction, M_ii comes from those columns and C_ii = Mdot_ii / 2 from its exact
 directional derivative.
@@ -29,6 +30,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from . import inertia
 from . import kinematics as kin
 from .model import Robot
 
@@ -56,10 +58,8 @@ def _column(values: list) -> ca.SX:
 
 
 def _christoffel_product(robot: Robot, poses, qd: list, w: list, acceleration: list, gravity: bool) -> list:
-    """M acceleration + C(q, qd) w (+ G): Newton–Euler with the velocity pair of the identity above."""
-    plus = [kin.mul(0.5, kin.add(a, b)) for a, b in zip(qd, w)]
-    minus = [kin.mul(0.5, kin.sub(a, b)) for a, b in zip(qd, w)]
-    return kin.newton_euler(robot, poses, [(1.0, plus), (-1.0, minus)], acceleration, gravity=gravity)
+    """M acceleration + C(q, qd) w (+ G): one Newton–Euler pass with the bilinear velocity terms."""
+    return kin.newton_euler(robot, poses, inertia.base_parameters(robot), (qd, w), acceleration, gravity=gravity)
 
 
 def law_matrices(design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -105,7 +105,8 @@ def _mass_columns(robot: Robot, q: list) -> list[list]:
     """Column j of M(q): Newton–Euler at rest with qdd = e_j and no gravity."""
     n = robot.ndof
     poses = kin.link_poses(robot, q, ca.cos, ca.sin)
-    return [kin.newton_euler(robot, poses, [], [1.0 if k == j else 0.0 for k in range(n)], gravity=False)
+    links = inertia.base_parameters(robot)
+    return [kin.newton_euler(robot, poses, links, None, [1.0 if k == j else 0.0 for k in range(n)], gravity=False)
             for j in range(n)]
 
 
@@ -117,7 +118,7 @@ def _diagonal_model(robot: Robot, q_sym: ca.SX, qd_sym: ca.SX) -> tuple[list, li
     mass = [columns[i][i] for i in range(n)]
     mass_dot = _elements(ca.jtimes(_column(mass), q_sym, qd_sym))  # sum_k dM_ii/dq_k qd_k
     poses = kin.link_poses(robot, q, ca.cos, ca.sin)
-    grav = kin.newton_euler(robot, poses, [], [0.0] * n, gravity=True)
+    grav = kin.newton_euler(robot, poses, inertia.base_parameters(robot), None, [0.0] * n, gravity=True)
     return mass, [kin.mul(0.5, md) for md in mass_dot], grav
 
 
@@ -156,4 +157,5 @@ def gravity_function(robot: Robot) -> ca.Function:
     q = _elements(q_sym)
     poses = kin.link_poses(robot, q, ca.cos, ca.sin)
     zeros = [0.0] * robot.ndof
-    return _function("gravity", [q_sym], _column(kin.newton_euler(robot, poses, [], zeros, gravity=True)))
+    torque = kin.newton_euler(robot, poses, inertia.base_parameters(robot), None, zeros, gravity=True)
+    return _function("gravity", [q_sym], _column(torque))

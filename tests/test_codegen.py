@@ -235,3 +235,17 @@ def test_float_literals_that_underflow_become_zero_and_overflow_is_refused():
     assert literal(-2.5e-3, "P_LIT", "float") == "(-P_LIT(0.0025))"
     with pytest.raises(ValueError, match="does not fit in a float"):
         literal(1e40, "P_LIT", "float")
+
+
+@pytest.mark.parametrize("precision,tolerance,limit", [("double", 2.3e-16, 65536.0), ("float", 1.2e-7, 256.0)])
+def test_sincos_helper_is_accurate(outputs, tmp_path, precision, tolerance, limit):
+    """The generated sin/cos of the joint angles: within about 1 ulp of libm everywhere."""
+    directory = outputs[("rm10", precision)]
+    exe = tmp_path / "check_sincos"
+    flags = [f"-DHP=rm10", '-DSOURCE="rm10_hinf.c"', f"-DTOL={tolerance!r}", f"-DLIMIT={limit!r}"]
+    build = subprocess.run(["gcc", "-std=c89", "-O2", *STRICT, "-Wno-unused-function", *flags, "-I", str(directory),
+                            str(ROOT / "tests" / "c" / "check_sincos.c"), "-lm", "-o", str(exe)],
+                           capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr[:3000]
+    run = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout
