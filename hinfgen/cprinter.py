@@ -12,6 +12,7 @@ entry (a joint angle) are computed together, once, by the generated
 from __future__ import annotations
 
 import dataclasses
+import heapq
 
 import casadi as ca
 import numpy as np
@@ -73,61 +74,139 @@ def literal(value: float, macro: str, precision: str = "double") -> str:
     return f"{macro}({text})"
 
 
-def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
-                   prefix_upper: str, real: str, precision: str = "double", sincos: str = "sincos") -> PrintedBody:
-    """C statements computing ``function``; ``inputs``/``outputs`` are the C array names and
-    ``sincos`` the name of the generated sine-and-cosine helper."""
-    lit = f"{prefix_upper}_LIT"
-    entries: dict[str, str] = {}  # input entry "q[1]" -> its stem "q1"
-    trig: dict[str, tuple[str, str]] = {}  # input entry -> (sin local, cos local)
-    expr: dict[int, str] = {}
-    assigned: set[int] = set()
-    statements: list[str] = []
-    counts = {"adds": 0, "multiplies": 0, "divisions": 0, "calls": 0}
+@dataclasses.dataclass(frozen=True)
+class _Node:
+    """One operation of the algorithm; ``args`` are node indices or ready C text (inputs, literals)."""
+
+    op: int
+    args: tuple
+
+
+def _graph(function: ca.Function, inputs: list[str], lit: str, precision: str):
+    """The SX algorithm as a DAG: operation nodes, the outputs (C target, node or text), and the
+    input entries (C text -> stem, e.g. "q[1]" -> "q1")."""
+    value: dict[int, object] = {}  # work slot -> node index or C text
+    nodes: list[_Node] = []
+    outputs: list[tuple[str, object]] = []
+    entries: dict[str, str] = {}
     for k in range(function.n_instructions()):
         op = function.instruction_id(k)
         args = function.instruction_input(k)
         outs = function.instruction_output(k)
         if op == ca.OP_INPUT:
-            expr[outs[0]] = f"{inputs[args[0]]}[{args[1]}]"
-            entries[expr[outs[0]]] = f"{inputs[args[0]]}{args[1]}"
+            value[outs[0]] = f"{inputs[args[0]]}[{args[1]}]"
+            entries[value[outs[0]]] = f"{inputs[args[0]]}{args[1]}"
+        elif op == ca.OP_CONST:
+            value[outs[0]] = literal(function.instruction_constant(k), lit, precision)
+        elif op == ca.OP_OUTPUT:
+            outputs.append(((outs[0], outs[1]), value[args[0]]))
+        elif op == ca.OP_ASSIGN:
+            value[outs[0]] = value[args[0]]
+        else:
+            arity = 2 if op in BINARY else 1
+            nodes.append(_Node(op, tuple(value[args[i]] for i in range(arity))))
+            value[outs[0]] = len(nodes) - 1
+    return nodes, outputs, entries
+
+
+def _schedule(nodes: list[_Node], outputs: list[tuple]) -> list[int]:
+    """An evaluation order that keeps few values alive (fewer register spills in the compiled
+    code): depth-first from the last output to the first, each node's operands in decreasing
+    Sethi–Ullman number (the registers a subexpression needs), iteratively."""
+    need = [0] * len(nodes)
+    for i, node in enumerate(nodes):  # operands come before their users in the SX order
+        kids = sorted((need[a] for a in node.args if isinstance(a, int)), reverse=True)
+        need[i] = 1 if not kids else kids[0] if len(kids) == 1 else max(kids[0], kids[1] + 1)
+    order, done = [], [False] * len(nodes)
+    for _, root in reversed(outputs):
+        if not isinstance(root, int) or done[root]:
             continue
-        if op == ca.OP_CONST:
-            expr[outs[0]] = literal(function.instruction_constant(k), lit, precision)
-            continue
-        if op == ca.OP_OUTPUT:
-            statements.append(f"{outputs[outs[0]]}[{outs[1]}] = {expr[args[0]]};")
-            continue
-        a = expr[args[0]]
-        if op in (ca.OP_SIN, ca.OP_COS) and a in entries:
+        stack = [(root, False)]
+        while stack:
+            i, expanded = stack.pop()
+            if done[i]:
+                continue
+            if expanded:
+                done[i] = True
+                order.append(i)
+                continue
+            stack.append((i, True))
+            kids = sorted((a for a in nodes[i].args if isinstance(a, int) and not done[a]), key=lambda a: -need[a])
+            stack.extend((a, False) for a in reversed(kids))
+    return order
+
+
+def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
+                   prefix_upper: str, real: str, precision: str = "double", sincos: str = "sincos") -> PrintedBody:
+    """C statements computing ``function``; ``inputs``/``outputs`` are the C array names and
+    ``sincos`` the name of the generated sine-and-cosine helper."""
+    lit = f"{prefix_upper}_LIT"
+    nodes, results, entries = _graph(function, inputs, lit, precision)
+    order = _schedule(nodes, results)
+    remaining = [0] * len(nodes)  # uses not yet emitted, to recycle the locals
+    for node in nodes:
+        for a in set(node.args):
+            if isinstance(a, int):
+                remaining[a] += 1
+    stores: dict[int, list[str]] = {}
+    for (slot, index), root in results:
+        target = f"{outputs[slot]}[{index}]"
+        if isinstance(root, int):
+            stores.setdefault(root, []).append(target)
+            remaining[root] += 1
+    trig: dict[str, tuple[str, str]] = {}  # input entry -> (sin local, cos local)
+    expr: dict[int, str] = {}
+    free: list[int] = []  # recycled local numbers, smallest first
+    count = 0
+    statements: list[str] = []
+    counts = {"adds": 0, "multiplies": 0, "divisions": 0, "calls": 0}
+
+    def text(arg) -> str:
+        return expr[arg] if isinstance(arg, int) else arg
+
+    def release(i: int) -> None:
+        remaining[i] -= 1
+        if remaining[i] == 0 and expr[i].startswith("w"):
+            heapq.heappush(free, int(expr[i][1:]))
+
+    for i in order:
+        node = nodes[i]
+        a = text(node.args[0])
+        if node.op in (ca.OP_SIN, ca.OP_COS) and a in entries:
             if a not in trig:
                 trig[a] = (f"sin_{entries[a]}", f"cos_{entries[a]}")
-            expr[outs[0]] = trig[a][0 if op == ca.OP_SIN else 1]
-            continue
-        if op in BINARY:
-            rhs = f"{a} {BINARY[op]} {expr[args[1]]}"
-        elif op == ca.OP_NEG:
-            rhs = f"-{a}"
-        elif op == ca.OP_SQ:
-            rhs = f"{a} * {a}"
-        elif op == ca.OP_TWICE:
-            rhs = f"{a} + {a}"
-        elif op == ca.OP_INV:
-            rhs = f"{lit}(1.0) / {a}"
-        elif op in CALLS:
-            rhs = f"{prefix_upper}_{CALLS[op]}({a})"
-        elif op == ca.OP_ASSIGN:
-            expr[outs[0]] = a
-            continue
+                statements.append(f"{sincos}({a}, &{trig[a][0]}, &{trig[a][1]});")
+            expr[i] = trig[a][0 if node.op == ca.OP_SIN else 1]
         else:
-            raise NotImplementedError(f"CasADi operation {op} has no C form in hinfgen")
-        counts[KIND[op]] += 1
-        name = f"w{outs[0]}"
-        statements.append(f"{name} = {rhs};")
-        assigned.add(outs[0])
-        expr[outs[0]] = name
-    names = [f"w{i}" for i in sorted(assigned)] + [name for pair in trig.values() for name in pair]
+            if node.op in BINARY:
+                rhs = f"{a} {BINARY[node.op]} {text(node.args[1])}"
+            elif node.op == ca.OP_NEG:
+                rhs = f"-{a}"
+            elif node.op == ca.OP_SQ:
+                rhs = f"{a} * {a}"
+            elif node.op == ca.OP_TWICE:
+                rhs = f"{a} + {a}"
+            elif node.op == ca.OP_INV:
+                rhs = f"{lit}(1.0) / {a}"
+            elif node.op in CALLS:
+                rhs = f"{prefix_upper}_{CALLS[node.op]}({a})"
+            else:
+                raise NotImplementedError(f"CasADi operation {node.op} has no C form in hinfgen")
+            counts[KIND[node.op]] += 1
+            for arg in set(node.args):
+                if isinstance(arg, int):
+                    release(arg)
+            number = heapq.heappop(free) if free else count
+            count = max(count, number + 1)
+            expr[i] = f"w{number}"
+            statements.append(f"{expr[i]} = {rhs};")
+        for target in stores.get(i, []):
+            statements.append(f"{target} = {expr[i]};")
+            release(i)
+    for (slot, index), root in results:
+        if not isinstance(root, int):
+            statements.append(f"{outputs[slot]}[{index}] = {root};")
+    names = [f"w{k}" for k in range(count)] + [name for pair in trig.values() for name in pair]
     declarations = [f"{real} {', '.join(names[start:start + 12])};" for start in range(0, len(names), 12)]
-    calls = [f"{sincos}({arg}, &{s}, &{c});" for arg, (s, c) in trig.items()]
-    counts["calls"] += len(calls)
-    return PrintedBody(declarations, calls + statements, OpCount(**counts), uses_sincos=bool(trig))
+    counts["calls"] += len(trig)
+    return PrintedBody(declarations, statements, OpCount(**counts), uses_sincos=bool(trig))

@@ -165,11 +165,23 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         rates = [list(a), [mul(0.5, x) for x in b]]
     omegas = [[0.0, 0.0, 0.0] for _ in rates]
 
-    def polarised(product):
-        """P(a, h) + P(h, a) for a bilinear product of two angular velocities."""
+    def double_cross(p):
+        """wa x (wh x p) + wh x (wa x p) = wh (wa.p) + wa (wh.p) - 2 p (wa.wh)."""
         if not rates:
             return [0.0, 0.0, 0.0]
-        return vadd(product(omegas[0], omegas[1]), product(omegas[1], omegas[0]))
+        wa, wh = omegas
+        both = dot(wa, wh)
+        return vadd(vadd(vscale(wh, dot(wa, p)), vscale(wa, dot(wh, p))), [mul(-2.0 * c, both) for c in p])
+
+    def gyroscopic(inertia):
+        """wa x (J wh) + wh x (J wa), unchanged by J -> J - lam I: lam zeros the most diagonal entries."""
+        if not rates:
+            return [0.0, 0.0, 0.0]
+        diagonal = [inertia[k][k] for k in range(3)]
+        lam = max([0.0] + diagonal, key=diagonal.count)
+        shifted = [[v - (lam if r == c else 0.0) for c, v in enumerate(row)] for r, row in enumerate(inertia)]
+        wa, wh = omegas
+        return vadd(cross(wa, matvec(shifted, wh)), cross(wh, matvec(shifted, wa)))
 
     alpha = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
@@ -178,7 +190,7 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         joint, pose, link = robot.joints[i], poses[i], links[i]
         u = [float(c) for c in joint.axis]
         rt = pose.rotation
-        coriolis = polarised(lambda x, y: cross(x, cross(y, pose.position)))
+        coriolis = double_cross(pose.position)
         accel = matTvec(rt, vadd(vadd(accel, cross(alpha, pose.position)), coriolis))
         revolute = joint.kind == "revolute"
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
@@ -196,9 +208,9 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         first = list(link.first_moment)
         inertia = [list(row) for row in link.inertia]
         force = vadd(vadd(vscale(accel, link.mass), cross(alpha, first)),
-                     polarised(lambda x, y: cross(x, cross(y, first))))
+                     double_cross(first))
         moment = vadd(vadd(matvec(inertia, alpha), cross(first, accel)),
-                      polarised(lambda x, y: cross(x, matvec(inertia, y))))
+                      gyroscopic(inertia))
         forces.append(force)
         moments.append(moment)
     tau = [None] * n
