@@ -182,6 +182,14 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
     }
 
 
+def _horner(coefficients: list[str]) -> str:
+    """c0 + z * (c1 + z * (...)) as C text."""
+    text = coefficients[-1]
+    for c in reversed(coefficients[:-1]):
+        text = f"({c} + z * {text})"
+    return text
+
+
 def _sincos_context(lit: str, precision: str) -> dict:
     """Literals of the generated ``<p>_sincos`` (``sincos.py``), in the code's precision."""
     values = sincos.constants(precision)
@@ -191,13 +199,16 @@ def _sincos_context(lit: str, precision: str) -> dict:
 
     return {
         "segments": sincos.SEGMENTS,
+        "half_turn": sincos.SEGMENTS // 2,
         "limit": text(values["limit"]),
+        "limit_value": f"{values['limit']:g}",
+        "shift_exponent": int(math.log2(values["round_shift"] / 1.5)),
         "round_shift": text(values["round_shift"]),
         "inverse_step": text(values["inverse_step"]),
         "c1": text(values["c1"]),
         "c2": text(values["c2"]),
-        "sin_taylor": [text(v) for v in values["sin_taylor"]],
-        "cos_taylor": [text(v) for v in values["cos_taylor"]],
+        "sin_poly": _horner([text(v) for v in values["sin_taylor"]]),
+        "cos_poly": _horner([text(v) for v in values["cos_taylor"]]),
         "table": [(text(s), text(c)) for s, c in values["table"]],
     }
 

@@ -1,13 +1,13 @@
 """Constants of the generated ``<p>_sincos``: sine and cosine of a joint angle together.
 
 Every revolute joint needs both sin q and cos q, and libm's separate calls were a
-third of the control law's time. The generated helper reduces x = n pi/32 + r
-with |r| <= pi/64: n is rounded by adding and subtracting 1.5 2^(p-1) (p the
+third of the control law's time. The generated helper reduces x = n pi/128 + r
+with |r| <= pi/256: n is rounded by adding and subtracting 1.5 2^(p-1) (p the
 mantissa bits; this needs arithmetic without excess precision, and the C refuses
-to compile otherwise), and pi/32 = C1 + C2 with C1 short enough that n C1 is
-exact up to the reduction limit (Cody–Waite). sin and cos of n pi/32 come from
-a 64-entry table; sin r and cos r - 1 from their Taylor series (double: to r^7
-and r^8, truncation below 5e-18; float: to r^5 and r^4, below 2e-11); then
+to compile otherwise), and pi/128 = C1 + C2 with C1 short enough that n C1 is
+exact up to the reduction limit (Cody–Waite). sin and cos of n pi/128 come from
+a 256-entry table; sin r and cos r - 1 from their Taylor series (double: to r^5
+and r^6, truncation below 1e-17; float: to r^3 and r^2, below 1e-9); then
 sin x = s_n + (s_n (cos r - 1) + c_n sin r), cos x = c_n + (c_n (cos r - 1) - s_n sin r),
 within about one unit in the last place. Beyond the limit, and for non-finite x,
 the helper calls libm (NaN stays NaN).
@@ -21,12 +21,12 @@ from __future__ import annotations
 import functools
 import math
 
-SEGMENTS = 64  # table entries: n pi/32 for n mod 64
+SEGMENTS = 256  # table entries: n pi/128 for n mod 256
 
 #: precision -> (mantissa bits, bits of C1, reduction limit in rad, Taylor terms of sin r, of cos r - 1)
 FORMATS = {
-    "double": (53, 33, 65536.0, 3, 4),  # n < 2^20 at the limit
-    "float": (24, 12, 256.0, 2, 2),  # n < 2^12 at the limit
+    "double": (53, 31, 65536.0, 2, 3),  # n < 2^22 at the limit; truncation < 1e-17
+    "float": (24, 12, 64.0, 1, 1),  # n < 2^12 at the limit; truncation < 1e-9
 }
 
 
@@ -43,7 +43,7 @@ def constants(precision: str) -> dict:
             return float(+value)
 
     with mpmath.workdps(50):
-        step = mpmath.pi / 32
+        step = 2 * mpmath.pi / SEGMENTS
         mantissa, exponent = math.frexp(float(step))
         c1 = math.ldexp(math.floor(math.ldexp(mantissa, c1_bits)), exponent - c1_bits)
         return {

@@ -237,7 +237,7 @@ def test_float_literals_that_underflow_become_zero_and_overflow_is_refused():
         literal(1e40, "P_LIT", "float")
 
 
-@pytest.mark.parametrize("precision,tolerance,limit", [("double", 2.3e-16, 65536.0), ("float", 1.2e-7, 256.0)])
+@pytest.mark.parametrize("precision,tolerance,limit", [("double", 2.3e-16, 65536.0), ("float", 1.2e-7, 64.0)])
 def test_sincos_helper_is_accurate(outputs, tmp_path, precision, tolerance, limit):
     """The generated sin/cos of the joint angles: within about 1 ulp of libm everywhere."""
     directory = outputs[("rm10", precision)]
