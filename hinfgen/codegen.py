@@ -13,11 +13,12 @@ import functools
 import importlib.resources
 import math
 from pathlib import Path
+from typing import Callable
 
 import casadi as ca
 import jinja2
 
-from . import __version__, lawgraph, sampling, sincos
+from . import __version__, footprint, lawgraph, sampling, sincos
 from .binding import cache_root
 from .cprinter import OpCount, PrintedBody, literal, print_function
 from .errors import HinfgenError
@@ -79,6 +80,7 @@ class Rendered:
     files: dict[str, str]
     ops: dict[str, OpCount]
     digest: str
+    ppc750: footprint.Footprint | None = None  # measured for the DS1103 target
 
 
 def _body(printed: PrintedBody, params: tuple[str, ...]) -> FunctionBody:
@@ -213,8 +215,10 @@ def _sincos_context(lit: str, precision: str) -> dict:
     }
 
 
-def render(spec: ControllerSpec) -> Rendered:
-    """All files of the controller, as text."""
+def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None) -> Rendered:
+    """All files of the controller, as text. For the DS1103 target the header also states the
+    PowerPC 750 object size, measured by compiling the controller (``footprint``; ``on_compile``
+    is told when that compiler runs)."""
     robot, p = spec.robot, spec.prefix
     upper = p.upper()
     lit = f"{upper}_LIT"
@@ -247,14 +251,20 @@ def render(spec: ControllerSpec) -> Rendered:
                   "T_literal": literal(PAPER_T, lit)},
         "target": spec.target,
         "rt": _realtime_context(spec, lit),
+        "ppc750": None,
     }
     env = _environment()
-    files = {}
-    for template, output, targets in FILES:
-        if spec.target in targets:
-            files[output.format(p=p)] = env.get_template(template).render(context)
+
+    def render_files() -> dict[str, str]:
+        return {output.format(p=p): env.get_template(template).render(context)
+                for template, output, targets in FILES if spec.target in targets}
+
+    files = render_files()
+    if spec.target == "ds1103":  # the size is a comment: the measured code is the final code
+        context["ppc750"] = footprint.measure(p, files, on_compile)
+        files = render_files()
     files[MANIFEST] = _manifest(files, digest)
-    return Rendered(p, files, {k: v for k, v in ops.items()}, digest)
+    return Rendered(p, files, {k: v for k, v in ops.items()}, digest, context["ppc750"])
 
 
 @functools.lru_cache(maxsize=None)

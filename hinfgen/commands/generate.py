@@ -36,12 +36,19 @@ def spec_from_args(args: argparse.Namespace) -> ControllerSpec:
 def run(args: argparse.Namespace) -> int:
     spec = spec_from_args(args)
     out = args.out or Path("generated") / spec.prefix
-    rendered = codegen.render(spec)
+    rendered = codegen.render(spec, on_compile=lambda command: print(
+        f"measuring the PowerPC 750 object size: {command} ...", file=sys.stderr))
     codegen.write(rendered, out)
     print(f"wrote {out}/ ({', '.join(sorted(n for n in rendered.files if not n.startswith('.')))})")
     print(f"  spec {rendered.digest[:16]}, {spec.precision}, dt = {spec.dt:g} s, law {spec.design.law}")
     for name, ops in sorted(rendered.ops.items()):
         print(f"  {spec.prefix}_{'control_law' if name == 'law' else name}: {ops} operations")
+    size = rendered.ppc750
+    if size is not None and not size.missing:
+        print(f"  PowerPC 750: {spec.prefix}_step and its callees {size.step_total} bytes of code, "
+              f"{size.constants} bytes of constants")
+    elif size is not None:
+        print(f"warning: PowerPC 750 object size not measured: {size.missing}", file=sys.stderr)
     for warning in codegen.warnings(spec):
         print(f"warning: {warning}", file=sys.stderr)
     return 0
