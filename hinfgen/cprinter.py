@@ -2,7 +2,7 @@
 
 CasADi's SX algorithm is already free of common subexpressions. The printer
 takes it as a graph and emits it in its own order (``_schedule``: depth first
-from the last output, the operand that needs more registers first), which keeps
+from the last output, shared operands and those that need more registers first), which keeps
 fewer values alive than CasADi's order: the compiled code spills less (about 8 %
 faster on x86-64 for the PUMA 560 law). Locals ``w<k>`` are recycled once their
 last use is emitted. Inputs and constants are used in place, never copied.
@@ -114,12 +114,17 @@ def _graph(function: ca.Function, inputs: list[str], lit: str, precision: str):
 
 def _schedule(nodes: list[_Node], outputs: list[tuple]) -> list[int]:
     """An evaluation order that keeps few values alive (fewer register spills in the compiled
-    code): depth-first from the last output to the first, each node's operands in decreasing
-    Sethi–Ullman number (the registers a subexpression needs), iteratively."""
+    code): depth-first from the last output to the first; of a node's operands, those that more
+    operations share come first (they are needed anyway), then those that need more registers
+    (Sethi–Ullman number). Iterative, so that deep graphs do not recurse."""
     need = [0] * len(nodes)
+    users = [0] * len(nodes)
     for i, node in enumerate(nodes):  # operands come before their users in the SX order
         kids = sorted((need[a] for a in node.args if isinstance(a, int)), reverse=True)
         need[i] = 1 if not kids else kids[0] if len(kids) == 1 else max(kids[0], kids[1] + 1)
+        for a in node.args:
+            if isinstance(a, int):
+                users[a] += 1
     order, done = [], [False] * len(nodes)
     for _, root in reversed(outputs):
         if not isinstance(root, int) or done[root]:
@@ -134,7 +139,8 @@ def _schedule(nodes: list[_Node], outputs: list[tuple]) -> list[int]:
                 order.append(i)
                 continue
             stack.append((i, True))
-            kids = sorted((a for a in nodes[i].args if isinstance(a, int) and not done[a]), key=lambda a: -need[a])
+            kids = sorted((a for a in nodes[i].args if isinstance(a, int) and not done[a]),
+                          key=lambda a: (-users[a], -need[a]))
             stack.extend((a, False) for a in reversed(kids))
     return order
 

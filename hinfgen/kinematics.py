@@ -140,6 +140,64 @@ def world_poses(poses: Sequence[LinkPose]) -> list[tuple[list, list]]:
     return out
 
 
+#: The distinct entries of a symmetric 3x3 matrix, in the order ``velocity_products`` returns them.
+SYMMETRIC_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+LEVI_CIVITA = {(0, 1, 2): 1.0, (1, 2, 0): 1.0, (2, 0, 1): 1.0, (0, 2, 1): -1.0, (2, 1, 0): -1.0, (1, 0, 2): -1.0}
+
+
+def velocity_products(wa: Sequence, wh: Sequence) -> list:
+    """The entries of Pi = wa wh^T + wh wa^T: T_i = wa_i wh_i (Pi_ii = 2 T_i) for the
+    diagonal pairs and S_ij = wa_i wh_j + wa_j wh_i (= Pi_ij) for the others."""
+    return [mul(wa[i], wh[i]) if i == j else add(mul(wa[i], wh[j]), mul(wa[j], wh[i])) for i, j in SYMMETRIC_PAIRS]
+
+
+def _share(pair: tuple[int, int], i: int, j: int) -> float:
+    """Pi_ij per unit of the entry of ``pair``."""
+    if (min(i, j), max(i, j)) != pair:
+        return 0.0
+    return 2.0 if i == j else 1.0
+
+
+def double_cross(products, p: Sequence) -> list:
+    """wa x (wh x p) + wh x (wa x p) = Pi p - tr(Pi) p from the Pi entries (zero without them);
+    a constant p (the usual case) becomes constant coefficients of the entries."""
+    if products is None:
+        return [0.0, 0.0, 0.0]
+    if all(_num(c) for c in p):
+        p = [float(c) for c in p]
+        return _combine(products, [[sum(_share(pair, i, j) * p[j] for j in range(3))
+                                    - (2.0 * p[i] if pair[0] == pair[1] else 0.0)
+                                    for pair in SYMMETRIC_PAIRS] for i in range(3)])
+    entry = dict(zip(SYMMETRIC_PAIRS, products))
+    pi = [[mul(_share((min(i, j), max(i, j)), i, j), entry[(min(i, j), max(i, j))]) for j in range(3)]
+          for i in range(3)]
+    trace = add(add(pi[0][0], pi[1][1]), pi[2][2])
+    return [sub(dot(pi[i], p), mul(trace, p[i])) for i in range(3)]
+
+
+def gyroscopic_coefficients(inertia: Sequence[Sequence[float]]) -> list[list[float]]:
+    """wa x (J wh) + wh x (J wa), component i = sum eps_ijk J_kl Pi_jl, as coefficients of the Pi
+    entries (an isotropic part of J drops out exactly)."""
+    out = []
+    for i in range(3):
+        row = []
+        for pair in SYMMETRIC_PAIRS:
+            total = 0.0
+            for (a, j, k), sign in LEVI_CIVITA.items():
+                if a == i:
+                    total += sign * sum(float(inertia[k][l]) * _share(pair, j, l) for l in range(3))
+            row.append(total)
+        out.append(row)
+    return out
+
+
+def _combine(products, coefficients: list[list[float]]) -> list:
+    """The vector coefficients @ products (zero without velocity products)."""
+    if products is None:
+        return [0.0, 0.0, 0.0]
+    return [dot(row, products) for row in coefficients]
+
+
 def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: tuple | None,
                  qdd: Sequence, gravity: bool) -> list:
     """Recursive Newton–Euler in link frames (eq. 6) with the Christoffel product.
@@ -149,7 +207,10 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
     symmetric bilinear form B(a, b) with B(w, w) = V(q, w), so every product P(w, w)
     of two velocity terms of the textbook recursion becomes P(a, h) + P(h, a) with
     h = b / 2; the linear chain (accelerations, forces) and the backward pass run
-    once. With ``(qd, qd)`` this is the plain inverse dynamics.
+    once. With ``(qd, qd)`` this is the plain inverse dynamics. The products of the
+    two angular velocities of a link enter only through the symmetric matrix
+    Pi = w_a w_h^T + w_h w_a^T (``velocity_products``), shared by the link's force,
+    its moment and the next link's acceleration, each a constant linear map of Pi.
 
     ``links`` holds each link's parameters about its frame origin (``inertia.LinkInertia``:
     m, s = m c, J_O), so the link wrench is ``F = m a + alpha x s + w x (w x s)``,
@@ -165,24 +226,7 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         rates = [list(a), [mul(0.5, x) for x in b]]
     omegas = [[0.0, 0.0, 0.0] for _ in rates]
 
-    def double_cross(p):
-        """wa x (wh x p) + wh x (wa x p) = wh (wa.p) + wa (wh.p) - 2 p (wa.wh)."""
-        if not rates:
-            return [0.0, 0.0, 0.0]
-        wa, wh = omegas
-        both = dot(wa, wh)
-        return vadd(vadd(vscale(wh, dot(wa, p)), vscale(wa, dot(wh, p))), [mul(-2.0 * c, both) for c in p])
-
-    def gyroscopic(inertia):
-        """wa x (J wh) + wh x (J wa), unchanged by J -> J - lam I: lam zeros the most diagonal entries."""
-        if not rates:
-            return [0.0, 0.0, 0.0]
-        diagonal = [inertia[k][k] for k in range(3)]
-        lam = max([0.0] + diagonal, key=diagonal.count)
-        shifted = [[v - (lam if r == c else 0.0) for c, v in enumerate(row)] for r, row in enumerate(inertia)]
-        wa, wh = omegas
-        return vadd(cross(wa, matvec(shifted, wh)), cross(wh, matvec(shifted, wa)))
-
+    products = None  # Pi of the previous link's angular velocities (velocity_products)
     alpha = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
     forces, moments = [], []
@@ -190,7 +234,7 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         joint, pose, link = robot.joints[i], poses[i], links[i]
         u = [float(c) for c in joint.axis]
         rt = pose.rotation
-        coriolis = double_cross(pose.position)
+        coriolis = double_cross(products, pose.position)
         accel = matTvec(rt, vadd(vadd(accel, cross(alpha, pose.position)), coriolis))
         revolute = joint.kind == "revolute"
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
@@ -203,14 +247,15 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
             else:
                 accel = vadd(accel, vscale(transport, 2.0))
         omegas = [vadd(w, vscale(u, r[i])) if revolute else w for w, r in zip(omegas_in, rates)]
+        products = velocity_products(*omegas) if rates else None
         if not revolute:
             accel = vadd(accel, vscale(u, qdd[i]))
         first = list(link.first_moment)
         inertia = [list(row) for row in link.inertia]
         force = vadd(vadd(vscale(accel, link.mass), cross(alpha, first)),
-                     double_cross(first))
+                     double_cross(products, first))
         moment = vadd(vadd(matvec(inertia, alpha), cross(first, accel)),
-                      gyroscopic(inertia))
+                      _combine(products, gyroscopic_coefficients(inertia)))
         forces.append(force)
         moments.append(moment)
     tau = [None] * n
