@@ -12,13 +12,13 @@
  *   This equals tau = M qdd_r + C qd + G - (KD ed + KP e + KI ei) with the paper's gains.
  * Integral: forward Euler after tau, ei += DT e, per joint held while that joint's torque is
  *   saturated and integrating would push it further into saturation (conditional integration).
- * Operation count per puma560_control_law: 599 (264 add/sub, 330 mul, 0 div, 5 calls)
- * Operation count per puma560_step (law + saturation, integral, checks): 629 (288 add/sub, 336 mul, 0 div, 5 calls)
+ * Operation count per puma560_control_law: 532 (237 add/sub, 290 mul, 0 div, 5 calls)
+ * Operation count per puma560_step (law + saturation, integral, checks): 562 (261 add/sub, 296 mul, 0 div, 5 calls)
  *   (a call is one puma560_sincos of a joint angle: table lookup and two short polynomials, about
  *   20 flops, inlined by gcc and clang)
  * Object size on the DS1103's PowerPC 750 (measured: powerpc-linux-gnu-gcc (Debian 12.2.0-13) 12.2.0,
- *   -mcpu=750 -O2 -std=c89): puma560_step with everything it calls 8252 bytes of code
- *   (puma560_control_law 5624, puma560_step 1084), plus 4744 bytes of constants (sin/cos table,
+ *   -mcpu=750 -O2 -std=c89): puma560_step with everything it calls 8024 bytes of code
+ *   (puma560_control_law 5408, puma560_step 1084), plus 4968 bytes of constants (sin/cos table,
  *   limits, literals). README: "Share of the sample period".
  *
  * Faults: a non-finite input or result sets state->fault (PUMA560_FAULT_INPUT or

@@ -12,13 +12,13 @@
  *   This equals tau = M qdd_r + C qd + G - (KD ed + KP e + KI ei) with the paper's gains.
  * Integral: forward Euler after tau, ei += DT e, per joint held while that joint's torque is
  *   saturated and integrating would push it further into saturation (conditional integration).
- * Operation count per rm10_control_law: 576 (251 add/sub, 320 mul, 0 div, 5 calls)
- * Operation count per rm10_step (law + saturation, integral, checks): 606 (275 add/sub, 326 mul, 0 div, 5 calls)
+ * Operation count per rm10_control_law: 503 (222 add/sub, 276 mul, 0 div, 5 calls)
+ * Operation count per rm10_step (law + saturation, integral, checks): 533 (246 add/sub, 282 mul, 0 div, 5 calls)
  *   (a call is one rm10_sincos of a joint angle: table lookup and two short polynomials, about
  *   20 flops, inlined by gcc and clang)
  * Object size on the DS1103's PowerPC 750 (measured: powerpc-linux-gnu-gcc (Debian 12.2.0-13) 12.2.0,
- *   -mcpu=750 -O2 -std=c89): rm10_step with everything it calls 8068 bytes of code
- *   (rm10_control_law 5448, rm10_step 1084), plus 4720 bytes of constants (sin/cos table,
+ *   -mcpu=750 -O2 -std=c89): rm10_step with everything it calls 7776 bytes of code
+ *   (rm10_control_law 5168, rm10_step 1084), plus 4908 bytes of constants (sin/cos table,
  *   limits, literals). README: "Share of the sample period".
  *
  * Faults: a non-finite input or result sets state->fault (RM10_FAULT_INPUT or
