@@ -16,7 +16,7 @@
  * Operation count per rm10_step (law + saturation, integral, checks): 533 (246 add/sub, 282 mul, 0 div, 5 calls)
  *   (a call is one rm10_sincos of a joint angle: table lookup and two short polynomials, about
  *   20 flops, inlined by gcc and clang)
- * Object size on the DS1103's PowerPC 750 (measured: powerpc-linux-gnu-gcc (Debian 12.2.0-13) 12.2.0,
+ * Object size on the DS1103's PowerPC 750 (measured: powerpc-linux-gnu-gcc 12.2.0,
  *   -mcpu=750 -O2 -std=c89): rm10_step with everything it calls 7776 bytes of code
  *   (rm10_control_law 5168, rm10_step 1084), plus 4908 bytes of constants (sin/cos table,
  *   limits, literals). README: "Share of the sample period".
