@@ -73,7 +73,11 @@ def measure(prefix: str, files: dict[str, str], on_compile: Callable[[str], None
     key = hashlib.sha256("\0".join([CACHE_FORMAT, build, *toolchain.flags, source, header]).encode()).hexdigest()
     cached = cache_root() / "ppc750" / f"{key}.json"
     if cached.exists():
-        return Footprint(**{k: tuple(v) if k == "flags" else v for k, v in json.loads(cached.read_text()).items()})
+        try:
+            stored = json.loads(cached.read_text())
+            return Footprint(**{k: tuple(v) if k == "flags" else v for k, v in stored.items()})
+        except (ValueError, TypeError):
+            pass  # a damaged cache entry: measure again and overwrite it
     if on_compile:
         on_compile(f"{toolchain.cc} {' '.join(toolchain.flags)}")
     with tempfile.TemporaryDirectory(prefix="hinfgen-ppc750-") as work:

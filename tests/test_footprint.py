@@ -60,3 +60,14 @@ def test_host_target_does_not_compile(fresh_cache):
     spec = dataclasses.replace(ds1103_spec(), target="host")
     rendered = codegen.render(spec, on_compile=lambda command: pytest.fail(f"compiled: {command}"))
     assert rendered.ppc750 is None and "PowerPC 750" not in rendered.files["planar2_hinf.h"]
+
+
+def test_damaged_cache_entry_is_measured_again(fresh_cache):
+    if shutil.which(cross.PPC750.cc) is None:
+        pytest.fail(f"{cross.PPC750.cc} is not installed (.ci/run installs it)")
+    first = codegen.render(ds1103_spec())
+    for entry in (fresh_cache / "ppc750").glob("*.json"):
+        entry.write_text("{not json")
+    compiles = []
+    again = codegen.render(ds1103_spec(), on_compile=compiles.append)
+    assert len(compiles) == 1 and again.files == first.files
