@@ -2,15 +2,16 @@
 
 CasADi's SX algorithm is already free of common subexpressions. The printer
 takes it as a graph and emits it in its own order (``_schedule``: depth first
-from the last output, shared operands and those that need more registers first), which keeps
-fewer values alive than CasADi's order: the compiled code spills less (PUMA 560
-law on x86-64: 7 % fewer stack accesses, 3 % fewer instructions, 2–3 % faster). Locals ``w<k>`` are recycled once their
-last use is emitted. Inputs and constants are used in place, never copied.
-Literals go through the ``<P>_LIT`` macro and functions through
-``<P>_SIN``-style macros, so that the precision is chosen in one place (the
-generated header). The sine and cosine of an input entry (a joint angle) are
-computed together, once, by the generated ``<p>_sincos`` (``sincos.py``) where
-first needed, into ``sin_q1``, ``cos_q1``, ...; each such pair counts as one call.
+from the last output, shared operands and those that need more registers
+first), which keeps fewer values alive than CasADi's order, so the compiled code
+spills less (PUMA 560 law on x86-64: 7 % fewer stack accesses, 3 % fewer
+instructions, 2–3 % faster). Locals ``w<k>`` are recycled once their last use
+is emitted. Inputs and constants are used in place, never copied. Literals go
+through the ``<P>_LIT`` macro and functions through ``<P>_SIN``-style macros,
+so that the precision is chosen in one place (the generated header). The sine
+and cosine of an input entry (a joint angle) are computed together, once, by
+the generated ``<p>_sincos`` (``sincos.py``) where first needed, into
+``sin_q1``, ``cos_q1``, ...; each such pair counts as one call.
 """
 from __future__ import annotations
 
