@@ -52,7 +52,8 @@ def constants(precision: str) -> dict:
             "inverse_step": rounded(1 / step),
             "c1": c1,
             "c2": rounded(step - c1),
-            "sin_taylor": [rounded(mpmath.mpf((-1) ** k) / mpmath.factorial(2 * k + 1)) for k in range(1, 1 + sin_terms)],
+            "sin_taylor": [rounded(mpmath.mpf((-1) ** k) / mpmath.factorial(2 * k + 1))
+                           for k in range(1, 1 + sin_terms)],
             "cos_taylor": [rounded(mpmath.mpf((-1) ** k) / mpmath.factorial(2 * k)) for k in range(1, 1 + cos_terms)],
             "table": [(rounded(mpmath.sin(n * step)), rounded(mpmath.cos(n * step))) for n in range(SEGMENTS)],
         }
