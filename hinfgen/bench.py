@@ -47,6 +47,7 @@ import numpy as np
 
 from . import __version__
 from .errors import HinfgenError
+from .footprint import NOT_CALLED_BY_STEP
 from .model import Robot
 from .robotfile import load_robot
 
@@ -388,7 +389,7 @@ def symbol_sizes(obj: Path, nm: str) -> dict[str, int]:
 def object_sizes(obj: Path, prefix: str, nm: str, size_tool: str) -> dict:
     symbols = symbol_sizes(obj, nm)
     fields = _run([size_tool, str(obj)], what=f"{size_tool} {obj.name}").stdout.splitlines()[1].split()
-    others = {f"{prefix}_{name}" for name in ("mass_matrix", "coriolis_matrix", "init")}
+    others = {f"{prefix}_{name}" for name in NOT_CALLED_BY_STEP}
     return {
         "control_law": symbols.get(f"{prefix}_control_law"),
         "step": symbols.get(f"{prefix}_step"),

@@ -57,9 +57,10 @@ def _column(values: list) -> ca.SX:
     return ca.densify(ca.vertcat(*[ca.SX(v) for v in values]))
 
 
-def _christoffel_product(robot: Robot, poses, qd: list, w: list, acceleration: list, gravity: bool) -> list:
-    """M acceleration + C(q, qd) w (+ G): one Newton–Euler pass with the bilinear velocity terms."""
-    return kin.newton_euler(robot, poses, inertia.base_parameters(robot), (qd, w), acceleration, gravity=gravity)
+def _christoffel_product(robot: Robot, poses, links, qd: list, w: list, acceleration: list, gravity: bool) -> list:
+    """M acceleration + C(q, qd) w (+ G): one Newton–Euler pass with the bilinear velocity terms
+    on the link parameters ``links`` (``inertia.base_parameters``)."""
+    return kin.newton_euler(robot, poses, links, (qd, w), acceleration, gravity=gravity)
 
 
 def law_matrices(design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -92,7 +93,7 @@ def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.nd
         feedback = _const_matvec(ku, x)
     if robot.model_reduction == "full":
         poses = kin.link_poses(robot, q, ca.cos, ca.sin)
-        model_part = _christoffel_product(robot, poses, qd, v, a_ref, gravity=True)
+        model_part = _christoffel_product(robot, poses, inertia.base_parameters(robot), qd, v, a_ref, gravity=True)
     else:
         mass, coriolis, grav = _diagonal_model(robot, symbols[0], symbols[1])
         model_part = [kin.add(kin.add(kin.mul(m, a), kin.mul(c, w)), g)
@@ -143,10 +144,11 @@ def coriolis_matrix_function(robot: Robot) -> ca.Function:
         return _function("coriolis_matrix", [q_sym, qd_sym], _column(row_major))
     q, qd = _elements(q_sym), _elements(qd_sym)
     poses = kin.link_poses(robot, q, ca.cos, ca.sin)
+    links = inertia.base_parameters(robot)
     columns = []
     for j in range(n):
         unit = [1.0 if k == j else 0.0 for k in range(n)]
-        columns.append(_christoffel_product(robot, poses, qd, unit, [0.0] * n, gravity=False))
+        columns.append(_christoffel_product(robot, poses, links, qd, unit, [0.0] * n, gravity=False))
     row_major = [columns[j][i] for i in range(n) for j in range(n)]
     return _function("coriolis_matrix", [q_sym, qd_sym], _column(row_major))
 
