@@ -55,6 +55,32 @@ class Drive:
     encoder_lines: float = 4096.0
     gear_ratio: float = 1.0
     torque_full_scale: float = 100.0
+    rotor_inertia: float | None = None  # motor side, kg m^2; armature = rotor_inertia * gear_ratio^2
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Friction:
+    """Joint friction and actuator dead zone, link side (N m, or N for a prismatic joint).
+
+    Friction is the plant's: it is part of the paper's disturbance d_tau and never
+    enters M, C or G. ``coulomb`` is (Tc+, Tc-), the friction torque while the joint
+    moves in the positive / negative direction, with Tc+ >= 0 >= Tc- (Corke's
+    convention). ``static`` is the break-away magnitude (>= |Tc+|, |Tc-|) and
+    ``stribeck_velocity`` the velocity scale of the Stribeck decay; ``None``
+    where the file gives none. ``dead_zone`` is the width of the actuator's
+    input dead zone: commands of smaller magnitude produce no torque.
+    """
+
+    viscous: float = 0.0  # N m s/rad (N s/m)
+    coulomb: tuple[float, float] = (0.0, 0.0)
+    static: float | None = None
+    stribeck_velocity: float | None = None
+    dead_zone: float = 0.0
+
+    @property
+    def is_zero(self) -> bool:
+        return (self.viscous == 0.0 and self.coulomb == (0.0, 0.0) and not self.static
+                and self.dead_zone == 0.0)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -70,6 +96,8 @@ class Joint:
     inertia: np.ndarray  # 3x3, about the centre of mass, link-frame axes
     limits: Limits = dataclasses.field(default_factory=Limits)
     drive: Drive = dataclasses.field(default_factory=Drive)
+    armature: float = 0.0  # link-side drive inertia (kg m^2 or kg), added to M_ii
+    friction: Friction = dataclasses.field(default_factory=Friction)
 
     def __post_init__(self):
         object.__setattr__(self, "origin", _frozen(self.origin, (4, 4)))
@@ -105,6 +133,10 @@ class Robot:
         return tuple(j.mass for j in self.joints)
 
     @property
+    def armatures(self) -> tuple[float, ...]:
+        return tuple(j.armature for j in self.joints)
+
+    @property
     def torque_limits(self) -> np.ndarray | None:
         """Per-joint torque limits, or None unless every joint gives one."""
         limits = [j.limits.torque for j in self.joints]
@@ -128,6 +160,8 @@ class Robot:
                 "inertia": j.inertia.tolist(),
                 "limits": dataclasses.asdict(j.limits),
                 "drive": dataclasses.asdict(j.drive),
+                "armature": j.armature,
+                "friction": dataclasses.asdict(j.friction),
             }
 
         return {
