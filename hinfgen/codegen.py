@@ -18,7 +18,7 @@ from typing import Callable
 import casadi as ca
 import jinja2
 
-from . import __version__, footprint, lawgraph, sampling, sincos
+from . import __version__, exact, footprint, lawgraph, sampling, sincos
 from .binding import cache_root
 from .cprinter import OpCount, PrintedBody, literal, print_function
 from .errors import HinfgenError
@@ -149,7 +149,8 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
             if not (math.isfinite(value) and value > 0):
                 raise HinfgenError(f"joint {i + 1} ({joint.name}): drive {field} must be a positive number, "
                                    f"got {value!r}")
-        lines = drive.encoder_lines * drive.gear_ratio / (2 * math.pi)
+        lines = exact.to_float(exact.rational(drive.encoder_lines) * exact.rational(drive.gear_ratio)
+                               / (2 * exact.pi()))
         unit = "rad" if joint.kind == "revolute" else "m"
         span = DS1103_COUNTER_LINES[min(i + 1, DS1103_ENCODERS)] / lines
         if spec.target == "ds1103" and limits.position is not None and max(map(abs, limits.position)) >= span:
@@ -168,7 +169,7 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
             "e_max": literal(0.25 if joint.kind == "revolute" else 0.05, lit),
             "tau_ref": literal(tau_ref, lit),
         })
-    alpha = 1.0 - math.exp(-2 * math.pi * VEL_CUTOFF_PER_RATE)
+    alpha = exact.to_float(1 - exact.exp(-2 * exact.pi() * exact.rational(VEL_CUTOFF_PER_RATE)))
     ka, kv, ku = (m.reshape(-1).tolist() for m in lawgraph.law_matrices(spec.design))
     return {
         "joints": joints,
@@ -204,7 +205,7 @@ def _sincos_context(lit: str, precision: str) -> dict:
         "half_turn": sincos.SEGMENTS // 2,
         "limit": text(values["limit"]),
         "limit_value": f"{values['limit']:g}",
-        "shift_exponent": int(math.log2(values["round_shift"] / 1.5)),
+        "shift_exponent": int(values["round_shift"] / 1.5).bit_length() - 1,
         "round_shift": text(values["round_shift"]),
         "inverse_step": text(values["inverse_step"]),
         "c1": text(values["c1"]),

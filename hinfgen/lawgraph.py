@@ -27,10 +27,12 @@ directional derivative.
 """
 from __future__ import annotations
 
+from fractions import Fraction
+
 import casadi as ca
 import numpy as np
 
-from . import inertia
+from . import exact, inertia
 from . import kinematics as kin
 from .model import Robot
 
@@ -45,6 +47,14 @@ def _elements(vector: ca.SX) -> list:
 
 def _const_matvec(matrix: np.ndarray, vector: list) -> list:
     return [kin.dot([float(v) for v in row], vector) for row in matrix]
+
+
+def _factors_through(ku: np.ndarray, gain: np.ndarray, kv: np.ndarray) -> bool:
+    """Whether ``ku`` equals ``gain @ kv`` to 1e-15 relative, entry by entry; the product is
+    exact (``exact.py``), so the choice of graph never depends on BLAS."""
+    product = exact.matmul(exact.matrix(gain), exact.matrix(kv))
+    return all(abs(exact.rational(k) - p) <= Fraction(1, 10 ** 15) * abs(p)
+               for k_row, p_row in zip(ku, product) for k, p in zip(k_row, p_row))
 
 
 def _function(name: str, inputs: list, output: ca.SX) -> ca.Function:
@@ -87,7 +97,7 @@ def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.nd
     else:
         v = [kin.sub(r, k) for r, k in zip(qd, _const_matvec(kv, x))]
     velocity_gain = ku[:, :n]
-    if np.allclose(ku, velocity_gain @ kv, rtol=1e-15, atol=0.0):  # Ku x = K (qd - v), e.g. r s
+    if _factors_through(ku, velocity_gain, kv):  # Ku x = K (qd - v), e.g. r s
         feedback = _const_matvec(velocity_gain, [kin.sub(a, b) for a, b in zip(qd, v)])
     else:
         feedback = _const_matvec(ku, x)

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import exact
 from .errors import InputFileError, Problem
 from .model import Drive, Joint, Limits, Robot
 from .yamlsource import LocatedYaml
@@ -69,48 +70,63 @@ def load_robot(spec: str | Path, *, base: str | None = None, tip: str | None = N
 
 
 # --------------------------------------------------------------------------- transforms
+# Exact (``exact.py``): the bytes of the generated C must not depend on BLAS or libm, so the
+# transforms and the inertial data are Fractions until ``_build_chain`` rounds them once.
 
-def rot_x(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]], dtype=float)
-
-
-def rot_z(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=float)
+def rot_x(angle) -> list:
+    c, s = exact.cos(angle), exact.sin(angle)
+    return exact.matrix([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
 
 
-def trans(x: float, y: float, z: float) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, 3] = (x, y, z)
+def rot_z(angle) -> list:
+    c, s = exact.cos(angle), exact.sin(angle)
+    return exact.matrix([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+
+
+def trans(x, y, z) -> list:
+    out = exact.identity(4)
+    for k, v in enumerate((x, y, z)):
+        out[k][3] = exact.rational(v)
     return out
 
 
-def snap(matrix: np.ndarray) -> np.ndarray:
-    """Make entries that are 0 or +-1 up to rounding (cos(pi/2) = 6e-17) exact,
-    so that the symbolic derivation folds them away."""
-    out = np.array(matrix, dtype=float)
-    for target in (0.0, 1.0, -1.0):
-        out[np.abs(out - target) < SNAP_TOLERANCE] = target
-    return out
+def snap(matrix) -> list:
+    """Make entries that are 0 or +-1 up to rounding (cos(pi/2) = 6e-17) exact, so that the
+    symbolic derivation folds them away (a vector or a matrix, exact values returned)."""
+    def one(v):
+        v = exact.rational(v)
+        for target in (0, 1, -1):
+            if abs(v - target) < SNAP_TOLERANCE:
+                return exact.rational(target)
+        return v
+
+    if len(matrix) and isinstance(matrix[0], (list, tuple, np.ndarray)):
+        return [[one(v) for v in row] for row in matrix]
+    return [one(v) for v in matrix]
 
 
-def move_inertia(transform: np.ndarray, com: np.ndarray, inertia: np.ndarray):
-    """Express a COM and inertia given in frame B in frame A, for ``transform`` = A<-B."""
-    rotation = transform[:3, :3]
-    return rotation @ com + transform[:3, 3], rotation @ inertia @ rotation.T
+def move_inertia(transform, com, inertia):
+    """Express a COM and inertia given in frame B in frame A, for ``transform`` = A<-B (exact)."""
+    t = exact.matrix(transform)
+    rotation = [row[:3] for row in t[:3]]
+    com = exact.add(exact.matvec(rotation, exact.vector(com)), [row[3] for row in t[:3]])
+    return com, exact.matmul(exact.matmul(rotation, exact.matrix(inertia)), exact.transpose(rotation))
 
 
 def combine_bodies(m1, c1, i1, m2, c2, i2):
-    """One rigid body from two in the same frame (parallel-axis theorem)."""
+    """One rigid body from two in the same frame (parallel-axis theorem), exact:
+    (mass, com, inertia about the com)."""
+    m1, m2 = exact.rational(m1), exact.rational(m2)
+    c1, c2 = exact.vector(c1), exact.vector(c2)
     mass = m1 + m2
-    com = (m1 * c1 + m2 * c2) / mass
+    com = exact.scale(1 / mass, exact.add(exact.scale(m1, c1), exact.scale(m2, c2)))
 
     def shift(m, c):
-        r = c - com
-        return m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+        r = exact.sub(c, com)
+        return exact.scale(m, exact.sub(exact.scale(exact.dot(r, r), exact.identity(3)), exact.outer(r, r)))
 
-    return mass, com, i1 + shift(m1, c1) + i2 + shift(m2, c2)
+    total = exact.add(exact.add(exact.matrix(i1), shift(m1, c1)), exact.add(exact.matrix(i2), shift(m2, c2)))
+    return mass, com, total
 
 
 # --------------------------------------------------------------------------- validation
@@ -285,22 +301,24 @@ def _parse_payload(check: _Checker, payload) -> dict | None:
 
 def _build_chain(name, convention, gravity, links, payload) -> Robot:
     joints = []
-    previous_post = np.eye(4)  # standard DH: the previous link's Tx(a) Rx(alpha)
+    previous_post = exact.identity(4)  # standard DH: the previous link's Tx(a) Rx(alpha)
     for i, link in enumerate(links):
         prismatic = link["kind"] == "prismatic"
         if convention == "standard_dh":
-            origin = previous_post @ rot_z(link["theta"]) @ trans(0, 0, link["d"])
-            post = trans(link["a"], 0, 0) @ rot_x(link["alpha"])
+            origin = exact.matmul(exact.matmul(previous_post, rot_z(link["theta"])), trans(0, 0, link["d"]))
+            post = exact.matmul(trans(link["a"], 0, 0), rot_x(link["alpha"]))
         else:
-            origin = rot_x(link["alpha"]) @ trans(link["a"], 0, 0) @ rot_z(link["theta"]) @ trans(0, 0, link["d"])
-            post = np.eye(4)
+            origin = exact.matmul(exact.matmul(rot_x(link["alpha"]), trans(link["a"], 0, 0)),
+                                  exact.matmul(rot_z(link["theta"]), trans(0, 0, link["d"])))
+            post = exact.identity(4)
         com, inertia = move_inertia(snap(post), link["com"], link["inertia"])
-        mass = link["mass"]
+        mass = exact.rational(link["mass"])
         if payload is not None and i == len(links) - 1 and payload["mass"] > 0:
             p_com, p_inertia = move_inertia(snap(post), payload["com"], payload["inertia"])
             mass, com, inertia = combine_bodies(mass, com, inertia, payload["mass"], p_com, p_inertia)
         joints.append(Joint(name=link["name"], kind="prismatic" if prismatic else "revolute",
-                            origin=snap(origin), axis=(0.0, 0.0, 1.0), mass=mass, com=com,
-                            inertia=inertia, limits=link["limits"], drive=link["drive"]))
+                            origin=exact.to_array(snap(origin)), axis=(0.0, 0.0, 1.0), mass=exact.to_float(mass),
+                            com=exact.to_array(com), inertia=exact.to_array(inertia), limits=link["limits"],
+                            drive=link["drive"]))
         previous_post = post
-    return Robot(name=name, joints=tuple(joints), gravity=gravity, tool=snap(previous_post))
+    return Robot(name=name, joints=tuple(joints), gravity=gravity, tool=exact.to_array(snap(previous_post)))

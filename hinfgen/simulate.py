@@ -280,7 +280,8 @@ def plant_robot(robot: Robot, payload: float = 0.0, payload_offset=(0.0, 0.0, 0.
         point = (robot.tool @ np.append(np.asarray(payload_offset, dtype=float), 1.0))[:3]
         mass, com, inertia = combine_bodies(last.mass, np.asarray(last.com), np.asarray(last.inertia),
                                             float(payload), point, np.zeros((3, 3)))
-        joints[-1] = dataclasses.replace(last, mass=mass, com=com, inertia=inertia)
+        joints[-1] = dataclasses.replace(last, mass=float(mass), com=np.array(com, float),
+                                         inertia=np.array(inertia, float))
     return dataclasses.replace(robot, joints=tuple(joints))
 
 

@@ -34,12 +34,14 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+from fractions import Fraction
 import math
 import re
 from pathlib import Path
 
 import numpy as np
 
+from . import exact
 from .errors import InputFileError, Problem
 from .model import Joint, Limits, Robot
 from .robotfile import C_IDENTIFIER, combine_bodies, move_inertia, snap
@@ -219,9 +221,9 @@ class _XmlIndex:
 class _Body:
     """A moving link plus everything fixed to it, in the moving link's frame."""
 
-    mass: float = 0.0
-    com: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
-    inertia: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((3, 3)))
+    mass: Fraction = Fraction(0)  # exact (``exact.py``) until ``robot()`` rounds once
+    com: list = dataclasses.field(default_factory=lambda: [Fraction(0)] * 3)
+    inertia: list = dataclasses.field(default_factory=lambda: exact.zeros(3, 3))
     has_inertial: bool = False
     merged: list = dataclasses.field(default_factory=list)
 
@@ -230,12 +232,23 @@ class _Body:
             self.mass, self.com, self.inertia = combine_bodies(self.mass, self.com, self.inertia,
                                                                mass, com, inertia)
         else:  # massless bodies: rotational inertia only, nothing to shift
-            self.inertia = self.inertia + inertia
+            self.inertia = exact.add(self.inertia, inertia)
         self.has_inertial = True
 
 
-def _origin(matrix) -> np.ndarray:
-    return np.eye(4) if matrix is None else np.asarray(matrix, dtype=float)
+def _origin(element) -> list:
+    """The exact transform of an ``<origin xyz rpy>`` element (identity when absent), from the
+    file's numbers: ``Rz(yaw) Ry(pitch) Rx(roll)`` with mpmath trigonometry (``exact.py``), so
+    that no BLAS product or libm call reaches the model."""
+    if element is None:
+        return exact.identity(4)
+    x, y, z = (exact.rational(float(v)) for v in element.get("xyz", "0 0 0").split())
+    roll, pitch, yaw = (exact.rational(float(v)) for v in element.get("rpy", "0 0 0").split())
+    cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (exact.cos, exact.sin))
+    return [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, x],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, y],
+            [-sp, cp * sr, cp * cr, z],
+            exact.vector((0, 0, 0, 1))]
 
 
 class _Extraction:
@@ -374,11 +387,11 @@ class _Extraction:
         self.on_base: list[str] = []
         self.ignored: list[str] = []
         self.moving: list[dict] = []  # per moving joint: URDF joint, origin, body
-        pending = np.eye(4)  # current body frame (or base) <- current link frame
+        pending = exact.identity(4)  # current body frame (or base) <- current link frame
         fixed_since: list[str] = []
         body: _Body | None = None  # None: still on the base
 
-        def attach(link_name: str, transform: np.ndarray):
+        def attach(link_name: str, transform: list):
             """Merge ``link_name`` (at ``transform`` in the body frame) and its off-path fixed subtree."""
             if body is None:
                 if link_name != self.base:
@@ -391,23 +404,23 @@ class _Extraction:
                 if child.name in on_path:
                     continue
                 if child.type == "fixed":
-                    attach(child.child, transform @ _origin(child.origin))
+                    attach(child.child, exact.matmul(transform, self._joint_origin(child)))
                 else:
                     self._leave_out(child)
 
-        attach(self.base, np.eye(4))
+        attach(self.base, exact.identity(4))
         for joint in self.path_joints:
             if joint.type == "fixed":
-                pending = pending @ _origin(joint.origin)
+                pending = exact.matmul(pending, self._joint_origin(joint))
                 fixed_since.append(joint.name)
                 attach(joint.child, pending)
                 continue
             self._check_moving(joint)
             body = _Body()
-            self.moving.append({"joint": joint, "origin": pending @ _origin(joint.origin),
+            self.moving.append({"joint": joint, "origin": exact.matmul(pending, self._joint_origin(joint)),
                                 "fixed_before": tuple(fixed_since), "body": body})
-            pending, fixed_since = np.eye(4), []
-            attach(joint.child, np.eye(4))
+            pending, fixed_since = exact.identity(4), []
+            attach(joint.child, exact.identity(4))
         self.tool = pending
         self.tool_joints = tuple(fixed_since) if self.moving else ()
         if not self.moving:
@@ -456,7 +469,7 @@ class _Extraction:
                        f"mimics joint {joint.mimic.joint!r}; coupled (mimic) joints are not supported "
                        "in the chain")
 
-    def _merge_inertial(self, body: _Body, link_name: str, transform: np.ndarray):
+    def _merge_inertial(self, body: _Body, link_name: str, transform: list):
         inertial = self.links[link_name].inertial
         if inertial is None:
             return
@@ -492,11 +505,15 @@ class _Extraction:
             body.has_inertial = True  # reported already; do not also call it missing
             return
         # COM frame -> link frame -> body frame
-        com, inertia = move_inertia(_origin(inertial.origin), np.zeros(3), tensor)
+        origin = _origin(self.xml.links[link_name].find("inertial/origin"))
+        com, inertia = move_inertia(origin, [0, 0, 0], tensor)
         com, inertia = move_inertia(transform, com, inertia)
-        body.add(float(mass), com, inertia)
+        body.add(exact.rational(mass), com, inertia)
 
     # ----------------------------------------------------------------- the Robot
+
+    def _joint_origin(self, joint) -> list:
+        return _origin(self.xml.joints[joint.name].find("origin"))
 
     def _axis(self, joint) -> np.ndarray | None:
         axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
@@ -504,7 +521,8 @@ class _Extraction:
         if not norm > 1e-9:
             self.error("joint", joint.name, ("axis",), f"must be a non-zero finite vector, got {axis.tolist()}")
             return None
-        return snap(axis / norm)
+        axis = exact.vector(axis)
+        return exact.to_array(snap(exact.scale(1 / exact.sqrt(exact.dot(axis, axis)), axis)))
 
     def _limits(self, joint) -> Limits:
         limit = joint.limit
@@ -538,17 +556,18 @@ class _Extraction:
 
     def _gravity(self) -> np.ndarray:
         """Gravity, -z of the root link, in the base frame (at q = 0 above the base)."""
-        transform, link, moving = np.eye(4), self.base, []
+        transform, link, moving = exact.identity(4), self.base, []
         while link in self.parent_joint:
             joint = self.parent_joint[link]
-            transform = _origin(joint.origin) @ transform
+            transform = exact.matmul(self._joint_origin(joint), transform)
             if joint.type != "fixed":
                 moving.append(joint.name)
             link = joint.parent
         if moving:
             self.warn("link", self.base, (), f"the base hangs below moving joints ({', '.join(moving)}); "
                       "gravity is taken with them at q = 0")
-        return snap(transform[:3, :3].T @ GRAVITY)
+        rotation = [row[:3] for row in transform[:3]]
+        return exact.to_array(snap(exact.matvec(exact.transpose(rotation), exact.vector(GRAVITY))))
 
     def robot(self, name: str | None = None) -> Robot:
         if name is None:
@@ -565,11 +584,13 @@ class _Extraction:
             if axis is None:
                 continue
             joints.append(Joint(name=joint.name, kind="prismatic" if joint.type == "prismatic" else "revolute",
-                                origin=snap(entry["origin"]), axis=axis, mass=body.mass, com=body.com,
-                                inertia=0.5 * (body.inertia + body.inertia.T), limits=limits))
+                                origin=exact.to_array(snap(entry["origin"])), axis=axis,
+                                mass=exact.to_float(body.mass), com=exact.to_array(body.com),
+                                inertia=exact.to_array(exact.scale(Fraction(1, 2), exact.add(
+                                    body.inertia, exact.transpose(body.inertia)))), limits=limits))
         gravity = self._gravity()
         if self.problems:
             raise InputFileError(self.problems)
-        return Robot(name=name, joints=tuple(joints), gravity=gravity, tool=snap(self.tool),
+        return Robot(name=name, joints=tuple(joints), gravity=gravity, tool=exact.to_array(snap(self.tool)),
                      description=f"{self.urdf.robot.name} (URDF), chain {self.base} -> {self.tip}",
                      source=self.file, warnings=tuple(self.warnings))
