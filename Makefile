@@ -32,12 +32,18 @@ demo: $(STAMP)
 regenerate: $(STAMP)
 	$(foreach robot,$(GENERATED),$(HINFGEN) generate $(robot) $(GEN_ARGS) $(GEN_ARGS_$(robot)) --out generated/$(robot) &&) true
 
+# A failing generate shows its own message (stderr) and stops; a difference is shown (file and
+# the first differing lines) before the target fails.
 check-generated: $(STAMP)
-	rm -rf build/check-generated
-	$(foreach robot,$(GENERATED),$(HINFGEN) generate $(robot) $(GEN_ARGS) $(GEN_ARGS_$(robot)) \
-	  --out build/check-generated/$(robot) >/dev/null 2>&1 && \
-	  { diff -r generated/$(robot) build/check-generated/$(robot) || \
-	    { echo "generated/$(robot) is stale: run 'make regenerate'"; exit 1; }; } &&) true
+	@rm -rf build/check-generated
+	@$(foreach robot,$(GENERATED),$(HINFGEN) generate $(robot) $(GEN_ARGS) $(GEN_ARGS_$(robot)) \
+	  --out build/check-generated/$(robot) >/dev/null || \
+	  { echo "check-generated: 'hinfgen generate $(robot)' failed (its message is above)" >&2; exit 1; }; \
+	  if ! diff -r generated/$(robot) build/check-generated/$(robot) > build/check-generated/$(robot).diff; then \
+	    head -40 build/check-generated/$(robot).diff; \
+	    echo "generated/$(robot) is stale ($$(grep -c '^[<>]' build/check-generated/$(robot).diff) lines differ;" \
+	         "full diff: build/check-generated/$(robot).diff): run 'make regenerate'" >&2; exit 1; \
+	  fi;) true
 	@echo "generated/ matches the templates"
 
 test: $(STAMP) check-generated
