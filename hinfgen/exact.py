@@ -175,6 +175,14 @@ def inverse(a: Sequence[Sequence]) -> list[list[Fraction]]:
     return [row[n:] for row in work]
 
 
+def eigenvalue_range(symmetric) -> tuple[Fraction, Fraction]:
+    """Smallest and largest eigenvalue of a symmetric matrix (mpmath's Jacobi-free ``eigsy`` at
+    ``DIGITS`` digits)."""
+    values = _MP.eigsy(_MP.matrix([[_mp(v) for v in row] for row in symmetric]), eigvals_only=True)
+    values = [_from_mp(v) for v in values]
+    return min(values), max(values)
+
+
 # ------------------------------------------------------------------ the one rounding
 
 def to_float(value) -> float:

@@ -50,6 +50,7 @@ from typing import Callable, Literal
 
 import numpy as np
 
+from . import exact, polish
 from .errors import HinfgenError
 
 __all__ = [
@@ -889,9 +890,17 @@ def _validated(Q, R, Cbar):
 
 
 def _general_summary(Q, R, Cbar) -> dict:
-    q, r = np.linalg.eigvalsh(Q), np.linalg.eigvalsh(R)
-    return {"form": "general", "Q_eigenvalues": [float(q.min()), float(q.max())],
-            "R_eigenvalues": [float(r.min()), float(r.max())], "Cbar_max_abs": _amax(Cbar)}
+    """What the header says about the weights (eigenvalues at 50 digits, rounded once: ``exact.py``)."""
+    return {"form": "general", "Q_eigenvalues": [exact.to_float(v) for v in exact.eigenvalue_range(Q)],
+            "R_eigenvalues": [exact.to_float(v) for v in exact.eigenvalue_range(R)], "Cbar_max_abs": _amax(Cbar)}
+
+
+def _refined(Q, R, Cbar, core, root):
+    """The selected root at 50 digits, rounded once (``polish.py``): the same design on every machine."""
+    rho, Q_solved, values = polish.refine(Q, R, Cbar, core["gamma"], core["rho"], core["rule"] == "inflated",
+                                          root["T2"], root["T3"])
+    P22 = np.block([[values["Y"], values["S"]], [values["S"].T, values["Zp"]]])
+    return dict(core, rho=rho, Q_solved=Q_solved), dict(root, P22=P22, **values)
 
 
 def _general_from_core(Q, R, Cbar, core, root, gamma_search=None) -> Design:
@@ -902,7 +911,8 @@ def _general_from_core(Q, R, Cbar, core, root, gamma_search=None) -> Design:
     cert = certify(law="pid", Q=Q, R=R, Cbar=Cbar, gamma=gamma, rho=rho, T2=T2, T3=T3, Y=Y, S=S, Zp=Zp,
                    Q_solved=core["Q_solved"] if inflated else None)
     _refuse(cert, f"design at γ = {_fmt(gamma)}")
-    a2, a3, ku = _contract_from_T(rho, T2, T3, R, Cbar)
+    # refined designs (``_refined``) carry their contract; the bisection's trial designs compute it
+    a2, a3, ku = (root["a2"], root["a3"], root["ku"]) if "ku" in root else _contract_from_T(rho, T2, T3, R, Cbar)
     return Design(law="pid", case="general", n=n, gamma=gamma, rho=rho, T1=rho * np.eye(n), T2=T2,
                   T3=T3, S=S, Y=Y, Z=Zp - 2 * S, Zp=Zp, P22=root["P22"], a2=a2, a3=a3, ku=ku,
                   weights=_general_summary(Q, R, Cbar), certificate=cert, Q=Q, R=R, Cbar=Cbar,
@@ -936,7 +946,7 @@ def general_design(Q, R, Cbar=None, gamma: float = None, *, inflate: bool = Fals
         raise HinfgenError("the general design needs γ (or use min_gamma_design / --min-gamma)")
     gamma = _positive_scalar("gamma", gamma)
     core, root = _general_core(Q, R, Cbar, gamma, inflate=inflate, starts=starts, exhaustive=True)
-    return _general_from_core(Q, R, Cbar, core, root)
+    return _general_from_core(Q, R, Cbar, *_refined(Q, R, Cbar, core, root))
 
 
 def min_gamma_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | None = None, *,
@@ -1003,7 +1013,7 @@ def min_gamma_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | None 
     core, root = _general_core(Q, R, Cbar, hi, inflate=True, starts=starts, exhaustive=True, warm=warm)
     search = {"lower": lo, "upper": hi, "tol": tol, "bound": bound, "iterations": k,
               "evaluations": evaluations}
-    return _general_from_core(Q, R, Cbar, core, root, gamma_search=search)
+    return _general_from_core(Q, R, Cbar, *_refined(Q, R, Cbar, core, root), gamma_search=search)
 
 
 # ------------------------------------------------------------------ using a design

@@ -31,6 +31,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -210,3 +211,29 @@ def test_generated_bytes_do_not_depend_on_blas_simd_threads_or_hash_seed(tmp_pat
                 failures.append(f"OPENBLAS_CORETYPE={coretype} PYTHONHASHSEED={seed} threads={threads} "
                                 f"{robot}/{difference}")
     assert not failures, "generated/ depends on the numerical libraries:\n" + "\n".join(failures)
+
+
+def test_general_design_bytes_do_not_depend_on_blas(tmp_path):
+    """A general design with cross terms (C̄ ≠ 0, off-diagonal blocks; its ρ comes from LAPACK and its
+    root from Levenberg-Marquardt) generates the same bytes under two perturbed OpenBLAS kernels."""
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(SITECUSTOMIZE)
+    rng = np.random.default_rng(2)
+    W = rng.normal(size=(8, 8))
+    WW = (W.T @ W / 8 + 0.3 * np.eye(8)).round(6)  # 6 decimals: the weights as a user writes them
+    WW = (WW + WW.T) / 2
+    rows = lambda X: "[" + ", ".join("[" + ", ".join(repr(float(v)) for v in row) + "]" for row in X) + "]"  # noqa
+    weights = tmp_path / "general.yaml"
+    weights.write_text(f"Q: {rows(WW[:6, :6])}\nR: {rows(WW[6:, 6:])}\nCbar: {rows(WW[:6, 6:])}\n")
+    gamma = repr(round(1.5 * float(np.sqrt(np.linalg.eigvalsh(WW[6:, 6:]).max())), 6))
+    outputs = []
+    for coretype, seed in ((coretypes()[0], 0), (coretypes()[-1], 4242)):
+        out = tmp_path / coretype
+        result = subprocess.run([sys.executable, "-m", "hinfgen", "generate", "planar2", "--weights", str(weights),
+                                 "--gamma", gamma, "--inflate", "--out", str(out)],
+                                env=_environment(site, coretype, 1, seed), capture_output=True, text=True)
+        assert result.returncode == 0, result.stderr
+        outputs.append(out)
+    assert "case=general" in (outputs[0] / "planar2_hinf.h").read_text()
+    assert _differences(*outputs) == []
