@@ -520,6 +520,7 @@ def particular_design(n: int, w1: float, w2: float, w3: float | None, wu: float,
     section 4) are ``K_D = aM + C + rI``, ``K_P = bM + a(C + rI)``,
     ``K_I = b(C + rI)``, independent of γ. Every γ > w_u is admissible; the
     default γ = √2·w_u is where ``γ·ρ = 2 w1 wu²`` is smallest (notes §2).
+    Each number is computed exactly from the weights (``exact.py``) and rounded once.
     ``law='pd'`` delegates to :func:`pd_design` (``w3`` must then be ``None``).
     """
     if law == "pd":
@@ -531,27 +532,33 @@ def particular_design(n: int, w1: float, w2: float, w3: float | None, wu: float,
     n = _check_n(n)
     w1, w2, w3, wu = (_positive_scalar(k, v) for k, v in (("w1", w1), ("w2", w2), ("w3", w3), ("wu", wu)))
     gamma, note = _particular_gamma(gamma, wu)
-    alpha = 1 / wu**2 - 1 / gamma**2
-    rho = w1 / math.sqrt(alpha)
-    root = math.sqrt(w2**2 + 2 * w1 * w3)
-    a, b, r = root / w1, w3 / w1, (1 / wu) ** 2
+    w1x, w2x, w3x, wux = (exact.rational(w) for w in (w1, w2, w3, wu))
+    rho_x = _closed_form_rho(w1, wu, gamma)
+    root = exact.sqrt(w2x**2 + 2 * w1x * w3x)
+    a_x, b_x, r_x = root / w1x, w3x / w1x, 1 / wux**2
+    rho, a, b, r = (exact.to_float(v) for v in (rho_x, a_x, b_x, r_x))
     I = np.eye(n)
-    T2, T3 = a * rho * I, b * rho * I
-    S, Y, Zp = w1 * w3 * I, w1 * root * I, w3 * root * I
+    T2, T3 = exact.to_float(a_x * rho_x) * I, exact.to_float(b_x * rho_x) * I
+    S, Y, Zp = (exact.to_float(v) * I for v in (w1x * w3x, w1x * root, w3x * root))
     Q, R, Cbar = particular_matrices(n, w1, w2, w3, wu)
     cert = certify(law="pid", Q=Q, R=R, Cbar=Cbar, gamma=gamma, rho=rho, T2=T2, T3=T3, Y=Y, S=S, Zp=Zp)
     _refuse(cert, "design")
-    ku = r * np.hstack([I, a * I, b * I])
+    ku = np.hstack([exact.to_float(v) * I for v in (r_x, r_x * a_x, r_x * b_x)])
     return Design(law="pid", case="particular", n=n, gamma=gamma, rho=rho, T1=rho * I, T2=T2, T3=T3,
-                  S=S, Y=Y, Z=Zp - 2 * S, Zp=Zp, P22=np.block([[Y, S], [S.T, Zp]]),
-                  a2=a * I, a3=b * I, ku=ku, weights={"form": "particular", "w1": w1, "w2": w2, "w3": w3, "wu": wu},
+                  S=S, Y=Y, Z=exact.to_float(w3x * root - 2 * w1x * w3x) * I, Zp=Zp,
+                  P22=np.block([[Y, S], [S.T, Zp]]), a2=a * I, a3=b * I, ku=ku, weights={"form": "particular", "w1": w1, "w2": w2, "w3": w3, "wu": wu},
                   certificate=cert, Q=Q, R=R, Cbar=Cbar, Q_solved=Q, rho_rule="closed-form",
                   a=a, b=b, r=r, gamma_note=note)
 
 
+def _closed_form_rho(w1, wu, gamma):
+    """``ρ = w1/√(1/w_u² − 1/γ²)`` (notes §1), exact before its one rounding (``exact.py``)."""
+    return exact.rational(w1) / exact.sqrt(1 / exact.rational(wu) ** 2 - 1 / exact.rational(gamma) ** 2)
+
+
 def _particular_gamma(gamma, wu):
     if gamma is None:
-        return math.sqrt(2) * wu, "default √2·w_u: γ·ρ is smallest there, notes §2"
+        return exact.to_float(exact.sqrt(2) * exact.rational(wu)), "default √2·w_u: γ·ρ is smallest there, notes §2"
     gamma = _positive_scalar("gamma", gamma)
     if not gamma > wu:
         raise HinfgenError(f"γ must exceed w_u (γ² > λmax(R) = w_u², notes §1): γ = {_fmt(gamma)}, "
@@ -572,12 +579,13 @@ def pd_design(n: int, w1: float, w2: float, wu: float, gamma: float | None = Non
     n = _check_n(n)
     w1, w2, wu = (_positive_scalar(k, v) for k, v in (("w1", w1), ("w2", w2), ("wu", wu)))
     gamma, note = _particular_gamma(gamma, wu)
-    alpha = 1 / wu**2 - 1 / gamma**2
-    rho = w1 / math.sqrt(alpha)
-    a, r = w2 / w1, (1 / wu) ** 2
+    w1x, w2x, wux = (exact.rational(w) for w in (w1, w2, wu))
+    rho_x = _closed_form_rho(w1, wu, gamma)
+    a_x, r_x = w2x / w1x, 1 / wux**2
+    rho, a, r = (exact.to_float(v) for v in (rho_x, a_x, r_x))
     I, Z0 = np.eye(n), np.zeros((n, n))
-    T2 = a * rho * I
-    Y = w1 * w2 * I
+    T2 = exact.to_float(a_x * rho_x) * I
+    Y = exact.to_float(w1x * w2x) * I
     Q2 = _block_diag(w1**2 * I, w2**2 * I)
     R = wu**2 * I
     Cbar2 = np.zeros((2 * n, n))
@@ -585,7 +593,8 @@ def pd_design(n: int, w1: float, w2: float, wu: float, gamma: float | None = Non
     _refuse(cert, "PD design")
     return Design(law="pd", case="particular", n=n, gamma=gamma, rho=rho, T1=rho * I, T2=T2, T3=Z0,
                   S=None, Y=Y, Z=None, Zp=None, P22=Y, a2=a * I, a3=Z0,
-                  ku=r * np.hstack([I, a * I, Z0]), weights={"form": "particular", "w1": w1, "w2": w2, "wu": wu},
+                  ku=np.hstack([r * I, exact.to_float(r_x * a_x) * I, Z0]),
+                  weights={"form": "particular", "w1": w1, "w2": w2, "wu": wu},
                   certificate=cert, Q=Q2, R=R, Cbar=Cbar2, Q_solved=Q2, rho_rule="closed-form",
                   a=a, b=0.0, r=r, gamma_note=note)
 
