@@ -176,8 +176,7 @@ def inverse(a: Sequence[Sequence]) -> list[list[Fraction]]:
 
 
 def eigenvalue_range(symmetric) -> tuple[Fraction, Fraction]:
-    """Smallest and largest eigenvalue of a symmetric matrix (mpmath's Jacobi-free ``eigsy`` at
-    ``DIGITS`` digits)."""
+    """Smallest and largest eigenvalue of a symmetric matrix (mpmath's ``eigsy`` at ``DIGITS`` digits)."""
     values = _MP.eigsy(_MP.matrix([[_mp(v) for v in row] for row in symmetric]), eigvals_only=True)
     values = [_from_mp(v) for v in values]
     return min(values), max(values)
@@ -192,8 +191,6 @@ def to_float(value) -> float:
 
 def to_array(values) -> np.ndarray:
     """A vector or matrix of exact values rounded once, entry by entry, to a float array."""
-    if isinstance(values, np.ndarray):
-        return np.array(values, dtype=float)
-    if values and isinstance(values[0], (list, tuple, np.ndarray)):
+    if len(values) and isinstance(values[0], (list, tuple, np.ndarray)):
         return np.array([[to_float(v) for v in row] for row in values], dtype=float)
     return np.array([to_float(v) for v in values], dtype=float)

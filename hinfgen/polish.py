@@ -67,16 +67,16 @@ def _rounded_array(values: np.ndarray, what: str) -> np.ndarray:
 
 def _positive_definite(L: np.ndarray) -> bool:
     """Cholesky at 50 digits: whether the symmetric ``L`` is positive definite."""
+    ctx = exact.mp_context()
     n = L.shape[0]
     low = np.zeros((n, n), dtype=object)
     for j in range(n):
-        d = L[j, j] - sum((low[j, k] ** 2 for k in range(j)), exact.mp_context().mpf(0))
+        d = L[j, j] - sum((low[j, k] ** 2 for k in range(j)), ctx.mpf(0))
         if d <= 0:
             return False
-        low[j, j] = exact.mp_context().sqrt(d)
+        low[j, j] = ctx.sqrt(d)
         for i in range(j + 1, n):
-            low[i, j] = (L[i, j] - sum((low[i, k] * low[j, k] for k in range(j)), exact.mp_context().mpf(0))) \
-                / low[j, j]
+            low[i, j] = (L[i, j] - sum((low[i, k] * low[j, k] for k in range(j)), ctx.mpf(0))) / low[j, j]
     return True
 
 
@@ -137,7 +137,7 @@ class _Problem:
             lo, hi = (lo, mid) if self._pd(mid) else (mid, hi)
         up_hi, up_lo = _round_up(hi), _round_up(lo)
         if up_hi != up_lo:
-            raise HinfgenError(f"the general design cannot be rounded reproducibly: ρ* = {ctx.nstr(hi, 45)} is "
+            raise HinfgenError(f"the general design cannot be rounded reproducibly: ρ* = {ctx.nstr(hi, 45)} lies "
                                "within 1e-48 of a double; change a weight in its last digit")
         return up_hi
 

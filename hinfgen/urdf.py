@@ -198,8 +198,27 @@ class _XmlIndex:
                 elif sub.get("link") not in link_names:
                     problems.append(Problem(self.file, sub.sourceline, f"{field}.{tag}",
                                             f"no link named {sub.get('link')!r}"))
+        for element in root.findall("joint/origin") + root.findall("link/inertial/origin"):
+            problems += self._origin_problems(element)
         if problems:
             raise InputFileError(problems)
+
+    def _origin_problems(self, element) -> list[Problem]:
+        """``xyz`` and ``rpy`` of an ``<origin>`` must be three finite numbers each (``_origin``)."""
+        owner = element.getparent()
+        owner = owner.getparent() if owner.tag == "inertial" else owner
+        field = f"{owner.tag}[name={owner.get('name')}]" + (".inertial" if owner.tag == "link" else "") + ".origin"
+        out = []
+        for attribute in ("xyz", "rpy"):
+            text = element.get(attribute, "0 0 0")
+            try:
+                values = [float(v) for v in text.split()]
+            except ValueError:
+                values = []
+            if len(values) != 3 or not all(math.isfinite(v) for v in values):
+                out.append(Problem(self.file, element.sourceline, f"{field}.{attribute}",
+                                   f"must be three finite numbers, got {text!r}"))
+        return out
 
     def line(self, kind: str, name: str, *path: str) -> int | None:
         """Line of ``<kind name=...>`` or of its deepest sub-element along ``path`` found."""

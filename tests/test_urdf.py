@@ -375,6 +375,22 @@ def test_bad_mass_and_missing_inertia_attributes(tmp_path):
     assert problem.message == ("missing attributes ixy, ixz, iyz; URDF needs all of ixx, ixy, ixz, iyy, iyz, izz")
 
 
+def test_origins_need_three_finite_numbers(tmp_path):
+    """The transforms are computed exactly from the file's numbers, so each must be one."""
+    path = write_urdf(tmp_path, f"""
+        {link("b", "")}{link("l1", inertial(xyz="0 nan 0"))}
+        {joint("j1", "b", "l1", extra='<origin xyz="0 0" rpy="0 0 x"/><axis xyz="0 0 1"/>')}
+    """)
+    text = path.read_text().replace('<origin xyz="0.1 0 0"/>', "")
+    path.write_text(text)
+    problems = problems_of(path)
+    assert [(p.field, p.line, p.message) for p in problems] == [
+        ("joint[name=j1].origin.xyz", 4, "must be three finite numbers, got '0 0'"),
+        ("joint[name=j1].origin.rpy", 4, "must be three finite numbers, got '0 0 x'"),
+        ("link[name=l1].inertial.origin.xyz", 3, "must be three finite numbers, got '0 nan 0'"),
+    ]
+
+
 @pytest.mark.parametrize("option", ["base", "tip"])
 def test_unknown_base_or_tip(option):
     (problem,) = problems_of(FIXTURES / "arm_fixed.urdf", **{option: "link_2"})
