@@ -55,8 +55,17 @@ def test_general_2dof_against_brute_force_grid():
     assert grid[max(k - 1, 0)] <= d.gamma <= grid[min(k + 1, len(grid) - 1)]
     # the grid's certified designs and the search's cheap φ agree
     assert gamma_rho(Q, R, Cbar, g_best) == pytest.approx(phi_best, rel=1e-12)
-    # the min-γ end is worse: ρ grows without bound as γ → √λmax(R)
-    assert gains.general_design(Q, R, Cbar, bound * 1.001, inflate=True).gamma_rho > 2 * d.gamma_rho
+    assert d.gamma == pytest.approx(2.1246, abs=1e-4) and d.gamma_rho == pytest.approx(5.528, rel=1e-3)  # README
+
+
+@pytest.mark.slow
+def test_min_gamma_end_is_far_worse():
+    """The README's figures: ρ grows without bound as γ → √λmax(R), where --min-gamma ends."""
+    Q, R, Cbar = wtw_2dof()
+    bound = math.sqrt(np.linalg.eigvalsh(R).max())
+    low = gains.min_gamma_design(Q, R, Cbar, tol=1e-4)
+    assert bound == pytest.approx(1.4876, abs=1e-4) and low.gamma == pytest.approx(1.4877, abs=1e-4)
+    assert low.gamma_rho == pytest.approx(170, rel=0.01)
 
 
 def test_cli_text_and_json(capsys, tmp_path):
