@@ -116,3 +116,46 @@ def test_compensated_c_is_strict_clean(tmp_path, compiler, std, precision):
     directory = codegen.write(codegen.render(spec), tmp_path / "ctrl")
     assert "PLANAR2_FABS(" in (directory / "planar2_hinf.c").read_text().split("void planar2_control_law")[1]
     compile_c(directory, compiler, std, "-O2", precision, tmp_path)
+
+
+ONE_LINK = """\
+name: one_link
+convention: standard_dh
+gravity: [0.0, 0.0, -9.81]
+links:
+  - {joint: revolute, alpha: 0.0, a: 0.3, d: 0.0, mass: 2.0, com: [-0.15, 0, 0],
+     inertia: [[0.001, 0, 0], [0, 0.015, 0], [0, 0, 0.015]], limits: {torque: 100.0}}
+"""
+
+
+@pytest.mark.parametrize("fraction", [0.0, 0.5, 1.0])
+def test_compensation_removes_its_share_of_the_steady_integral(tmp_path, fraction):
+    """Physics: a joint with viscous B and Coulomb Tc+ moving at a constant reference speed w > v_s
+    (gravity along the axis, so G = 0 and C = 0): M sdot + r s = d_tau with d_tau = -(1 - F)(B w + Tc+)
+    at steady state, so e -> 0 and the integral settles at ei = d_tau / (r b) (notes §4), the friction
+    share not compensated. The generated step against an exact plant M qdd = tau - B qd - Tc+."""
+    from hinfgen.robotfile import parse_robot
+
+    friction = Friction(viscous=0.6, coulomb=(0.9, -0.9))
+    plain = parse_robot(ONE_LINK, "one_link.yaml")
+    robot = dataclasses.replace(plain, joints=(dataclasses.replace(plain.joints[0], friction=friction),))
+    d = design(1)
+    comp = FrictionCompensation.from_robot(robot, fraction) if fraction else None
+    spec = ControllerSpec(robot, d, dt=1e-3, friction_compensation=comp)
+    ctrl = load_controller(codegen.write(codegen.render(spec), tmp_path / "one_link"))
+    inertia = float(ctrl.mass_matrix(np.zeros(1))[0, 0])
+    w, dt, steps = 0.5, 1e-3, 8000
+    q, qd = np.zeros(1), np.array([w])
+    for k in range(steps):
+        t = k * dt
+        code, tau = ctrl.step(q, qd, np.array([w * t]), np.array([w]), np.zeros(1))
+        assert code == 0
+        # exact solution of M qdd = tau - B qd - Tc+ (qd > 0) over one hold interval
+        decay = np.exp(-friction.viscous * dt / inertia)
+        drift = (tau - friction.coulomb[0]) / friction.viscous
+        q = q + drift * dt + (qd - drift) * inertia / friction.viscous * (1 - decay)
+        qd = drift + (qd - drift) * decay
+        assert qd[0] > 0
+    d_tau = -(1 - fraction) * (friction.viscous * w + friction.coulomb[0])
+    assert abs(q[0] - w * steps * dt) < 1e-6
+    np.testing.assert_allclose(ctrl.ei, d_tau / (d.r * d.b), rtol=1e-3, atol=1e-9)
