@@ -58,7 +58,6 @@ def test_general_2dof_against_brute_force_grid():
     assert d.gamma == pytest.approx(2.1246, abs=1e-4) and d.gamma_rho == pytest.approx(5.528, rel=1e-3)  # README
 
 
-@pytest.mark.slow
 def test_min_gamma_end_is_far_worse():
     """The README's figures: ρ grows without bound as γ → √λmax(R), where --min-gamma ends."""
     Q, R, Cbar = wtw_2dof()
