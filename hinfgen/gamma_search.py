@@ -52,7 +52,8 @@ def min_gamma_rho_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | N
     """The certified design at the γ minimising γ·ρ_min(γ) (module docstring).
 
     ``tol`` is absolute on γ; the design is at the midpoint of the final bracket rounded to a
-    multiple of ``tol``. ``gamma_search`` records the bracket ``[lower, upper]``, φ at both ends,
+    multiple of ``tol`` (so that round-off in the search does not reach the generated C), refined
+    like every general design (``polish.py``). ``gamma_search`` records the bracket ``[lower, upper]``, φ at both ends,
     the tolerance, the grid and the golden-section steps.
     """
     Q, R, Cbar = gains._validated(Q, R, Cbar)
@@ -98,7 +99,7 @@ def min_gamma_rho_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | N
               "grid_points": len(grid), "iterations": k, "evaluations": evaluations}
     try:
         core, root = gains._general_core(Q, R, Cbar, gamma, inflate=True, starts=starts, exhaustive=True)
-        return gains._general_from_core(Q, R, Cbar, core, root, gamma_search=search)
+        return gains._general_from_core(Q, R, Cbar, *gains._refined(Q, R, Cbar, core, root), gamma_search=search)
     except HinfgenError as err:
         raise HinfgenError(f"γ = {gamma:.6g} minimises γ·ρ_min(γ) = {gamma_rho(Q, R, Cbar, gamma):.6g}, but no "
                            f"design is certified there: {err}; --min-gamma finds the smallest certified γ") from None
