@@ -38,3 +38,21 @@ def replace_directory(out, marker: str, writer: str, fill: Callable[[Path], None
         shutil.rmtree(staging, ignore_errors=True)
         raise
     return out
+
+
+def write_file(path, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file beside it and one rename:
+    a reader sees the old file or the whole new one, never a part."""
+    path = Path(path)
+    if path.is_dir():
+        raise HinfgenError(f"{path} is a directory; give a file name")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, staged = tempfile.mkstemp(prefix=f".{path.name}.tmp-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as stream:
+            stream.write(text)
+        os.replace(staged, path)
+    except BaseException:
+        Path(staged).unlink(missing_ok=True)
+        raise
+    return path

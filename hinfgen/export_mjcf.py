@@ -1,0 +1,248 @@
+"""The frozen ``Robot`` as a MuJoCo model (MJCF), with the same M(q), C(q, q̇), G(q) of eq. (6).
+
+One body per link, nested base to tip. Body ``i``'s frame is the joint frame
+at ``q = 0`` (its ``pos`` and ``xyaxes`` are ``Joint.origin``); the joint sits at
+the body origin on ``Joint.axis`` (``hinge`` or ``slide``), so after the motion
+the body frame is the link frame of ``model.py`` and the ``<inertial>`` (mass,
+COM ``pos``, ``fullinertia`` about the COM) is the link's as it stands. Joint
+``armature`` is the drive inertia on the link side, ``damping`` the viscous and
+``frictionloss`` the Coulomb friction (``exports.joint_friction``); ``range``
+the position limits; a ``motor`` per joint with ``ctrlrange`` = the torque
+limit; ``<option gravity>`` the robot's gravity. Geoms are capsules from each
+joint to the next, for a viewer only: collisions off, no mass
+(``inertiafromgeom="false"``). Every number is written exactly (``repr``).
+
+MuJoCo refuses a moving body whose mass or principal inertia is below
+``mjMINVAL`` or whose principal moments break the triangle inequality: the
+PUMA 560's link 1 (zero mass, ``Iyy`` only). Such a link is written with a
+dynamically equivalent body (:func:`mujoco_robot`), never with MuJoCo's
+``boundmass``/``boundinertia``, which change the dynamics: the part of a link
+that its joint cannot move (a mass on the joint axis, an inertia
+``λ (I − u uᵀ)`` about the axis ``u``) is exactly the part that the
+base-parameter regrouping (``inertia.py``) moves to the parent, so it can be
+taken *from* the parent (or from the fixed base, for the first link) without
+changing a single base parameter, hence not M, C, G.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .errors import HinfgenError
+from .exports import joint_friction, num, nums
+from .model import Robot
+from .reference import full_model
+from .robotfile import combine_bodies
+
+#: The MuJoCo integrator and time step written to exported files, and used by ``plant_mujoco``.
+INTEGRATOR = "RK4"
+TIMESTEP = 2.5e-4
+#: Capsule radius of the viewer geoms (m).
+GEOM_RADIUS = 0.03
+#: Mass taken from the parent (or the base) to make a massless link acceptable, as a fraction.
+BORROWED_MASS = 1e-3
+#: First try of the lent inertia λ, as a fraction of the link's largest principal moment (then doubled).
+START_FRACTION = 1e-3
+#: Below this a link has no mass or no inertia about its axis (kg, kg m^2).
+MIN_VALUE = 1e-12
+
+
+@dataclasses.dataclass(frozen=True)
+class Mjcf:
+    """An MJCF document and the notes on what it changed or could not express."""
+
+    text: str
+    notes: tuple[str, ...]
+
+
+def accepted(mass: float, inertia: np.ndarray) -> bool:
+    """Does MuJoCo take a moving body of this mass and inertia about its COM? (MuJoCo's compiler judges.)"""
+    mujoco = import_mujoco()
+    body = (f'<mujoco><worldbody><body><inertial pos="0 0 0" mass="{num(mass)}" '
+            f'fullinertia="{_fullinertia(inertia)}"/><joint type="hinge"/></body></worldbody></mujoco>')
+    try:
+        mujoco.MjModel.from_xml_string(body)
+    except ValueError:
+        return False
+    return True
+
+
+def _axis_inertia(joint, magnitude: float) -> np.ndarray:
+    u = np.asarray(joint.axis, dtype=float)
+    return magnitude * (np.eye(3) - np.outer(u, u))
+
+
+def _about_origin(mass: float, com: np.ndarray, inertia: np.ndarray) -> np.ndarray:
+    return inertia + mass * (float(com @ com) * np.eye(3) - np.outer(com, com))
+
+
+def _first_link(joint, mass, com, inertia, delta):
+    """Link 1 on the fixed base: only ``uᵀ J_O u`` and ``m c`` reach the torques (it only turns about u).
+
+    ``δ`` kg are added at the origin (on the axis) and the inertia about the
+    COM becomes isotropic, ``a I`` with ``a`` the moment about the axis through
+    the (new) COM that keeps ``uᵀ J_O u``: the moments about the other axes are
+    invisible to M, C and G.
+    """
+    u = np.asarray(joint.axis, dtype=float)
+    grown_mass = mass + delta
+    grown_com = mass * com / grown_mass
+    offset = grown_com - float(u @ grown_com) * u
+    axial = float(u @ _about_origin(mass, com, inertia) @ u) - grown_mass * float(offset @ offset)
+    return grown_mass, grown_com, axial * np.eye(3)
+
+
+def _lent(joint, body, parent, delta, lam):
+    """Link i > 1: ``δ`` kg at its joint origin and ``λ (I − u uᵀ)`` move from link i−1 to link i
+    (the regrouping of ``inertia.base_parameters`` in reverse: the base parameters stay)."""
+    mass, com, inertia = body
+    grown = combine_bodies(mass, com, inertia, delta, np.zeros(3), np.zeros((3, 3))) if delta else body
+    grown = (grown[0], grown[1], grown[2] + _axis_inertia(joint, lam))
+    at = np.asarray(joint.origin[:3, 3], dtype=float)  # the joint origin in the parent frame
+    turn = np.asarray(joint.origin[:3, :3], dtype=float)
+    shrunk = combine_bodies(*parent, -delta, at, np.zeros((3, 3))) if delta else parent
+    return grown, (shrunk[0], shrunk[1], shrunk[2] - turn @ _axis_inertia(joint, lam) @ turn.T)
+
+
+def mujoco_robot(robot: Robot) -> tuple[Robot, tuple[str, ...]]:
+    """``robot`` with every link MuJoCo refuses replaced by a dynamically equivalent one, and notes.
+
+    A refused link on a revolute joint with axis u gets ``δ`` kg on its joint
+    axis when it has no mass (1/1000 of the robot's, or of its parent's), and
+    inertia about axes it can never turn about: link 1 (:func:`_first_link`)
+    from the fixed base, link i > 1 (:func:`_lent`) from link i−1, with ``λ``
+    doubling from 1/1000 of the link's largest principal moment until MuJoCo
+    accepts both bodies (so at most twice the smallest that works). A prismatic joint's link, or one without
+    inertia about its own axis, has no such equivalent: a clear error.
+    """
+    robot = full_model(robot)
+    bodies = [(float(j.mass), np.array(j.com, dtype=float), np.array(j.inertia, dtype=float)) for j in robot.joints]
+    notes = []
+    for i, joint in enumerate(robot.joints):
+        mass, com, inertia = bodies[i]
+        if accepted(mass, inertia):
+            continue
+        u = np.asarray(joint.axis, dtype=float)
+        where = f"link {i + 1} (joint {joint.name})"
+        refused = (f"{where}: MuJoCo refuses its mass {mass:g} kg and inertia {np.round(inertia, 12).tolist()} "
+                   "kg m^2 about the COM")
+        if joint.kind != "revolute" or float(u @ inertia @ u) <= MIN_VALUE:
+            raise HinfgenError(f"{refused}, and no dynamically equivalent body exists for it (a prismatic joint, "
+                               "or no inertia about its revolute axis); give the link a positive mass and a valid "
+                               "inertia")
+        source = sum(b[0] for b in bodies) if i == 0 else bodies[i - 1][0]
+        delta = BORROWED_MASS * source if mass <= MIN_VALUE else 0.0
+        size = START_FRACTION * max(float(np.max(np.linalg.eigvalsh(inertia))), MIN_VALUE)
+        for _ in range(80):
+            if i == 0:
+                grown, shrunk = _first_link(joint, mass, com, inertia, delta), None
+            else:
+                grown, shrunk = _lent(joint, bodies[i], bodies[i - 1], delta, size)
+            if accepted(grown[0], grown[2]) and (shrunk is None or accepted(shrunk[0], shrunk[2])):
+                break
+            size *= 2.0
+        else:
+            raise HinfgenError(f"{refused}, and its parent link is too light to lend it an equivalent mass and "
+                               "inertia; give the link a positive mass and a valid inertia")
+        bodies[i] = grown
+        if shrunk is not None:
+            bodies[i - 1] = shrunk
+        how = (f"inertia about the COM {grown[2][0, 0]:.6g} I kg m^2 (same moment about the joint axis; the "
+               "fixed base takes the rest)" if i == 0 else f"{size:.6g} (I - u u^T) kg m^2 about the axis, taken from link {i}")
+        notes.append(f"{refused}; written dynamically equivalent (same base parameters, same M, C, G): "
+                     f"{delta:.6g} kg added on the joint axis, {how}")
+    joints = tuple(dataclasses.replace(j, mass=b[0], com=b[1], inertia=b[2]) for j, b in zip(robot.joints, bodies))
+    return dataclasses.replace(robot, joints=joints), tuple(notes)
+
+
+def _frame(transform) -> str:
+    rotation = np.asarray(transform, dtype=float)[:3, :3]
+    return f'pos="{nums(transform[:3, 3])}" xyaxes="{nums(rotation[:, 0])} {nums(rotation[:, 1])}"'
+
+
+def _fullinertia(inertia) -> str:
+    i = np.asarray(inertia, dtype=float)
+    return nums([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])
+
+
+def _geom(end) -> str:
+    end = np.asarray(end, dtype=float)
+    common = 'contype="0" conaffinity="0" group="1" rgba="0.7 0.7 0.75 1"'
+    if np.linalg.norm(end) < GEOM_RADIUS:
+        return f'<geom type="sphere" size="{num(GEOM_RADIUS)}" {common}/>'
+    return f'<geom type="capsule" size="{num(GEOM_RADIUS)}" fromto="0 0 0 {nums(end)}" {common}/>'
+
+
+def write_mjcf(robot: Robot, *, damping=None, frictionloss=None, joint_limits: bool = True,
+               actuators: bool = True, timestep: float = TIMESTEP, integrator: str = INTEGRATOR) -> Mjcf:
+    """The MJCF text of ``robot`` (module docstring).
+
+    ``damping`` / ``frictionloss`` (one value per joint) replace the robot
+    file's friction (the simulation plant passes its scenario's);
+    ``joint_limits=False`` leaves out the ranges and ``actuators=False`` the
+    motors (the plant applies joint torques as ``qfrc_applied``).
+    """
+    body_robot, notes = mujoco_robot(robot)
+    n = body_robot.ndof
+    friction = joint_friction(body_robot, "MJCF")
+    if damping is None and frictionloss is None:
+        notes = notes + friction.notes
+    damping = friction.viscous if damping is None else tuple(float(v) for v in damping)
+    frictionloss = friction.coulomb if frictionloss is None else tuple(float(v) for v in frictionloss)
+    if len(damping) != n or len(frictionloss) != n:
+        raise HinfgenError(f"damping and frictionloss need {n} values (one per joint)")
+    lines = [f'<mujoco model="{body_robot.name}">']
+    lines += [f"  <!-- {note} -->" for note in notes]
+    lines += ['  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
+              f'  <option gravity="{nums(body_robot.gravity)}" timestep="{num(timestep)}" '
+              f'integrator="{integrator}"/>',
+              "  <worldbody>"]
+    indent = "    "
+    for i, joint in enumerate(body_robot.joints):
+        nxt = body_robot.joints[i + 1].origin[:3, 3] if i + 1 < n else body_robot.tool[:3, 3]
+        kind = "hinge" if joint.kind == "revolute" else "slide"
+        attributes = [f'name="{joint.name}"', f'type="{kind}"', 'pos="0 0 0"', f'axis="{nums(joint.axis)}"',
+                      f'armature="{num(joint.armature)}"', f'damping="{num(damping[i])}"',
+                      f'frictionloss="{num(frictionloss[i])}"']
+        if joint_limits and joint.limits.position is not None:
+            attributes.append(f'range="{nums(joint.limits.position)}"')
+        lines += [f'{indent}<body name="link{i + 1}" {_frame(joint.origin)}>',
+                  f'{indent}  <inertial pos="{nums(joint.com)}" mass="{num(joint.mass)}" '
+                  f'fullinertia="{_fullinertia(joint.inertia)}"/>',
+                  f'{indent}  <joint {" ".join(attributes)}/>',
+                  f"{indent}  {_geom(nxt)}"]
+        indent += "  "
+    lines.append(f'{indent}<site name="tool" {_frame(body_robot.tool)}/>')
+    for i in reversed(range(n)):
+        indent = indent[:-2]
+        lines.append(f"{indent}</body>")
+    lines.append("  </worldbody>")
+    if actuators:
+        lines.append("  <actuator>")
+        for joint in body_robot.joints:
+            limit = joint.limits.torque
+            bound = f' ctrlrange="{nums([-limit, limit])}"' if limit is not None else ' ctrllimited="false"'
+            lines.append(f'    <motor name="{joint.name}_motor" joint="{joint.name}" gear="1"{bound}/>')
+        lines.append("  </actuator>")
+    lines.append("</mujoco>")
+    return Mjcf("\n".join(lines) + "\n", notes)
+
+
+def load_model(text: str):
+    """``mujoco.MjModel`` of an MJCF text; a clear error when MuJoCo is missing or refuses it."""
+    mujoco = import_mujoco()
+    try:
+        return mujoco.MjModel.from_xml_string(text)
+    except ValueError as err:
+        raise HinfgenError(f"MuJoCo refused the model: {err}") from err
+
+
+def import_mujoco():
+    """The ``mujoco`` module, or a clear error that says how to install it."""
+    try:
+        import mujoco
+    except ImportError as err:
+        raise HinfgenError("this needs MuJoCo, an optional dependency: pip install 'hinfgen[mujoco]' "
+                           f"(or pip install mujoco) ({err})") from err
+    return mujoco
