@@ -88,6 +88,11 @@ def _fmt(v) -> str:
     return f"{v:.3g}"
 
 
+#: How the summary names each plant back end.
+PLANT_NAMES = {"casadi": "CasADi back end", "reference": "NumPy reference back end",
+               "mujoco": "MuJoCo back end, an independent engine: its own RK4"}
+
+
 def _scenario_lines(sim: Simulation) -> list[str]:
     s = sim.scenario
     q0, qf = s.reference_postures(sim.robot.ndof)
@@ -96,7 +101,7 @@ def _scenario_lines(sim: Simulation) -> list[str]:
         f"{s.transition:g} s, then held; {s.duration:g} s in all",
         f"- controller: generated C (`{sim.robot.name}_step`, {s.precision}), zero-order hold at dt = {s.dt:g} s"
         + (", one-sample computation delay" if s.delay else ""),
-        f"- plant: true dynamics ({s.plant} back end), RK4 with "
+        f"- plant: true dynamics ({PLANT_NAMES.get(s.plant, s.plant)}), RK4 with "
         f"{next(iter(sim.runs.values())).substeps if sim.runs else s.substeps} sub-steps per sample",
     ]
     extras = []
@@ -107,7 +112,9 @@ def _scenario_lines(sim: Simulation) -> list[str]:
     if s.friction is not None:
         f = s.friction
         extras.append(f"friction Fc = {np.round(f.coulomb, 4).tolist()}, Fs = {np.round(f.static, 4).tolist()} "
-                      f"N m, Fv = {np.round(f.viscous, 4).tolist()} N m s/rad (Karnopp, band {f.v_stick:g} rad/s)")
+                      f"N m, Fv = {np.round(f.viscous, 4).tolist()} N m s/rad "
+                      + ("(MuJoCo frictionloss and damping)" if s.plant == "mujoco" else
+                         f"(Karnopp, band {f.v_stick:g} rad/s)"))
     if s.noise or s.velocity_noise:
         extras.append(f"measurement noise σq = {s.noise:g} rad, σq̇ = {s.velocity_noise:g} rad/s (seed {s.seed})")
     if s.quantize:

@@ -59,6 +59,8 @@ __all__ = [
     "friction_model",
     "Scenario",
     "Plant",
+    "PLANTS",
+    "make_plant",
     "Integrator",
     "plant_robot",
     "make_design",
@@ -88,6 +90,8 @@ LAW_TITLES = {"pid": "H∞ PID (this paper)", "pd": "H∞ PD (Feng–Postlethwai
 PAPER_TRANSITION = codegen.PAPER_T
 #: Largest RK4 sub-step chosen by :func:`default_substeps` (s).
 MAX_SUBSTEP = 2.5e-4
+#: Plant back ends: :class:`Plant` ('casadi', 'reference') and ``plant_mujoco.MujocoPlant`` ('mujoco').
+PLANTS = ("casadi", "reference", "mujoco")
 #: |q| or |q̇| above this counts as a diverged simulation.
 DIVERGED = 1e4
 
@@ -216,8 +220,8 @@ class Scenario:
         positive("transition", self.transition)
         if self.substeps is not None and not (isinstance(self.substeps, int) and self.substeps >= 1):
             raise HinfgenError(f"substeps must be a positive integer, got {self.substeps!r}")
-        if self.plant not in ("casadi", "reference"):
-            raise HinfgenError(f"plant must be 'casadi' or 'reference', got {self.plant!r}")
+        if self.plant not in PLANTS:
+            raise HinfgenError(f"plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
         for name in ("payload", "noise", "velocity_noise"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -430,6 +434,18 @@ class Plant:
         for row in np.asarray(U, dtype=float):
             q, qd = self.rk4(q, qd, row, fv, mask, h)
         return q, qd
+
+    def integrator(self, friction: Friction | None, dt: float, substeps: int) -> "Integrator":
+        return Integrator(self, friction, dt, substeps)
+
+
+def make_plant(robot: Robot, backend: str):
+    """The plant of ``backend``: :class:`Plant`, or MuJoCo's (``plant_mujoco``, optional dependency)."""
+    if backend == "mujoco":
+        from .plant_mujoco import MujocoPlant
+
+        return MujocoPlant(robot)
+    return Plant(robot, backend)
 
 
 PLANT_CFLAGS = ("-O1", "-shared", "-fPIC")
@@ -716,10 +732,10 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     if controller is None:
         controller, digest = build_controller(robot, design, scenario.dt, scenario.precision)
     if plant is None:
-        plant = Plant(plant_robot(robot, scenario.payload, scenario.payload_offset, scenario.mismatch),
-                      scenario.plant)
+        plant = make_plant(plant_robot(robot, scenario.payload, scenario.payload_offset, scenario.mismatch),
+                           scenario.plant)
     substeps = scenario.substeps or default_substeps(scenario.dt, plant, scenario.friction)
-    integrator = Integrator(plant, scenario.friction, scenario.dt, substeps)
+    integrator = plant.integrator(scenario.friction, scenario.dt, substeps)
     dtype = controller.dtype
     q0, qf = scenario.reference_postures(n)
     traj = controller.trajectory(q0.astype(dtype), qf.astype(dtype), scenario.transition)
@@ -907,7 +923,7 @@ def simulate(robot: Robot, designs: dict, scenario: Scenario, *,
     """
     start = time.perf_counter()
     truth = plant_robot(robot, scenario.payload, scenario.payload_offset, scenario.mismatch)
-    plant = Plant(truth, scenario.plant)
+    plant = make_plant(truth, scenario.plant)
     warnings = []
 
     def note(messages):

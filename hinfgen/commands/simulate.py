@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from .. import gains
-from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, Scenario, friction_model, make_design, simulate
+from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario, friction_model, make_design, simulate
 from . import common
 
 EPILOG = """\
@@ -52,8 +52,9 @@ def register(subparsers) -> None:
                      help="plant starts at q0 + E (rad)")
     run.add_argument("--substeps", type=int, default=None,
                      help="RK4 sub-steps per sample (default: 0.25 ms sub-steps, more with stiff viscous friction)")
-    run.add_argument("--plant", choices=["casadi", "reference"], default="casadi",
-                     help="plant evaluation: compiled CasADi graphs (default) or the NumPy reference (slow)")
+    run.add_argument("--plant", choices=PLANTS, default="casadi",
+                     help="plant evaluation: compiled CasADi graphs (default), the NumPy reference (slow) or MuJoCo "
+                          "(an independent engine, RK4 at the same sub-step; pip install 'hinfgen[mujoco]')")
     run.add_argument("--precision", choices=["double", "float"], default="double")
     dist = parser.add_argument_group("disturbances and faults (plant only; the controller keeps the nominal model)")
     dist.add_argument("--payload", type=float, default=0.0, metavar="KG", help="point mass at the tool flange")

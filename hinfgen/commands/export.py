@@ -1,0 +1,50 @@
+"""``hinfgen export``: the robot model as MJCF (MuJoCo) or URDF (ROS, Pinocchio, Drake, ...)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..errors import HinfgenError
+from ..outdir import write_file
+from . import common
+
+EPILOG = """\
+examples:
+  hinfgen export rm10 --mjcf build/rm10.xml     # bodies, inertias, joints, armature, damping, frictionloss, limits
+  hinfgen export rm10 --urdf build/rm10.urdf
+  hinfgen export ur5.urdf --base base_link --tip tool0 --mjcf build/ur5.xml
+"""
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("export", help="write the robot model as MJCF or URDF",
+                                   description=__doc__, epilog=EPILOG,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+    common.add_robot_argument(parser)
+    parser.add_argument("--mjcf", type=Path, metavar="FILE", help="MuJoCo model file to write")
+    parser.add_argument("--urdf", type=Path, metavar="FILE", help="URDF file to write")
+    parser.set_defaults(func=run_command)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    if args.mjcf is None and args.urdf is None:
+        raise HinfgenError("give --mjcf FILE and/or --urdf FILE")
+    robot = common.robot_from_args(args)
+    documents = []
+    if args.mjcf is not None:
+        from ..export_mjcf import load_model, write_mjcf
+
+        mjcf = write_mjcf(robot)
+        load_model(mjcf.text)  # MuJoCo must take it before anything is written
+        documents.append((args.mjcf, mjcf.text, mjcf.notes))
+    if args.urdf is not None:
+        from ..export_urdf import write_urdf
+
+        documents.append((args.urdf, *write_urdf(robot)))
+    for path, text, notes in documents:
+        for note in notes:
+            print(f"note: {note}", file=sys.stderr)
+        write_file(path, text)
+        print(f"wrote {path}")
+    return 0
