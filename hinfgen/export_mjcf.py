@@ -31,6 +31,7 @@ import numpy as np
 
 from .errors import HinfgenError
 from .exports import joint_friction, num, nums
+from .inertia import _about_origin
 from .model import Robot
 from .reference import full_model
 from .robotfile import combine_bodies
@@ -71,10 +72,6 @@ def accepted(mass: float, inertia: np.ndarray) -> bool:
 def _axis_inertia(joint, magnitude: float) -> np.ndarray:
     u = np.asarray(joint.axis, dtype=float)
     return magnitude * (np.eye(3) - np.outer(u, u))
-
-
-def _about_origin(mass: float, com: np.ndarray, inertia: np.ndarray) -> np.ndarray:
-    return inertia + mass * (float(com @ com) * np.eye(3) - np.outer(com, com))
 
 
 def _first_link(joint, mass, com, inertia, delta):

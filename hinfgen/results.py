@@ -90,7 +90,7 @@ def _fmt(v) -> str:
 
 #: How the summary names each plant back end.
 PLANT_NAMES = {"casadi": "CasADi back end", "reference": "NumPy reference back end",
-               "mujoco": "MuJoCo back end, an independent engine: its own RK4"}
+               "mujoco": "MuJoCo back end, an independent engine"}
 
 
 def _scenario_lines(sim: Simulation) -> list[str]:
