@@ -129,7 +129,7 @@ def test_paper_experiment_with_dry_friction_leaves_an_error_on_both_plants():
     """Coulomb + viscous friction (2 % / 1 % of the torque limits, no stiction above Coulomb) on both plants.
 
     Measured: max |e| 0.091 rad on both (joint 1); the error at the end stays
-    1e-3 – 2e-2 rad per joint on both, but per joint it differs up to 10x: Karnopp
+    6e-4 – 2e-2 rad per joint on both, but per joint it differs up to 10x: Karnopp
     holds a joint exactly until the integral has built up the break-away torque
     (stick-slip), MuJoCo's frictionloss is a soft constraint under which a held
     joint creeps and the integral ramps differently.
