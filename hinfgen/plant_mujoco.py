@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import HinfgenError
-from .export_mjcf import import_mujoco, load_model, write_mjcf
+from .export_mjcf import TIMESTEP, import_mujoco, load_model, write_mjcf
 from .model import Robot
 from .reference import full_model
 
@@ -39,7 +39,7 @@ class MujocoPlant:
         self.mujoco = import_mujoco()
         self.robot = full_model(robot)
         self.n = self.robot.ndof
-        self.model = self._compile(np.zeros(self.n), np.zeros(self.n), 2.5e-4)
+        self.model = self._compile(np.zeros(self.n), np.zeros(self.n), TIMESTEP)
         self.data = self.mujoco.MjData(self.model)
 
     def _compile(self, damping, frictionloss, h):

@@ -19,7 +19,8 @@ sample. Two back ends evaluate it:
   ``lawgraph.control_law_function`` with zero gains), solved symbolically,
   compiled to C (cached) and called through CasADi's zero-copy function
   buffers: about 20 µs per RK4 step of the RM-10. The tests check it
-  against the reference.
+  against the reference;
+* ``'mujoco'``: MuJoCo, an independent engine (``plant_mujoco``, optional).
 
 Disturbances and faults (:class:`Scenario`): an end-effector payload and a
 link-mass mismatch in the plant only (the controller keeps the nominal

@@ -120,8 +120,8 @@ def test_paper_experiment_on_mujoco_equals_casadi_without_friction():
     """Both integrate eq. (6) with classical RK4 at 0.25 ms: only rounding and the engines' algorithms differ
     (measured 9.3e-15 rad over the 6 s run; max |e| 1.3e-4 rad on both)."""
     casadi, mj = paper_run("casadi"), paper_run("mujoco")
-    assert np.max(np.abs(mj.q - casadi.q)) < 1e-12
-    assert np.max(np.abs(mj.tau - casadi.tau)) < 1e-9
+    assert np.max(np.abs(mj.q - casadi.q)) < 1e-13
+    assert np.max(np.abs(mj.tau - casadi.tau)) < 1e-11
     assert np.max(np.abs(mj.e)) == pytest.approx(1.3e-4, rel=0.01)
 
 
