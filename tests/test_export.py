@@ -25,15 +25,24 @@ def states(robot, count=3, seed=7):
     return [(rng.uniform(-2, 2, robot.ndof), rng.uniform(-2, 2, robot.ndof)) for _ in range(count)]
 
 
-def close(a, b):
-    np.testing.assert_allclose(a, b, rtol=0, atol=TOL * max(np.max(np.abs(b)), 1.0))
+def close(a, b, scale=1.0):
+    np.testing.assert_allclose(a, b, rtol=0, atol=TOL * max(np.max(np.abs(b)), scale))
+
+
+def gravity_scale(robot) -> float:
+    """|g| x total mass x a length bound of the arm: the size of G that 1e-12 is relative to (the URDF
+    front end snaps entries within 1e-12 of 0 and +-1, so a DH angle of 1e-12 comes back as 0)."""
+    reach = 1.0 + sum(float(np.linalg.norm(j.origin[:3, 3]) + np.linalg.norm(j.com)) for j in robot.joints)
+    return float(np.linalg.norm(robot.gravity)) * sum(robot.masses) * reach
 
 
 def assert_same_mcg(robot, other):
     for q, qd in states(robot):
-        close(reference.mass_matrix(other, q, full=True), reference.mass_matrix(robot, q, full=True))
-        close(reference.coriolis_matrix(other, q, qd, full=True), reference.coriolis_matrix(robot, q, qd, full=True))
-        close(reference.gravity(other, q), reference.gravity(robot, q))
+        M = reference.mass_matrix(robot, q, full=True)
+        close(reference.mass_matrix(other, q, full=True), M)
+        close(reference.coriolis_matrix(other, q, qd, full=True), reference.coriolis_matrix(robot, q, qd, full=True),
+              np.max(np.abs(M)) * np.max(np.abs(qd)))  # C ~ M q̇: the scale of a snapped 1e-12
+        close(reference.gravity(other, q), reference.gravity(robot, q), gravity_scale(robot))
 
 
 @pytest.mark.parametrize("name", builtin_names())
