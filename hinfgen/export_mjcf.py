@@ -45,6 +45,8 @@ GEOM_RADIUS = 0.03
 BORROWED_MASS = 1e-3
 #: First try of the lent inertia λ, as a fraction of the link's largest principal moment (then doubled).
 START_FRACTION = 1e-3
+#: What MuJoCo's compiled frames may differ from the robot's (relative) before a note says so.
+RESOLUTION = 1e-12
 #: Below this a link has no mass or no inertia about its axis (kg, kg m^2).
 MIN_VALUE = 1e-12
 
@@ -67,6 +69,52 @@ def accepted(mass: float, inertia: np.ndarray) -> bool:
     except ValueError:
         return False
     return True
+
+
+def _effective_frame(mujoco, flag, pos, quat, body_pos, body_quat):
+    """Position and rotation MuJoCo uses for a frame given its ``sameframe`` flag."""
+    kinds = mujoco.mjtSameFrame
+    if flag == kinds.mjSAMEFRAME_BODY:
+        pos, quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+    elif flag == kinds.mjSAMEFRAME_BODYROT:
+        quat = np.array([1.0, 0.0, 0.0, 0.0])
+    elif flag == kinds.mjSAMEFRAME_INERTIA:
+        pos, quat = body_pos, body_quat
+    elif flag == kinds.mjSAMEFRAME_INERTIAROT:
+        quat = body_quat
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, np.asarray(quat, dtype=float))
+    return np.asarray(pos, dtype=float), rotation.reshape(3, 3)
+
+
+def resolution_notes(robot: Robot, model) -> tuple[str, ...]:
+    """Notes on COM, inertia axes and tool frames that MuJoCo's compiled ``model`` rounds to its body frames.
+
+    MuJoCo takes a frame within about 1e-6 (m, rad) of its body frame as the
+    body frame itself (``body_sameframe``, ``site_sameframe``): a COM offset or
+    a tilt of the principal axes that small is dropped, and M, C, G change by
+    about that much relative. Compared here with what the robot holds.
+    """
+    mujoco = import_mujoco()
+    notes = []
+    for i, j in enumerate(robot.joints):
+        pos, rotation = _effective_frame(mujoco, model.body_sameframe[i + 1], model.body_ipos[i + 1],
+                                         model.body_iquat[i + 1], None, None)
+        inertia = rotation @ np.diag(model.body_inertia[i + 1]) @ rotation.T
+        com_error = float(np.linalg.norm(pos - j.com))
+        inertia_error = float(np.max(np.abs(inertia - j.inertia))) / max(float(np.max(np.abs(j.inertia))), MIN_VALUE)
+        if com_error > RESOLUTION * max(1.0, float(np.linalg.norm(j.com))) or inertia_error > RESOLUTION:
+            notes.append(f"link {i + 1} (joint {j.name}): MuJoCo takes its inertial frame as the link frame "
+                         f"(offsets below about 1e-6 m or rad): COM off by {com_error:.3g} m, inertia off by "
+                         f"{inertia_error:.3g} relative; M, C, G differ by about that much")
+    n = robot.ndof
+    pos, rotation = _effective_frame(mujoco, model.site_sameframe[0], model.site_pos[0], model.site_quat[0],
+                                     model.body_ipos[n], model.body_iquat[n])
+    tool_error = max(float(np.linalg.norm(pos - robot.tool[:3, 3])), float(np.max(np.abs(rotation - robot.tool[:3, :3]))))
+    if tool_error > RESOLUTION * max(1.0, float(np.linalg.norm(robot.tool[:3, 3]))):
+        notes.append(f"the tool site is off by {tool_error:.3g} (m or rad): MuJoCo takes frames within about 1e-6 "
+                     "of the last link's as that frame")
+    return tuple(notes)
 
 
 def _axis_inertia(joint, magnitude: float) -> np.ndarray:
@@ -223,7 +271,8 @@ def write_mjcf(robot: Robot, *, damping=None, frictionloss=None, joint_limits: b
             lines.append(f'    <motor name="{joint.name}_motor" joint="{joint.name}" gear="1"{bound}/>')
         lines.append("  </actuator>")
     lines.append("</mujoco>")
-    return Mjcf("\n".join(lines) + "\n", notes)
+    text = "\n".join(lines) + "\n"
+    return Mjcf(text, notes + resolution_notes(body_robot, load_model(text)))
 
 
 def load_model(text: str):

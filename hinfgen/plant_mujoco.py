@@ -17,8 +17,10 @@ friction ``F_c`` is ``frictionloss``, which MuJoCo solves as a soft constraint
 each step (``solref``/``solimp`` defaults): the joint force is bounded by
 ``F_c`` and a held joint creeps at a small velocity instead of sticking
 exactly. Karnopp stiction (static friction above ``F_c``) has no MuJoCo
-counterpart and is refused, as are joint position limits (the CasADi plant has
-none either).
+counterpart and is refused; joint position limits are left out (the CasADi
+plant has none either). The friction is the scenario's (``simulate.Friction``)
+when it has one, otherwise the robot file's joint friction
+(:func:`robot_friction`), never both.
 """
 from __future__ import annotations
 
@@ -65,17 +67,8 @@ class MujocoIntegrator:
     refined_samples = 0  # MuJoCo decides stick/slip inside its own solver
 
     def __init__(self, plant: MujocoPlant, friction, dt: float, substeps: int):
-        n = plant.n
-        damping = frictionloss = np.zeros(n)
-        if friction is not None:
-            if friction.coulomb.shape != (n,):
-                raise HinfgenError(f"friction needs {n} values per kind, got {friction.coulomb.shape[0]}")
-            if np.any(friction.static > friction.coulomb):
-                raise HinfgenError(
-                    f"the MuJoCo plant cannot express Karnopp stiction: static friction {friction.static.tolist()} "
-                    f"above the Coulomb friction {friction.coulomb.tolist()} (MuJoCo's frictionloss is one level "
-                    "for sticking and sliding); use --plant casadi for stiction, or friction without it")
-            damping, frictionloss = np.array(friction.viscous), np.array(friction.coulomb)
+        damping, frictionloss = (robot_friction(plant.robot) if friction is None
+                                 else scenario_friction(friction, plant.n))
         self.mujoco = plant.mujoco
         self.model = plant._compile(damping, frictionloss, dt / substeps)
         self.data = self.mujoco.MjData(self.model)
@@ -88,3 +81,40 @@ class MujocoIntegrator:
             d.qfrc_applied[:] = row
             mj.mj_step(m, d)
         return d.qpos.copy(), d.qvel.copy()
+
+
+STICTION = ("the MuJoCo plant cannot express Karnopp stiction: {what} (MuJoCo's frictionloss is one level for "
+            "sticking and sliding); use --plant casadi for stiction, or friction without it")
+
+
+def scenario_friction(friction, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(damping, frictionloss)`` of a ``simulate.Friction``; stiction above Coulomb is refused."""
+    if friction.coulomb.shape != (n,):
+        raise HinfgenError(f"friction needs {n} values per kind, got {friction.coulomb.shape[0]}")
+    if np.any(friction.static > friction.coulomb):
+        raise HinfgenError(STICTION.format(what=f"static friction {friction.static.tolist()} above the Coulomb "
+                                                f"friction {friction.coulomb.tolist()}"))
+    return np.array(friction.viscous), np.array(friction.coulomb)
+
+
+def robot_friction(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """``(damping, frictionloss)`` of the robot file's joint friction (``model.Friction``).
+
+    Only what MuJoCo holds exactly is taken: viscous and symmetric Coulomb
+    friction. Asymmetric Coulomb, stiction, a Stribeck velocity or an actuator
+    dead zone would change the plant's physics on the way, so they are refused.
+    """
+    for j in robot.joints:
+        f = j.friction
+        tc_plus, tc_minus = f.coulomb
+        if tc_plus != -tc_minus:
+            raise HinfgenError(f"joint {j.name}: the MuJoCo plant cannot express asymmetric Coulomb friction "
+                               f"({tc_plus:g}, {tc_minus:g}): frictionloss is symmetric")
+        if f.static and f.static > tc_plus:
+            raise HinfgenError(f"joint {j.name}: " + STICTION.format(what=f"static friction {f.static:g} above "
+                                                                         f"the Coulomb friction {tc_plus:g}"))
+        if f.stribeck_velocity or f.dead_zone:
+            raise HinfgenError(f"joint {j.name}: the MuJoCo plant has no Stribeck friction nor actuator dead zone "
+                               f"(stribeck_velocity {f.stribeck_velocity}, dead_zone {f.dead_zone:g})")
+    return (np.array([j.friction.viscous for j in robot.joints], dtype=float),
+            np.array([j.friction.coulomb[0] for j in robot.joints], dtype=float))

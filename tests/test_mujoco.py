@@ -6,11 +6,12 @@ import dataclasses
 import mujoco  # a core check: a missing MuJoCo fails here (make test installs hinfgen[mujoco])
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 
 from hinfgen import inertia, reference
 from hinfgen.errors import HinfgenError
 from hinfgen.export_mjcf import load_model, mujoco_robot, write_mjcf
+from hinfgen.model import Friction as ModelFriction
 from hinfgen.plant_mujoco import MujocoPlant
 from hinfgen.robotfile import builtin_names, load_robot
 from hinfgen.simulate import Friction, Scenario, friction_model, make_design, simulate
@@ -52,12 +53,13 @@ def assert_mujoco_equals_reference(robot, samples=3, seed=RNG_SEED):
         np.testing.assert_allclose(M, M_ref, rtol=0, atol=TOL * np.max(np.abs(M_ref)))
         np.testing.assert_allclose(data.qfrc_bias, bias_ref, rtol=0, atol=TOL * max(np.max(np.abs(bias_ref)), 1.0))
         frames = reference.link_transforms(robot, q)
+        reach = 1.0 + sum(np.linalg.norm(j.origin[:3, 3]) for j in robot.joints) + np.linalg.norm(robot.tool[:3, 3])
         for i, frame in enumerate(frames):  # body i + 1 is link i (body 0 is the world)
-            np.testing.assert_allclose(data.xpos[i + 1], frame[:3, 3], rtol=0, atol=1e-12)
-            np.testing.assert_allclose(data.xmat[i + 1].reshape(3, 3), frame[:3, :3], rtol=0, atol=1e-12)
-        tool = frames[-1] @ robot.tool
-        np.testing.assert_allclose(data.site_xpos[0], tool[:3, 3], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(data.site_xmat[0].reshape(3, 3), tool[:3, :3], rtol=0, atol=1e-12)
+            np.testing.assert_allclose(data.xpos[i + 1], frame[:3, 3], rtol=0, atol=TOL * reach)
+            np.testing.assert_allclose(data.xmat[i + 1].reshape(3, 3), frame[:3, :3], rtol=0, atol=TOL)
+        tool = frames[-1] @ robot.tool  # (MuJoCo 4 drops a site offset of 1e-10 m: hence relative to the reach)
+        np.testing.assert_allclose(data.site_xpos[0], tool[:3, 3], rtol=0, atol=TOL * reach)
+        np.testing.assert_allclose(data.site_xmat[0].reshape(3, 3), tool[:3, :3], rtol=0, atol=TOL)
 
 
 @pytest.mark.parametrize("name", builtin_names())
@@ -73,10 +75,28 @@ def test_ur5_and_panda_equal_the_reference_in_mujoco(relative, base, tip):
     assert_mujoco_equals_reference(with_armature(robot, np.random.default_rng(2)))
 
 
+def below_mujoco_resolution(robot) -> bool:
+    return any("MuJoCo takes" in note for note in write_mjcf(robot).notes)
+
+
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(robots(1, 7))
 def test_random_robots_with_prismatic_joints_equal_the_reference_in_mujoco(robot):
+    assume(not below_mujoco_resolution(robot))  # the writer says so for those: the next test
     assert_mujoco_equals_reference(with_armature(robot, np.random.default_rng(robot.ndof)), samples=2)
+
+
+def test_offsets_below_mujoco_resolution_are_named():
+    """MuJoCo takes a COM within 1e-6 m of its body origin as the origin: the writer notes it, and it is real."""
+    robot = load_robot("rm10")
+    last = dataclasses.replace(robot.joints[-1], com=np.array([4e-7, 0.0, 0.0]), inertia=np.diag([0.03, 0.02, 0.01]))
+    robot = dataclasses.replace(robot, joints=robot.joints[:-1] + (last,))
+    notes = write_mjcf(robot).notes
+    assert len(notes) == 1 and notes[0].startswith("link 6 (joint joint5): MuJoCo takes its inertial frame as the "
+                                                   "link frame (offsets below about 1e-6 m or rad): COM off by 4e-07 m")
+    q = np.full(6, 0.4)
+    G = MujocoPlant(robot).terms(q, np.zeros(6))[1]
+    assert np.max(np.abs(G - reference.gravity(robot, q))) > 1e-7  # the dropped offset, m g |c| ~ 1e-6
 
 
 def test_refused_links_are_rewritten_with_the_same_base_parameters():
@@ -147,3 +167,35 @@ def test_paper_experiment_with_dry_friction_leaves_an_error_on_both_plants():
 def test_karnopp_stiction_is_refused_on_mujoco():
     with pytest.raises(HinfgenError, match="cannot express Karnopp stiction"):
         paper_run("mujoco", friction_model(load_robot("rm10"), "coulomb"))
+
+
+def test_robot_file_friction_is_mujoco_damping_and_frictionloss():
+    """One joint of a weightless arm, pushed with half and twice its Coulomb friction for 0.2 s from rest."""
+    robot = load_robot("planar2")
+    first = dataclasses.replace(robot.joints[0], friction=ModelFriction(viscous=0.5, coulomb=(2.0, -2.0)))
+    second = dataclasses.replace(robot.joints[1], friction=ModelFriction(viscous=0.5, coulomb=(2.0, -2.0)))
+    robot = dataclasses.replace(robot, joints=(first, second), gravity=np.zeros(3))
+    plant = MujocoPlant(robot)
+    integrator = plant.integrator(None, 1e-3, 4)
+    np.testing.assert_array_equal(integrator.model.dof_damping, [0.5, 0.5])
+    np.testing.assert_array_equal(integrator.model.dof_frictionloss, [2.0, 2.0])
+    moved = {}
+    for push in (1.0, 4.0):
+        q, qd = np.zeros(2), np.zeros(2)
+        integrator = plant.integrator(None, 1e-3, 4)
+        for _ in range(200):
+            q, qd = integrator.advance(q, qd, np.tile([push, 0.0], (4, 1)))
+        moved[push] = abs(q[0])
+    # below frictionloss the joint only creeps (soft constraint; measured 8.6e-4 rad against 0.058 rad)
+    assert 0 < moved[1.0] < 0.03 * moved[4.0]
+    assert moved[4.0] > 0.05
+
+
+def test_what_the_mujoco_plant_cannot_express_is_refused():
+    robot = load_robot("planar2")
+    for friction, message in ((ModelFriction(coulomb=(2.0, -1.0)), "asymmetric Coulomb"),
+                              (ModelFriction(coulomb=(1.0, -1.0), static=1.5), "Karnopp stiction"),
+                              (ModelFriction(dead_zone=0.5), "dead zone")):
+        joints = (dataclasses.replace(robot.joints[0], friction=friction), robot.joints[1])
+        with pytest.raises(HinfgenError, match=message):
+            MujocoPlant(dataclasses.replace(robot, joints=joints)).integrator(None, 1e-3, 4)

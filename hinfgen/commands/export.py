@@ -33,10 +33,9 @@ def run_command(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args)
     documents = []
     if args.mjcf is not None:
-        from ..export_mjcf import load_model, write_mjcf
+        from ..export_mjcf import write_mjcf
 
-        mjcf = write_mjcf(robot)
-        load_model(mjcf.text)  # MuJoCo must take it before anything is written
+        mjcf = write_mjcf(robot)  # compiled by MuJoCo before anything is written
         documents.append((args.mjcf, mjcf.text, mjcf.notes))
     if args.urdf is not None:
         from ..export_urdf import write_urdf
