@@ -29,9 +29,9 @@ import dataclasses
 
 import numpy as np
 
+from . import exact
 from .errors import HinfgenError
 from .exports import joint_friction, num, nums
-from .inertia import _about_origin
 from .model import Robot
 from .reference import full_model
 from .robotfile import combine_bodies
@@ -43,7 +43,7 @@ TIMESTEP = 2.5e-4
 GEOM_RADIUS = 0.03
 #: Mass taken from the parent (or the base) to make a massless link acceptable, as a fraction.
 BORROWED_MASS = 1e-3
-#: First try of the lent inertia λ, as a fraction of the link's largest principal moment (then doubled).
+#: First try of the lent inertia λ, as a fraction of the trace of the link's inertia (then doubled).
 START_FRACTION = 1e-3
 #: What MuJoCo's compiled frames may differ from the robot's (relative) before a note says so.
 RESOLUTION = 1e-12
@@ -110,16 +110,18 @@ def resolution_notes(robot: Robot, model) -> tuple[str, ...]:
     n = robot.ndof
     pos, rotation = _effective_frame(mujoco, model.site_sameframe[0], model.site_pos[0], model.site_quat[0],
                                      model.body_ipos[n], model.body_iquat[n])
-    tool_error = max(float(np.linalg.norm(pos - robot.tool[:3, 3])), float(np.max(np.abs(rotation - robot.tool[:3, :3]))))
+    tool_error = max(float(np.linalg.norm(pos - robot.tool[:3, 3])),
+                     float(np.max(np.abs(rotation - robot.tool[:3, :3]))))
     if tool_error > RESOLUTION * max(1.0, float(np.linalg.norm(robot.tool[:3, 3]))):
         notes.append(f"the tool site is off by {tool_error:.3g} (m or rad): MuJoCo takes frames within about 1e-6 "
                      "of the last link's as that frame")
     return tuple(notes)
 
 
-def _axis_inertia(joint, magnitude: float) -> np.ndarray:
-    u = np.asarray(joint.axis, dtype=float)
-    return magnitude * (np.eye(3) - np.outer(u, u))
+def _axis_inertia(joint, magnitude) -> list:
+    """``λ (I − u uᵀ)``, exact."""
+    u = exact.vector(joint.axis)
+    return exact.scale(magnitude, exact.sub(exact.identity(3), exact.outer(u, u)))
 
 
 def _first_link(joint, mass, com, inertia, delta):
@@ -128,26 +130,29 @@ def _first_link(joint, mass, com, inertia, delta):
     ``δ`` kg are added at the origin (on the axis) and the inertia about the
     COM becomes isotropic, ``a I`` with ``a`` the moment about the axis through
     the (new) COM that keeps ``uᵀ J_O u``: the moments about the other axes are
-    invisible to M, C and G.
+    invisible to M, C and G. Exact arithmetic (``exact``).
     """
-    u = np.asarray(joint.axis, dtype=float)
+    u = exact.vector(joint.axis)
+    point = exact.sub(exact.scale(exact.dot(com, com), exact.identity(3)), exact.outer(com, com))
+    about_origin = exact.add(inertia, exact.scale(mass, point))
     grown_mass = mass + delta
-    grown_com = mass * com / grown_mass
-    offset = grown_com - float(u @ grown_com) * u
-    axial = float(u @ _about_origin(mass, com, inertia) @ u) - grown_mass * float(offset @ offset)
-    return grown_mass, grown_com, axial * np.eye(3)
+    grown_com = exact.scale(mass / grown_mass, com)
+    offset = exact.sub(grown_com, exact.scale(exact.dot(u, grown_com), u))
+    axial = exact.dot(u, exact.matvec(about_origin, u)) - grown_mass * exact.dot(offset, offset)
+    return grown_mass, grown_com, exact.scale(axial, exact.identity(3))
 
 
 def _lent(joint, body, parent, delta, lam):
     """Link i > 1: ``δ`` kg at its joint origin and ``λ (I − u uᵀ)`` move from link i−1 to link i
-    (the regrouping of ``inertia.base_parameters`` in reverse: the base parameters stay)."""
-    mass, com, inertia = body
-    grown = combine_bodies(mass, com, inertia, delta, np.zeros(3), np.zeros((3, 3))) if delta else body
-    grown = (grown[0], grown[1], grown[2] + _axis_inertia(joint, lam))
-    at = np.asarray(joint.origin[:3, 3], dtype=float)  # the joint origin in the parent frame
-    turn = np.asarray(joint.origin[:3, :3], dtype=float)
-    shrunk = combine_bodies(*parent, -delta, at, np.zeros((3, 3))) if delta else parent
-    return grown, (shrunk[0], shrunk[1], shrunk[2] - turn @ _axis_inertia(joint, lam) @ turn.T)
+    (the regrouping of ``inertia.base_parameters`` in reverse: the base parameters stay). Exact arithmetic."""
+    none = exact.zeros(3, 3)
+    grown = combine_bodies(*body, delta, exact.zeros(1, 3)[0], none) if delta else body
+    grown = (grown[0], grown[1], exact.add(grown[2], _axis_inertia(joint, lam)))
+    at = exact.vector(joint.origin[:3, 3])  # the joint origin in the parent frame
+    turn = exact.matrix(joint.origin[:3, :3])
+    shrunk = combine_bodies(*parent, -delta, at, none) if delta else parent
+    lent = exact.matmul(exact.matmul(turn, _axis_inertia(joint, lam)), exact.transpose(turn))
+    return grown, (shrunk[0], shrunk[1], exact.sub(shrunk[2], lent))
 
 
 def mujoco_robot(robot: Robot) -> tuple[Robot, tuple[str, ...]]:
@@ -157,15 +162,17 @@ def mujoco_robot(robot: Robot) -> tuple[Robot, tuple[str, ...]]:
     axis when it has no mass (1/1000 of the robot's, or of its parent's), and
     inertia about axes it can never turn about: link 1 (:func:`_first_link`)
     from the fixed base, link i > 1 (:func:`_lent`) from link i−1, with ``λ``
-    doubling from 1/1000 of the link's largest principal moment until MuJoCo
-    accepts both bodies (so at most twice the smallest that works). A prismatic joint's link, or one without
-    inertia about its own axis, has no such equivalent: a clear error.
+    doubling from 1/1000 of the trace of the link's inertia until MuJoCo
+    accepts both bodies (so at most twice the smallest that works). A
+    prismatic joint's link, or one without inertia about its own axis, has
+    no such equivalent: a clear error. The new bodies are computed exactly
+    (``exact``) and rounded once.
     """
     robot = full_model(robot)
-    bodies = [(float(j.mass), np.array(j.com, dtype=float), np.array(j.inertia, dtype=float)) for j in robot.joints]
+    bodies = [(exact.rational(j.mass), exact.vector(j.com), exact.matrix(j.inertia)) for j in robot.joints]
     notes = []
     for i, joint in enumerate(robot.joints):
-        mass, com, inertia = bodies[i]
+        mass, inertia = exact.to_float(bodies[i][0]), exact.to_array(bodies[i][2])
         if accepted(mass, inertia):
             continue
         u = np.asarray(joint.axis, dtype=float)
@@ -177,27 +184,32 @@ def mujoco_robot(robot: Robot) -> tuple[Robot, tuple[str, ...]]:
                                "or no inertia about its revolute axis); give the link a positive mass and a valid "
                                "inertia")
         source = sum(b[0] for b in bodies) if i == 0 else bodies[i - 1][0]
-        delta = BORROWED_MASS * source if mass <= MIN_VALUE else 0.0
-        size = START_FRACTION * max(float(np.max(np.linalg.eigvalsh(inertia))), MIN_VALUE)
+        delta = exact.rational(BORROWED_MASS) * source if mass <= MIN_VALUE else exact.rational(0)
+        size = exact.rational(START_FRACTION) * max(sum(bodies[i][2][k][k] for k in range(3)),
+                                                    exact.rational(MIN_VALUE))  # the trace: exact, unlike eigenvalues
         for _ in range(80):
             if i == 0:
-                grown, shrunk = _first_link(joint, mass, com, inertia, delta), None
+                grown, shrunk = _first_link(joint, *bodies[i], delta), None
             else:
                 grown, shrunk = _lent(joint, bodies[i], bodies[i - 1], delta, size)
-            if accepted(grown[0], grown[2]) and (shrunk is None or accepted(shrunk[0], shrunk[2])):
+            if accepted(exact.to_float(grown[0]), exact.to_array(grown[2])) and \
+                    (shrunk is None or accepted(exact.to_float(shrunk[0]), exact.to_array(shrunk[2]))):
                 break
-            size *= 2.0
+            size *= 2
         else:
             raise HinfgenError(f"{refused}, and its parent link is too light to lend it an equivalent mass and "
                                "inertia; give the link a positive mass and a valid inertia")
         bodies[i] = grown
         if shrunk is not None:
             bodies[i - 1] = shrunk
-        how = (f"inertia about the COM {grown[2][0, 0]:.6g} I kg m^2 (same moment about the joint axis; the "
-               "fixed base takes the rest)" if i == 0 else f"{size:.6g} (I - u u^T) kg m^2 about the axis, taken from link {i}")
+        how = (f"inertia about the COM {float(grown[2][0][0]):.6g} I kg m^2 (same moment about the joint axis; "
+               "the fixed base takes the rest)" if i == 0 else
+               f"{float(size):.6g} (I - u u^T) kg m^2 about the axis, taken from link {i}")
         notes.append(f"{refused}; written dynamically equivalent (same base parameters, same M, C, G): "
-                     f"{delta:.6g} kg added on the joint axis, {how}")
-    joints = tuple(dataclasses.replace(j, mass=b[0], com=b[1], inertia=b[2]) for j, b in zip(robot.joints, bodies))
+                     f"{float(delta):.6g} kg added on the joint axis, {how}")
+    joints = tuple(dataclasses.replace(j, mass=exact.to_float(b[0]), com=exact.to_array(b[1]),
+                                       inertia=exact.to_array(b[2]))
+                   for j, b in zip(robot.joints, bodies))
     return dataclasses.replace(robot, joints=joints), tuple(notes)
 
 

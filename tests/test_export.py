@@ -1,4 +1,4 @@
-"""``hinfgen export``: MJCF and URDF files that load back (MuJoCo, our URDF front end, yourdfpy) with the same dynamics."""
+"""``hinfgen export``: MJCF and URDF files that load back (MuJoCo, our URDF front end, yourdfpy), same dynamics."""
 from __future__ import annotations
 
 import dataclasses
@@ -88,7 +88,8 @@ def test_urdf_file_loads_back_with_the_same_m_c_g_and_yourdfpy_agrees(name, tmp_
     assert (root == "world") == (name == "planar2")  # planar2's gravity is along -y: a turned root link
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(max_examples=15, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(robots(1, 7))
 def test_random_dh_robots_round_trip_through_urdf(tmp_path, robot):
     g = np.asarray(robot.gravity)
