@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import __version__, outdir
 from .errors import HinfgenError
 from .footprint import NOT_CALLED_BY_STEP
 from .model import Robot
@@ -739,9 +739,8 @@ def _loads(values) -> str:
 
 
 def write(results: dict, out: Path) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
-    (out / "results.md").write_text(markdown(results))
+    outdir.write_files(out, {"results.json": json.dumps(results, indent=2, sort_keys=True) + "\n",
+                             "results.md": markdown(results)})
 
 
 # --------------------------------------------------------------------------- command line

@@ -178,9 +178,19 @@ def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch):
         return real_write(self, text, *args, **kwargs)
 
     monkeypatch.setattr(Path, "write_text", failing)
-    with pytest.raises(OSError):
-        codegen.write(rendered, tmp_path / "gen")
-    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(HinfgenError, match=r"cannot write .*/new/parents/gen: disk full"):
+        codegen.write(rendered, tmp_path / "new" / "parents" / "gen")
+    assert list(tmp_path.iterdir()) == []  # no staging directory, and not the parents it created
+
+
+@pytest.mark.parametrize("out", ["/proc/hinfgen-x", "/proc/hinfgen-x/deeper/gen"])
+def test_cli_unwritable_destination_is_a_clear_error(capsys, out):
+    from hinfgen.cli import main
+
+    assert main(["generate", "planar2", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"hinfgen generate: error: cannot write {out}: ") and "Traceback" not in err
+    assert not [p.name for p in Path("/proc").iterdir() if "hinfgen-x" in p.name]
 
 
 def test_pd_law_has_no_integral_gain(tmp_path):

@@ -1,6 +1,7 @@
 """Robot files: validation errors name the field, line and what is allowed; built-ins load; DH front end."""
 from __future__ import annotations
 
+import math
 import textwrap
 
 import numpy as np
@@ -148,3 +149,29 @@ def test_cli_model_summary(capsys):
     assert main(["model", "planar2"]) == 0
     out = capsys.readouterr().out
     assert "2 DOF" in out and "operations after CSE" in out and "masses (kg): 2, 1" in out
+
+
+# --------------------------------------------------------------------------- YAML 1.2 scalars, duplicate keys
+
+@pytest.mark.parametrize("spelling,value", [("1e-3", 1e-3), ("1E3", 1e3), ("2.5e+2", 250.0), (".5", 0.5),
+                                            ("-0.0", -0.0), ("1e308", 1e308), ("200e-6", 200e-6), ("3", 3.0)])
+def test_numbers_are_read_as_yaml_1_2(spelling, value):
+    """PyYAML alone (YAML 1.1) reads 1e-3 and 1E3 as strings; robot files use the 1.2 core schema."""
+    robot = parse_robot(edit("mass: 2.0", f"mass: {spelling}"), "robot.yaml")
+    mass = robot.joints[0].mass
+    assert isinstance(mass, float) and mass == value and math.copysign(1.0, mass) == math.copysign(1.0, value)
+
+
+@pytest.mark.parametrize("spelling", ["yes", "1_000", "0x", "1e", "1.2.3", "'1e-3'"])
+def test_yaml_1_1_only_spellings_are_not_numbers(spelling):
+    found = problems_of(edit("mass: 2.0", f"mass: {spelling}"))
+    assert any(p.startswith("robot.yaml:9: links[0].mass: must be a number, got") for p in found), found
+
+
+def test_a_key_given_twice_names_both_lines():
+    text = edit("mass: 2.0\n", "mass: 2.0\n    mass: 3.0\n")
+    found = problems_of(text)
+    assert found == ["robot.yaml:10: links[0].mass: key 'mass' given twice, on lines 9 and 10; give it once"]
+    twice_top = GOOD + "name: other\n"
+    assert problems_of(twice_top) == [f"robot.yaml:{GOOD.count(chr(10)) + 1}: name: key 'name' given twice, "
+                                      f"on lines 1 and {GOOD.count(chr(10)) + 1}; give it once"]

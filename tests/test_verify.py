@@ -270,6 +270,11 @@ def test_cli_exits_nonzero_on_a_failed_check(capsys, monkeypatch):
     assert "FAIL" in capsys.readouterr().out
 
 
-def test_cli_bad_arguments(capsys):
-    assert main(["verify", "planar2", "--states", "-1"]) == 2
-    assert "error" in capsys.readouterr().err
+@pytest.mark.parametrize("option,value", [("--states", "0"), ("--states", "-1"), ("--steps", "0"),
+                                          ("--jobs", "0")])
+def test_cli_refuses_counts_below_one(capsys, option, value):
+    """A count < 1 would compare nothing (``--states 0`` used to print "3 of 3 checks passed")."""
+    assert main(["verify", "planar2", option, value]) == 2
+    captured = capsys.readouterr()
+    assert f"error: {option} must be a count >= 1" in captured.err and f"got {value}" in captured.err
+    assert "checks passed" not in captured.out

@@ -1,6 +1,7 @@
 """Weights files (hinfgen.weights): both forms, and every error with its field and line."""
 from __future__ import annotations
 
+import math
 import textwrap
 
 import numpy as np
@@ -188,3 +189,21 @@ def test_general_pd_refused():
 def test_all_problems_reported_together():
     ps = problems("w1: 0\nw2: -1\nw3: 3\nwu: 0.4\nfoo: 1\n")
     assert {p.field for p in ps} == {"w1", "w2", "foo"}
+
+
+@pytest.mark.parametrize("spelling,value", [("1e-3", 1e-3), ("1E3", 1e3), ("2.5e+2", 250.0), (".5", 0.5)])
+def test_numbers_are_read_as_yaml_1_2(spelling, value):
+    w = parse(f"w1: {spelling}\nw2: 1.0\nw3: 3.0\nwu: 0.4\n")
+    assert isinstance(w, ParticularWeights) and w.w1 == value
+    default_R = "R:\n- [0.16, 0.0]\n- [0.0, 0.16]\n"
+    assert default_R in general_text()
+    text = general_text().replace(default_R, f"R:\n- [{spelling}, -0.0]\n- [-0.0, {spelling}]\n")
+    g = parse(text)
+    assert isinstance(g, GeneralWeights)
+    np.testing.assert_array_equal(g.R, [[value, 0.0], [0.0, value]])
+    assert math.copysign(1.0, g.R[0, 1]) == -1.0
+
+
+def test_a_key_given_twice_names_both_lines():
+    found = [str(p) for p in problems("w1: 0.5\nw2: 1.0\nw3: 3.0\nwu: 0.4\nw1: 0.7\n")]
+    assert found == ["w.yaml:5: w1: key 'w1' given twice, on lines 1 and 5; give it once"]

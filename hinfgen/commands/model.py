@@ -5,6 +5,7 @@ import json
 import sys
 from pathlib import Path
 
+from .. import outdir
 from ..dynamics import BACKENDS, derive
 from .common import add_robot_argument, robot_from_args
 
@@ -56,6 +57,8 @@ def run(args) -> int:
         print("  operations after CSE: " + ", ".join(f"{k} {v}" for k, v in ops.items()))
     if args.latex:
         tex = dyn.latex()
-        Path(args.latex).write_text("".join(f"% {k}\n\\[ {k} = {v} \\]\n" for k, v in tex.items()))
+        latex = Path(args.latex)
+        text = "".join(f"% {k}\n\\[ {k} = {v} \\]\n" for k, v in tex.items())
+        outdir.write_files(latex.parent, {latex.name: text})
         print(f"  LaTeX written to {args.latex}", file=sys.stderr)
     return 0

@@ -76,8 +76,9 @@ def _progress_printer():
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.states < 0 or args.steps < 0:
-        raise HinfgenError("--states and --steps must be >= 0")
+    for option, count in (("--states", args.states), ("--steps", args.steps), ("--jobs", args.jobs)):
+        if count is not None and count < 1:
+            raise HinfgenError(f"{option} must be a count >= 1 (nothing would be compared), got {count}")
     if not (0 < args.dt < 1.0):
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {args.dt}")
     robot = common.robot_from_args(args, show_warnings=not args.json)
@@ -85,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     report = verify.verify_controller(robot, design, states=args.states, steps=args.steps,
                                       precision=args.precision, target=args.target, seed=args.seed, dt=args.dt,
-                                      out=args.out, jobs=max(1, jobs), sizes=args.sizes,
+                                      out=args.out, jobs=jobs, sizes=args.sizes,
                                       progress=_progress_printer())
     if args.json:
         sys.stdout.write(json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n")
