@@ -72,7 +72,10 @@ def test_compile_matrix(outputs, tmp_path, name, compiler, std, opt, precision):
 def test_c_check_program(outputs, tmp_path, name, precision):
     directory = outputs[(name, precision)]
     robot = load_robot(name)
-    defines = [f"-DHP={name}", f"-DHPU={name.upper()}"] + (["-DHAS_LIMITS"] if robot.torque_limits is not None else [])
+    limits = robot.torque_limits
+    defines = [f"-DHP={name}", f"-DHPU={name.upper()}"]
+    if limits is not None:
+        defines += ["-DHAS_LIMITS", f"-DTAU_MAX={{{', '.join(repr(float(t)) for t in limits)}}}"]
     exe = tmp_path / "check"
     sources = [str(CHECK_PROGRAM), str(directory / f"{name}_hinf.c"), str(directory / f"{name}_traj.c")]
     build = subprocess.run(["gcc", "-std=c89", "-O1", *STRICT, *defines, "-I", str(directory), *sources, "-lm",

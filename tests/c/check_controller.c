@@ -37,6 +37,41 @@ static int finite(real x)
     return x - x == 0;
 }
 
+static int all_finite(const real x[])
+{
+    int i, ok = 1;
+    for (i = 0; i < N; ++i) {
+        ok = ok && finite(x[i]);
+    }
+    return ok;
+}
+
+static int all_zero(const real x[])
+{
+    int i, ok = 1;
+    for (i = 0; i < N; ++i) {
+        ok = ok && x[i] == 0;
+    }
+    return ok;
+}
+
+#ifdef HAS_LIMITS
+static const real tau_max[N] = TAU_MAX; /* -DTAU_MAX="{60, 30}": the robot file's torque limits */
+#endif
+
+/* The generated clamp, restated: limits from the robot file, nothing without them. */
+static void clamp_to_limits(real tau[])
+{
+#ifdef HAS_LIMITS
+    int i;
+    for (i = 0; i < N; ++i) {
+        tau[i] = tau[i] > tau_max[i] ? tau_max[i] : (tau[i] < -tau_max[i] ? -tau_max[i] : tau[i]);
+    }
+#else
+    (void)tau;
+#endif
+}
+
 static real tol(void)
 {
     return sizeof(real) == sizeof(float) ? (real)1e-4 : (real)1e-12;
@@ -103,6 +138,8 @@ static void test_trajectory_boundaries(void)
     check(fabs((double)(qr[0] - FN(paper_qf)[0])) <= tol(), "paper preset reaches its final posture");
 }
 
+static void test_huge_finite_inputs(void);
+
 static void test_fault_on_non_finite(void)
 {
     FN(state) s;
@@ -135,24 +172,64 @@ static void test_fault_on_non_finite(void)
         FN(gravity)(s.q_safe, G);
         ok = 1;
         for (i = 0; i < N; ++i) {
-            ok = ok && fabs((double)tau[i]) <= fabs((double)G[i]) + tol();
+            ok = ok && s.q_safe[i] == q[i];
         }
-        check(ok, "the safe torque is (saturated) gravity compensation at the last good posture");
+        check(ok, "the last good posture is the posture of the last good step");
+        check(!all_zero(G), "gravity at that posture is not zero (so zero torque cannot pass)");
+        clamp_to_limits(G);
+        ok = 1;
+        for (i = 0; i < N; ++i) {
+            ok = ok && tau[i] == G[i];
+        }
+        check(ok, "the safe torque is exactly the saturated gravity compensation at the last good posture");
         qd[N - 1] = 0;
         check(FN(step)(&s, q, qd, qr, qdr, qddr, tau) == MAC(FAULT_INPUT), "the fault is latched");
         FN(init)(&s);
         check(FN(step)(&s, q, qd, qr, qdr, qddr, tau) == MAC(FAULT_NONE), "init clears the fault");
     }
+    test_huge_finite_inputs();
+}
+
+/* One step from init at q = qd = 0.1.., qr = qdr = qddr = 0 except joint 0's speeds. */
+static int step_from_init(real qd0, real qdr0, real tau[])
+{
+    FN(state) s;
+    real q[N], qd[N], qr[N], qdr[N], qddr[N];
+    fill(q, (real)0.1, (real)0.05);
+    fill(qd, (real)0.0, (real)0.1);
+    fill(qr, (real)0.0, (real)0.0);
+    fill(qdr, (real)0.0, (real)0.0);
+    fill(qddr, (real)0.0, (real)0.0);
+    qd[0] = qd0;
+    qdr[0] = qdr0;
     FN(init)(&s);
-    fill(q, (real)0.0, (real)0.0);
-    qd[0] = (real)1e30;
-    check(FN(step)(&s, q, qd, qr, qdr, qddr, tau) != MAC(FAULT_NONE) || finite(tau[0]),
-          "huge finite input gives a finite torque or a fault");
-    ok = 1;
-    for (i = 0; i < N; ++i) {
-        ok = ok && tau[i] == 0;
+    return FN(step)(&s, q, qd, qr, qdr, qddr, tau);
+}
+
+static void test_huge_finite_inputs(void)
+{
+    real tau[N];
+    int is_float = sizeof(real) == sizeof(float);
+    int code;
+    /* qd0 = 1e30 with v = qd_r - a e - b ei ~ 0.1: tau ~ -(a M + r) 1e30, finite in both precisions */
+    code = step_from_init((real)1e30, (real)0.0, tau);
+    check(code == MAC(FAULT_NONE) && all_finite(tau), "qd = 1e30 is no fault and gives a finite torque");
+#ifdef HAS_LIMITS
+    check(tau[0] == -tau_max[0], "qd = 1e30 saturates joint 0 at its lower limit");
+#else
+    check(tau[0] < (real)-1e29, "qd = 1e30 gives a torque of order -1e30 on joint 0");
+#endif
+    /* qd0 = qd_r0 = 1e30: C(q, qd) v ~ 1e60, finite in double, an overflow (FAULT_RESULT) in float */
+    code = step_from_init((real)1e30, (real)1e30, tau);
+    check(code == (is_float ? MAC(FAULT_RESULT) : MAC(FAULT_NONE)),
+          "qd = qd_r = 1e30: no fault in double, FAULT_RESULT in float");
+    check(is_float ? all_zero(tau) : all_finite(tau),
+          "qd = qd_r = 1e30: a finite torque in double, zero torque (no good step yet) in float");
+    if (!is_float) { /* 1e200: C(q, qd) v overflows in double (FAULT_RESULT) */
+        code = step_from_init((real)1e200, (real)1e200, tau);
+        check(code == MAC(FAULT_RESULT), "qd = qd_r = 1e200 in double: FAULT_RESULT");
+        check(all_zero(tau), "a fault before any good step gives exactly zero torque");
     }
-    check(s.fault == MAC(FAULT_NONE) || ok, "a fault before any good step gives zero torque");
 }
 
 static void test_saturation(void)
