@@ -14,8 +14,9 @@ test vectors (:func:`make_vectors`):
   last 1 % (so the latched fault and the safe torque are compared too).
 
 Error measure, per sample: ``‖got − ref‖₂ / max(1, ‖ref‖₂)`` (Frobenius norm for M and C); each
-row of the report gives the worst sample. Tolerances: :data:`TOLERANCE` (double 1e-10, float
-1e-4). The float build is also compared with the double build on the same (float-representable)
+row of the report gives the worst sample. Tolerances: :data:`TOLERANCE` (double 1e-13, float
+1e-5: about 3× and 7× the worst errors measured on the built-in models, README "What it measures",
+and tight enough that constants printed with 12 significant digits fail). The float build is also compared with the double build on the same (float-representable)
 vectors: the precision lost by float. With ``target='ppc750'`` the controller is cross-compiled
 for the PowerPC 750 with the vector driver (:mod:`hinfgen.cross`), run under ``qemu-ppc`` and
 compared with the reference and with the same driver built for the host with the same flags
@@ -61,8 +62,9 @@ __all__ = [
     "verify_controller",
 ]
 
-#: Largest accepted relative error against the reference, per precision of the build.
-TOLERANCE = {"double": 1e-10, "float": 1e-4}
+#: Largest accepted relative error against the reference, per precision of the build (module
+#: docstring): a few times the worst measured, so that a lost digit fails.
+TOLERANCE = {"double": 1e-13, "float": 1e-5}
 #: Largest accepted relative difference between the PowerPC 750 and the host build of the same
 #: source with the same flags (both IEEE 754, no contraction in ISO C mode; libm may differ by
 #: an ulp).

@@ -1,7 +1,8 @@
 """Generated C vs the independent NumPy reference (hinfgen.verify, hinfgen.stepref, ``hinfgen verify``).
 
 Every comparison is ``‖got − ref‖₂ / max(1, ‖ref‖₂)`` per sample, worst sample against
-1e-10 (double) or 1e-4 (float); step return codes and saturated counts must agree exactly.
+``verify.TOLERANCE`` (1e-13 double, 1e-5 float, a few times the README's figures); step return
+codes and saturated counts must agree exactly.
 """
 from __future__ import annotations
 
@@ -148,12 +149,13 @@ def planar2_report():
 def test_planar2_double_and_float(planar2_report):
     report = planar2_report
     assert_passed(report)
-    assert report.worst("M", "double x86-64") <= 1e-10 and report.worst("step tau", "double x86-64") <= 1e-10
-    assert report.worst("control_law", "float x86-64") <= 1e-4
+    for quantity in QUANTITIES[:-1]:
+        assert report.worst(quantity, "double x86-64") <= 1e-13, quantity
+        assert report.worst(quantity, "float x86-64") <= 1e-5, quantity
     loss = [r for r in report.rows if r.against == "double build"]
     assert {r.quantity for r in loss} == set(QUANTITIES) and all(r.build == "float x86-64" for r in loss)
     # float really loses something, and double really is near machine precision
-    assert 1e-9 < report.worst("control_law", "float x86-64", "double build") < 1e-4
+    assert 1e-9 < report.worst("control_law", "float x86-64", "double build") < 1e-5
     assert report.worst("control_law", "double x86-64") < 1e-13
     # the sequence exercised saturation, the conditional integration and the latched fault
     seq = report.sequence
@@ -166,6 +168,21 @@ def test_rm10_double():
     report = verify.verify_controller(robot, table2(robot), states=30, steps=150, jobs=2)
     assert_passed(report)
     assert report.sequence["saturated_steps"] > 0 and report.sequence["held_joint_steps"] > 0
+
+
+def test_constants_with_12_digits_fail(monkeypatch):
+    """The double tolerance notices constants printed with 12 significant digits instead of 17."""
+    from hinfgen import cprinter
+
+    robot = load_robot("rm10")
+    monkeypatch.setattr(cprinter, "repr", lambda value: format(value, ".12g"), raising=False)
+    with tempfile.TemporaryDirectory() as cache, pytest.MonkeyPatch.context() as mp:
+        mp.setenv("HINFGEN_CACHE", cache)
+        report = verify.verify_controller(robot, table2(robot), states=30, steps=150, jobs=1, flags=FAST_FLAGS)
+    assert not report.passed
+    failed = {r.quantity for r in report.failures()}
+    assert {"M", "G", "control_law"} <= failed, report.table()
+    assert max(report.worst(q, "double x86-64") for q in ("M", "G", "control_law")) < 1e-10  # 1e-10 passed them
 
 
 @pytest.mark.slow
