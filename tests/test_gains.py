@@ -294,6 +294,37 @@ def test_min_gamma_bisection():
     assert larger.rho < d.rho
 
 
+def test_min_gamma_visits_uncertified_gammas(monkeypatch):
+    """An admissible set (γ0, ∞) that starts strictly above √λmax(R): the reported bracket has an
+    uncertified lower end above the bound and a certified upper end, within tol of γ0.
+
+    Random weights whose own admissible set provably starts above the bound were not found (the
+    scalar case was admissible down to 1.00001·√λmax(R) for 2000 random W); so the real solver is
+    wrapped to refuse every γ ≤ γ0, as eq. (15) does when it has no admissible root."""
+    rng = np.random.default_rng(0)
+    Q, R, Cbar = random_wtw(rng, 2)
+    bound = math.sqrt(np.linalg.eigvalsh(R).max())
+    gamma0 = 1.37 * bound
+    real_core = gains._general_core
+
+    def core(Q, R, Cbar, gamma, **kwargs):
+        if gamma <= gamma0:
+            raise HinfgenError(f"design refused at γ = {gamma}: no admissible root (test: γ ≤ γ0)")
+        return real_core(Q, R, Cbar, gamma, **kwargs)
+
+    monkeypatch.setattr(gains, "_general_core", core)
+    tol = 1e-3
+    d = gains.min_gamma_design(Q, R, Cbar, tol=tol)
+    gs = d.gamma_search
+    certified = {e["gamma"]: e["certified"] for e in gs["evaluations"]}
+    assert gs["lower"] > bound and certified[gs["lower"]] is False  # the lower end was tried and refused
+    assert certified[gs["upper"]] is True and d.gamma == gs["upper"] and d.certificate.passed
+    assert gs["lower"] <= gamma0 < gs["upper"] <= gs["lower"] + tol
+    assert any(not ok for g, ok in certified.items() if g > gamma0 - 0.1 * bound)  # refusals near γ0
+    with pytest.raises(HinfgenError):
+        gains.general_design(Q, R, Cbar, gs["lower"], inflate=True)
+
+
 def test_min_gamma_particular_weights_tends_to_wu():
     Q, R, Cbar = gains.particular_matrices(1, W1, W2, W3, WU)
     d = gains.min_gamma_design(Q, R, Cbar, tol=1e-4, gamma_hi=1.0)
