@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import tempfile
 
 import numpy as np
@@ -295,3 +296,49 @@ def test_cli_refuses_counts_below_one(capsys, option, value):
     captured = capsys.readouterr()
     assert f"error: {option} must be a count >= 1" in captured.err and f"got {value}" in captured.err
     assert "checks passed" not in captured.out
+
+
+# --------------------------------------------------------------------------- general designs reach the C
+
+def general_weights_text(n: int, seed: int) -> str:
+    """Table 2's WᵀW plus random cross terms everywhere (C̄ ≠ 0, full Q), as a weights file."""
+    rng = np.random.default_rng(seed)
+    Q, R, _ = gains.particular_matrices(n, 0.5, 1.0, 3.0, 0.4)
+    WtW = np.block([[Q, np.zeros((3 * n, n))], [np.zeros((n, 3 * n)), R]])
+    X = rng.normal(scale=0.02, size=(4 * n, 4 * n))
+    WtW = WtW + (X + X.T) / 2
+    assert np.linalg.eigvalsh(WtW).min() > 0.02
+    rows = lambda M: "\n".join(f"  - [{', '.join(repr(float(v)) for v in row)}]" for row in M)  # noqa: E731
+    gamma = 1.5 * math.sqrt(np.linalg.eigvalsh(WtW[3 * n:, 3 * n:]).max())
+    return (f"Q:\n{rows(WtW[:3 * n, :3 * n])}\nR:\n{rows(WtW[3 * n:, 3 * n:])}\n"
+            f"Cbar:\n{rows(WtW[:3 * n, 3 * n:])}\ngamma: {gamma!r}\n")
+
+
+@pytest.mark.parametrize("name", ["planar2", "rm10"])
+def test_general_design_with_cross_terms_generated_and_verified(name, tmp_path, capsys):
+    """``generate --weights`` with a general-algorithm design (C̄ ≠ 0, off-diagonal a2): the law's
+    full constant feedback Ku x (``lawgraph._const_matvec`` on all of x) is compiled and verified."""
+    from hinfgen import lawgraph
+    from hinfgen.weights import load_weights
+
+    robot = load_robot(name)
+    path = tmp_path / "design.yaml"
+    path.write_text(general_weights_text(robot.ndof, seed=4))
+    w = load_weights(path, robot.ndof)
+    design = gains.general_design(w.Q, w.R, w.Cbar, w.gamma, inflate=True)
+    n = robot.ndof
+    assert np.abs(design.Cbar).max() > 0.01 and np.abs(design.a2 - np.diag(np.diag(design.a2))).max() > 1e-3
+    ka, kv, ku = lawgraph.law_matrices(design)
+    assert not np.allclose(ku, ku[:, :n] @ kv, rtol=1e-15, atol=0.0)  # not r s: the general branch
+    out = tmp_path / "gen"
+    assert main(["generate", name, "--weights", str(path), "--inflate", "--out", str(out)]) == 0
+    assert f"wrote {out}/" in capsys.readouterr().out
+    kept = tmp_path / "verify"
+    assert main(["verify", name, "--weights", str(path), "--inflate", "--states", "30", "--steps", "150",
+                 "--jobs", "1", "--json", "--out", str(kept)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["passed"] and {r["quantity"] for r in data["rows"]} == set(QUANTITIES)
+    assert all(r["worst"] <= verify.TOLERANCE["double"] for r in data["rows"] if r["quantity"] != "step code")
+    # what verify compiled is byte for byte what generate wrote
+    verified = kept / f"{name}_double" / f"{name}_hinf.c"
+    assert verified.read_text() == (out / f"{name}_hinf.c").read_text()
