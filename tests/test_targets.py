@@ -74,7 +74,7 @@ def rm10_with_joint2_torque(tmp: Path, limit: float, full_scale: float) -> Path:
     old_limits = "limits: {position: [-2.27, 1.57], velocity: 2.5, torque: 600.0}"
     old_drive = "drive: {encoder_lines: 4096, gear_ratio: 160.0, torque_full_scale: 800.0}"
     if old_limits not in text or old_drive not in text:
-        pytest.skip("rm10.yaml's joint 2 changed: update rm10_with_joint2_torque")
+        pytest.fail("rm10.yaml's joint 2 changed: update rm10_with_joint2_torque")
     text = text.replace(old_limits, f"limits: {{position: [-2.27, 1.57], velocity: 2.5, torque: {limit}}}")
     text = text.replace(old_drive, f"drive: {{encoder_lines: 4096, gear_ratio: 160.0, torque_full_scale: {full_scale}}}")
     path = tmp / "rm10.yaml"
@@ -168,7 +168,7 @@ def test_ds1103_files_compile_against_the_declarations(rm10_outputs, tmp_path, c
 def test_ds1103_files_compile_for_the_powerpc_750(rm10_outputs, tmp_path):
     compiler = "powerpc-linux-gnu-gcc"
     if shutil.which(compiler) is None:
-        pytest.skip(f"{compiler} is not installed")
+        pytest.fail(f"{compiler} is not installed (.ci/run installs it)")
     for name in DS1103_FILES:
         source = rm10_outputs["double"] / name.format(p="rm10")
         result = subprocess.run([compiler, "-mcpu=750", "-std=c89", "-O2", *STRICT, "-DHINFGEN_HOST_CHECK", "-c",
@@ -333,6 +333,8 @@ def test_sil_planar2_tracks_the_paper_trajectory(planar2_sil):
     s = summary(run.stdout)
     assert s["verdict"].startswith("SIL planar2: PASS") and s["stopped"] == "no"
     assert np.all(s["e_max"] < 1e-3) and np.all(np.abs(s["e_final"]) < 5e-4), run.stdout
+    # the overrun stop runs on simulated time, in which a period takes none: no host load can stop it
+    assert "turnaround (simulated time): max 0 us, mean 0 us; limit 900 us" in run.stdout
     rows = read_csv(planar2_sil.parent / "track.csv")
     assert len(rows) == 5300 and rows[0]["t"] == 0.0 and rows[-1]["t"] == pytest.approx(5.299)
     assert rows[-1]["qr1"] == pytest.approx(0.6) and rows[-1]["qr2"] == pytest.approx(-0.3)
@@ -366,12 +368,26 @@ def test_sil_controller_fault_stops_with_zero_torque(planar2_sil):
     assert all(r["stopped"] == 1.0 and r["tau1"] == 0.0 and r["tau2"] == 0.0 for r in after)
 
 
-def test_sil_overrun_stops_with_zero_torque(planar2_sil):
-    run = run_sil(planar2_sil, "-O", "2000", "-o", "overrun.csv")
+@pytest.mark.parametrize("clock", ["sim", "host"])
+def test_sil_overrun_stops_with_zero_torque(planar2_sil, clock):
+    """An injected delay (period 2000 takes 2 DT) stops the run at that period, on either clock."""
+    run = run_sil(planar2_sil, "-O", "2000", "-c", clock, "-t", "2.5", "-o", f"overrun-{clock}.csv")
     assert run.returncode == 1, run.stdout
-    assert summary(run.stdout)["stopped"].startswith("overrun at t = 2.0")
-    rows = read_csv(planar2_sil.parent / "overrun.csv")
-    assert all(r["tau1"] == 0.0 and r["tau2"] == 0.0 for r in rows[2000:])
+    label = "host CPU time" if clock == "host" else "simulated time"
+    assert re.search(rf"^turnaround \({label}\): max ", run.stdout, re.M), run.stdout
+    if clock == "sim":
+        assert "turnaround (simulated time): max 2e+03 us" in run.stdout  # on the host clock an earlier period of a loaded machine may overrun first
+        assert summary(run.stdout)["stopped"] == "overrun at t = 2.001000 s"  # after the step of period 2000
+        rows = read_csv(planar2_sil.parent / f"overrun-{clock}.csv")
+        assert all(r["stopped"] == 0.0 for r in rows[:2000]) and rows[1999]["tau1"] != 0.0
+        assert all(r["stopped"] == 1.0 and r["tau1"] == 0.0 and r["tau2"] == 0.0 for r in rows[2000:])
+    else:
+        assert summary(run.stdout)["stopped"].startswith("overrun at t = ")
+
+
+def test_sil_clock_option(planar2_sil):
+    assert run_sil(planar2_sil, "-c", "wall").returncode == 2
+    assert "-c sim|host" in run_sil(planar2_sil, "-h").stdout
 
 
 def test_sil_exit_status_reports_a_failed_bound_and_bad_options(planar2_sil):
@@ -406,23 +422,31 @@ def test_sil_rm10_with_joint2_torque_for_the_paper_posture(tmp_path):
     assert run.returncode == 0, run.stdout
     s = summary(run.stdout)
     assert len(s["e_max"]) == 6 and np.all(s["e_max"] < 1e-3) and np.all(np.abs(s["e_final"]) < 5e-4), run.stdout
-    turnaround = float(re.search(r"turnaround \(host CPU time\): max (\S+) us", run.stdout).group(1))
-    assert turnaround < 900.0
+    assert s["stopped"] == "no" and "turnaround (simulated time): max 0 us" in run.stdout
 
 
 @pytest.mark.slow
 def test_sil_rm10_builtin_paper_experiment(tmp_path):
-    """The built-in rm10 as it is: the SIL passes if the robot file lets the arm hold q = 0, else it
-    must say so and stop safely (zero torque) instead of tracking."""
+    """The built-in rm10 holds q = 0 within its torque limits, so the paper's experiment passes."""
     robot = load_robot("rm10")
+    assert np.all(np.abs(reference.gravity(robot, np.zeros(6))) <= robot.torque_limits)  # the scenario
+    exe = build_sil(generate(robot, tmp_path / "rm10"), "rm10")
+    run = run_sil(exe, "-n")
+    assert run.returncode == 0 and "SIL rm10: PASS" in run.stdout, run.stdout
+    assert summary(run.stdout)["stopped"] == "no" and "cannot hold itself" not in run.stdout
+
+
+@pytest.mark.slow
+def test_sil_rm10_too_weak_to_hold_itself_stops_safely(tmp_path):
+    """Joint 2 limited to 150 N m, below the 199.6 N m that q = 0 needs: the SIL says so and stops
+    with zero torque instead of tracking."""
+    robot = load_robot(rm10_with_joint2_torque(tmp_path, 150.0, 200.0))
+    assert np.abs(reference.gravity(robot, np.zeros(6)))[1] > 150.0  # the scenario
     exe = build_sil(generate(robot, tmp_path / "rm10"), "rm10")
     run = run_sil(exe, "-o", "rm10.csv")
-    gravity = np.abs(reference.gravity(robot, np.zeros(6)))
-    if np.all(gravity <= robot.torque_limits):
-        assert run.returncode == 0 and "SIL rm10: PASS" in run.stdout, run.stdout
-        return
-    assert "cannot hold itself" in run.stdout, run.stdout
-    assert run.returncode == 1 and summary(run.stdout)["stopped"] != "no", run.stdout
+    assert "warning: joint 2 needs 199.56" in run.stdout and "cannot hold itself" in run.stdout, run.stdout
+    s = summary(run.stdout)
+    assert run.returncode == 1 and s["stopped"] != "no" and "SIL rm10: FAIL (stopped:" in run.stdout, run.stdout
     rows = read_csv(tmp_path / "rm10" / "rm10.csv")
     stopped = [r for r in rows if r["stopped"] == 1.0]
     assert stopped and all(r[f"tau{i}"] == 0.0 for r in stopped for i in range(1, 7))

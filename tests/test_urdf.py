@@ -448,10 +448,7 @@ def test_not_xml_not_urdf_no_file(tmp_path):
 # --------------------------------------------------------------------------- the front ends
 
 def test_load_robot_and_the_command_line_options():
-    try:
-        from hinfgen.commands.common import add_robot_argument, robot_from_args
-    except ImportError as err:  # the package imports every sub-command
-        pytest.skip(f"hinfgen.commands does not import yet: {err}")
+    from hinfgen.commands.common import add_robot_argument, robot_from_args  # an ImportError fails the test
     parser = argparse.ArgumentParser()
     add_robot_argument(parser)
     args = parser.parse_args([str(FIXTURES / "arm_fixed.urdf"), "--tip", "link2"])
