@@ -176,6 +176,42 @@ def test_ds1103_files_compile_for_the_powerpc_750(rm10_outputs, tmp_path):
         assert result.returncode == 0, result.stderr[:3000]
 
 
+RTLIB_DOUBLE = ROOT / "tests" / "c" / "ds1103_rtlib_double.c"
+
+
+@pytest.fixture(scope="module")
+def ds1103_program(tmp_path_factory):
+    """The generated DS1103 main and board adapter linked against the RTLib test double, for an
+    RM-10 whose joint 2 has a 150 N m DAC full scale (holding q = 0 needs 199.6 N m: it clips)."""
+    tmp = tmp_path_factory.mktemp("ds1103")
+    robot = load_robot(rm10_with_joint2_torque(tmp, 600.0, 150.0))
+    directory = generate(robot, tmp / "rm10")
+    lines = [j.drive.encoder_lines * j.drive.gear_ratio / (2 * np.pi) for j in robot.joints]
+    scale = [j.drive.torque_full_scale for j in robot.joints]
+    exe = tmp / "ds1103_run"
+    sources = [RTLIB_DOUBLE] + [directory / f"rm10_{n}.c" for n in ("ds1103_main", "board_ds1103", "rt", "hinf",
+                                                                     "traj")]
+    command = ["gcc", "-std=c89", "-O1", *STRICT, "-DHINFGEN_HOST_CHECK", "-DHP=rm10", "-DHPU=RM10",
+               f"-DLINES_PER_UNIT={{{', '.join(repr(x) for x in lines)}}}",
+               f"-DFULL_SCALE={{{', '.join(repr(x) for x in scale)}}}", "-I", str(directory),
+               *map(str, sources), "-lm", "-o", str(exe)]
+    build = subprocess.run(command, capture_output=True, text=True)
+    assert build.returncode == 0, build.stderr[:3000]
+    return exe
+
+
+@pytest.mark.parametrize("scenario", ["run", "overrun", "watchdog"])
+def test_ds1103_program_runs_against_an_rtlib_double(ds1103_program, scenario):
+    """main() and the ISR of the DS1103 application, unchanged, for thousands of periods: encoder
+    counts to radians (sign, scale), DAC scaling and clipping, the turnaround variables, the
+    operator's move and stop, the overrun stop and the watchdog (tests/c/ds1103_rtlib_double.c)."""
+    run = subprocess.run([str(ds1103_program)], capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, HINFGEN_DS1103_SCENARIO=scenario))
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+    last = run.stdout.strip().splitlines()[-1]
+    assert last.endswith(" passed, 0 failed") and int(last.split()[0]) > (3000 if scenario == "run" else 300), last
+
+
 def test_make_ds1103_check(rm10_outputs):
     result = make(rm10_outputs["double"], "ds1103-check")
     assert result.returncode == 0, result.stderr[-3000:]
