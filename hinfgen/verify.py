@@ -16,8 +16,9 @@ test vectors (:func:`make_vectors`):
 Error measure, per sample: ``‖got − ref‖₂ / max(1, ‖ref‖₂)`` (Frobenius norm for M and C); each
 row of the report gives the worst sample. Tolerances: :data:`TOLERANCE` (double 1e-13, float
 1e-5: about 3× and 7× the worst errors measured on the built-in models, README "What it measures",
-and tight enough that constants printed with 12 significant digits fail). The float build is also compared with the double build on the same (float-representable)
-vectors: the precision lost by float. With ``target='ppc750'`` the controller is cross-compiled
+and tight enough that constants printed with 12 significant digits fail). The float build is
+also compared with the double build on the same (float-representable) vectors: the precision
+lost by float. With ``target='ppc750'`` the controller is cross-compiled
 for the PowerPC 750 with the vector driver (:mod:`hinfgen.cross`), run under ``qemu-ppc`` and
 compared with the reference and with the same driver built for the host with the same flags
 (:data:`PPC_HOST_TOLERANCE`).
