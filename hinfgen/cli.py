@@ -25,6 +25,10 @@ def main(argv: list[str] | None = None) -> int:
     except HinfgenError as err:
         print(f"hinfgen {args.command}: error: {err}", file=sys.stderr)
         return err.exit_code
+    except OSError as err:  # e.g. an unusable HINFGEN_CACHE; output directories say more (outdir.py)
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"hinfgen {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        return HinfgenError.exit_code
 
 
 if __name__ == "__main__":

@@ -196,6 +196,20 @@ def test_cli_unwritable_destination_is_a_clear_error(capsys, out):
     assert not [p.name for p in Path("/proc").iterdir() if "hinfgen-x" in p.name]
 
 
+def test_cli_unusable_cache_is_a_clear_error(capsys, monkeypatch, tmp_path):
+    from hinfgen.cli import main
+
+    monkeypatch.setenv("HINFGEN_CACHE", "/proc/hinfgen-cache")
+    codegen._environment.cache_clear()  # the template environment keeps its cache directory
+    try:
+        assert main(["generate", "planar2", "--out", str(tmp_path / "gen")]) == 2
+    finally:
+        codegen._environment.cache_clear()
+    err = capsys.readouterr().err
+    assert err.startswith("hinfgen generate: error: /proc/hinfgen-cache") and "Traceback" not in err
+    assert not (tmp_path / "gen").exists()
+
+
 def test_pd_law_has_no_integral_gain(tmp_path):
     directory = generate(tmp_path, "planar2", law="pd")
     ctrl = load_controller(directory)
