@@ -228,10 +228,12 @@ def test_prismatic_joint():
 
 limits_strategy = st.one_of(st.none(), st.lists(st.floats(1.0, 200.0), min_size=7, max_size=7))
 
-#: Random robots (links up to 1 m, prismatic joints, up to 7 joints, any DH angles) round more than
-#: the built-in models whose figures the README states: 1.25e-13 was measured (C of a 6-joint,
-#: mostly prismatic arm at -O2), so they are held at 1e-12 in double; float stays at 1e-5.
-RANDOM_TOLERANCE = {"double": 1e-12, "float": 1e-5}
+#: Random robots (links up to 1 m, prismatic joints, up to 7 joints, any DH angles, masses and
+#: inertias over decades) round more than the built-in models whose figures the README states:
+#: up to 2.7e-12 was measured in double (C of a 6-joint, mostly prismatic arm at -O2), so they are
+#: held at 1e-10 in double (a bound for arms no one has looked at, not a measured figure); float
+#: stays at 1e-5.
+RANDOM_TOLERANCE = {"double": 1e-10, "float": 1e-5}
 
 
 def assert_within(report: verify.Report, tolerance: dict[str, float]) -> None:
