@@ -26,6 +26,7 @@ static int puma560_sil_ideal = 0;
 static long puma560_sil_period = -1;
 static long puma560_sil_fault_at = -1;
 static long puma560_sil_overrun_at = -1;
+static int puma560_sil_host_clock = 0;
 static long puma560_sil_stop_count = 0;
 static volatile puma560_real puma560_sil_zero = PUMA560_LIT(0.0); /* 0/0 at run time: a NaN */
 
@@ -246,10 +247,17 @@ void puma560_board_stop(void)
     ++puma560_sil_stop_count;
 }
 
+void puma560_sil_use_host_clock(int on)
+{
+    puma560_sil_host_clock = on;
+}
+
 void puma560_board_tic(void)
 {
     ++puma560_sil_period;
-    puma560_sil_t0 = puma560_sil_clock();
+    if (puma560_sil_host_clock) {
+        puma560_sil_t0 = puma560_sil_clock();
+    }
 }
 
 puma560_real puma560_board_time(void)
@@ -257,7 +265,7 @@ puma560_real puma560_board_time(void)
     if (puma560_sil_period == puma560_sil_overrun_at) {
         return PUMA560_LIT(2.0) * PUMA560_DT;
     }
-    return puma560_sil_clock() - puma560_sil_t0;
+    return puma560_sil_host_clock ? puma560_sil_clock() - puma560_sil_t0 : PUMA560_LIT(0.0);
 }
 
 int puma560_board_watchdog(puma560_real timeout)

@@ -37,13 +37,18 @@ void puma560_sil_state(puma560_real q[], puma560_real qd[]);
 void puma560_sil_applied_torque(puma560_real tau[]);
 
 /* Fault injection: the encoder read of period k (0-based) returns a non-finite position for joint 1;
- * the turnaround of period k is reported as 2 DT. A negative k disables. */
+ * the turnaround of period k is reported as 2 DT (an injected delay). A negative k disables. */
 void puma560_sil_inject_fault(long k);
 void puma560_sil_inject_overrun(long k);
 
 /* Periods started (puma560_board_tic calls) and stops requested (puma560_board_stop calls). */
 long puma560_sil_periods(void);
 long puma560_sil_stops(void);
+
+/* The clock of the turnaround (puma560_board_time): 0 (the default) simulated time, in which a period
+ * takes no time except an injected overrun, so no run depends on the host's load; 1 the host's CPU
+ * time since puma560_board_tic (an overrun stop then depends on this machine, not on the DS1103). */
+void puma560_sil_use_host_clock(int on);
 
 /* The host clock in seconds: provided by the SIL program (puma560_sil_main.c). */
 puma560_real puma560_sil_clock(void);

@@ -26,6 +26,7 @@ static int rm10_sil_ideal = 0;
 static long rm10_sil_period = -1;
 static long rm10_sil_fault_at = -1;
 static long rm10_sil_overrun_at = -1;
+static int rm10_sil_host_clock = 0;
 static long rm10_sil_stop_count = 0;
 static volatile rm10_real rm10_sil_zero = RM10_LIT(0.0); /* 0/0 at run time: a NaN */
 
@@ -246,10 +247,17 @@ void rm10_board_stop(void)
     ++rm10_sil_stop_count;
 }
 
+void rm10_sil_use_host_clock(int on)
+{
+    rm10_sil_host_clock = on;
+}
+
 void rm10_board_tic(void)
 {
     ++rm10_sil_period;
-    rm10_sil_t0 = rm10_sil_clock();
+    if (rm10_sil_host_clock) {
+        rm10_sil_t0 = rm10_sil_clock();
+    }
 }
 
 rm10_real rm10_board_time(void)
@@ -257,7 +265,7 @@ rm10_real rm10_board_time(void)
     if (rm10_sil_period == rm10_sil_overrun_at) {
         return RM10_LIT(2.0) * RM10_DT;
     }
-    return rm10_sil_clock() - rm10_sil_t0;
+    return rm10_sil_host_clock ? rm10_sil_clock() - rm10_sil_t0 : RM10_LIT(0.0);
 }
 
 int rm10_board_watchdog(rm10_real timeout)

@@ -37,13 +37,18 @@ void rm10_sil_state(rm10_real q[], rm10_real qd[]);
 void rm10_sil_applied_torque(rm10_real tau[]);
 
 /* Fault injection: the encoder read of period k (0-based) returns a non-finite position for joint 1;
- * the turnaround of period k is reported as 2 DT. A negative k disables. */
+ * the turnaround of period k is reported as 2 DT (an injected delay). A negative k disables. */
 void rm10_sil_inject_fault(long k);
 void rm10_sil_inject_overrun(long k);
 
 /* Periods started (rm10_board_tic calls) and stops requested (rm10_board_stop calls). */
 long rm10_sil_periods(void);
 long rm10_sil_stops(void);
+
+/* The clock of the turnaround (rm10_board_time): 0 (the default) simulated time, in which a period
+ * takes no time except an injected overrun, so no run depends on the host's load; 1 the host's CPU
+ * time since rm10_board_tic (an overrun stop then depends on this machine, not on the DS1103). */
+void rm10_sil_use_host_clock(int on);
 
 /* The host clock in seconds: provided by the SIL program (rm10_sil_main.c). */
 rm10_real rm10_sil_clock(void);

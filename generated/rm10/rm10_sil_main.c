@@ -17,8 +17,11 @@
  *   -o FILE     CSV trace (default rm10_sil.csv); -n writes none; -k N keeps every N-th step
  *   -F K        inject a non-finite encoder reading at period K (tests the stop path)
  *   -O K        inject an overrun (turnaround 2 DT) at period K
+ *   -c CLOCK    clock of the turnaround and its overrun stop: sim (default; a period takes no
+ *               simulated time, so the run does not depend on the host's load) or host (the CPU time
+ *               of rm10_rt_cycle on this machine, not the DS1103's)
  * Prints a summary: per joint max |e| and final e (errors of the true plant position), max |tau|;
- * the host turnaround of the step (CPU time of rm10_rt_cycle on this machine, not the DS1103's);
+ * the turnaround on that clock and the host CPU time of rm10_rt_cycle (information only);
  * saturation; how the run stopped. The last line is "SIL rm10: PASS" or "SIL rm10: FAIL (...)".
  * Exit status: 0 pass; 1 the controller stopped, the simulation failed or a bound was exceeded;
  * 2 bad options or the CSV cannot be written.
@@ -38,7 +41,7 @@ rm10_real rm10_sil_clock(void)
 
 typedef struct {
     double t_end, dist, mass_error, e_max, e_final, alpha;
-    int substeps, ideal, stride;
+    int substeps, ideal, stride, host_clock;
     long fault_at, overrun_at;
     const char *csv;
 } rm10_sil_options;
@@ -51,7 +54,7 @@ static const char *const rm10_sil_reasons[] = {
 static void rm10_sil_usage(FILE *f)
 {
     fprintf(f, "usage: rm10_sil [-t s] [-d frac] [-m frac] [-s n] [-a alpha] [-x] [-e bound] [-f bound]\n"
-               "                [-o file.csv | -n] [-k n] [-F k] [-O k]\n");
+               "                [-o file.csv | -n] [-k n] [-F k] [-O k] [-c sim|host]\n");
 }
 
 static int rm10_sil_number(const char *text, double *x)
@@ -90,7 +93,7 @@ static int rm10_sil_parse(int argc, char **argv, rm10_sil_options *o)
             o->csv = NULL;
             continue;
         }
-        if (i + 1 >= argc || strchr("tdmaefoskFO", a[1]) == NULL) {
+        if (i + 1 >= argc || strchr("tdmaefoskFOc", a[1]) == NULL) {
             fprintf(stderr, "rm10_sil: unknown option or missing value: %s\n", a);
             return 2;
         }
@@ -108,6 +111,10 @@ static int rm10_sil_parse(int argc, char **argv, rm10_sil_options *o)
         case 's': ok = rm10_sil_integer(value, &k) && k >= 1 && k <= 1000; o->substeps = (int)k; break;
         case 'k': ok = rm10_sil_integer(value, &k) && k >= 1; o->stride = (int)k; break;
         case 'F': ok = rm10_sil_integer(value, &o->fault_at) && o->fault_at >= 0; break;
+        case 'c':
+            ok = strcmp(value, "sim") == 0 || strcmp(value, "host") == 0;
+            o->host_clock = ok && value[0] == 'h';
+            break;
         default: ok = rm10_sil_integer(value, &o->overrun_at) && o->overrun_at >= 0; break;
         }
         if (!ok) {
@@ -161,6 +168,7 @@ int main(int argc, char **argv)
     rm10_sil_options o;
     rm10_real zero[RM10_NDOF], dist[RM10_NDOF], q[RM10_NDOF], qd[RM10_NDOF], tau[RM10_NDOF];
     double e_max[RM10_NDOF], e_last[RM10_NDOF], tau_max[RM10_NDOF], e, t, turn_sum = 0.0;
+    double cpu, cpu_max = 0.0, cpu_sum = 0.0;
     long k, steps, periods = 0;
     int i, status, plant_failed = 0, bound_failed = 0;
     FILE *csv = NULL;
@@ -176,6 +184,7 @@ int main(int argc, char **argv)
     o.stride = 1;
     o.fault_at = -1;
     o.overrun_at = -1;
+    o.host_clock = 0;
     o.csv = "rm10_sil.csv";
     status = rm10_sil_parse(argc, argv, &o);
     if (status != 0) {
@@ -203,6 +212,7 @@ int main(int argc, char **argv)
     rm10_sil_setup(zero, zero, dist, (rm10_real)o.mass_error, o.substeps, o.ideal);
     rm10_sil_inject_fault(o.fault_at);
     rm10_sil_inject_overrun(o.overrun_at);
+    rm10_sil_use_host_clock(o.host_clock);
     rm10_rt_config_default(&cfg);
     for (i = 0; i < RM10_NDOF; ++i) {
         if (o.alpha > 0.0) {
@@ -227,7 +237,11 @@ int main(int argc, char **argv)
     steps = (long)(o.t_end / (double)RM10_DT + 0.5);
     for (k = 0; k < steps; ++k) {
         t = (double)k * (double)RM10_DT;
+        cpu = (double)rm10_sil_clock();
         (void)rm10_rt_cycle(&rt, &cfg);
+        cpu = (double)rm10_sil_clock() - cpu;
+        cpu_sum += cpu;
+        cpu_max = cpu > cpu_max ? cpu : cpu_max;
         ++periods;
         turn_sum += (double)rt.turnaround;
         rm10_sil_state(q, qd);
@@ -265,9 +279,11 @@ int main(int argc, char **argv)
             bound_failed = 1;
         }
     }
-    printf("turnaround (host CPU time): max %.3g us, mean %.3g us; limit %.3g us\n",
-           1e6 * (double)rt.turnaround_max, periods > 0 ? 1e6 * turn_sum / (double)periods : 0.0,
-           1e6 * (double)cfg.turnaround_max);
+    printf("turnaround (%s): max %.3g us, mean %.3g us; limit %.3g us\n",
+           o.host_clock ? "host CPU time" : "simulated time", 1e6 * (double)rt.turnaround_max,
+           periods > 0 ? 1e6 * turn_sum / (double)periods : 0.0, 1e6 * (double)cfg.turnaround_max);
+    printf("host CPU time of rm10_rt_cycle (this machine, information only): max %.3g us, mean %.3g us\n",
+           1e6 * cpu_max, periods > 0 ? 1e6 * cpu_sum / (double)periods : 0.0);
     printf("saturated steps %lu, DAC-clipped steps %lu, board stops %ld\n", rt.saturated_steps,
            rt.clipped_steps, rm10_sil_stops());
     if (rt.stopped) {
