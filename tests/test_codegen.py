@@ -72,7 +72,10 @@ def test_compile_matrix(outputs, tmp_path, name, compiler, std, opt, precision):
 def test_c_check_program(outputs, tmp_path, name, precision):
     directory = outputs[(name, precision)]
     robot = load_robot(name)
-    defines = [f"-DHP={name}", f"-DHPU={name.upper()}"] + (["-DHAS_LIMITS"] if robot.torque_limits is not None else [])
+    limits = robot.torque_limits
+    defines = [f"-DHP={name}", f"-DHPU={name.upper()}"]
+    if limits is not None:
+        defines += ["-DHAS_LIMITS", f"-DTAU_MAX={{{', '.join(repr(float(t)) for t in limits)}}}"]
     exe = tmp_path / "check"
     sources = [str(CHECK_PROGRAM), str(directory / f"{name}_hinf.c"), str(directory / f"{name}_traj.c")]
     build = subprocess.run(["gcc", "-std=c89", "-O1", *STRICT, *defines, "-I", str(directory), *sources, "-lm",
@@ -178,9 +181,33 @@ def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch):
         return real_write(self, text, *args, **kwargs)
 
     monkeypatch.setattr(Path, "write_text", failing)
-    with pytest.raises(OSError):
-        codegen.write(rendered, tmp_path / "gen")
-    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(HinfgenError, match=r"cannot write .*/new/parents/gen: disk full"):
+        codegen.write(rendered, tmp_path / "new" / "parents" / "gen")
+    assert list(tmp_path.iterdir()) == []  # no staging directory, and not the parents it created
+
+
+@pytest.mark.parametrize("out", ["/proc/hinfgen-x", "/proc/hinfgen-x/deeper/gen"])
+def test_cli_unwritable_destination_is_a_clear_error(capsys, out):
+    from hinfgen.cli import main
+
+    assert main(["generate", "planar2", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"hinfgen generate: error: cannot write {out}: ") and "Traceback" not in err
+    assert not [p.name for p in Path("/proc").iterdir() if "hinfgen-x" in p.name]
+
+
+def test_cli_unusable_cache_is_a_clear_error(capsys, monkeypatch, tmp_path):
+    from hinfgen.cli import main
+
+    monkeypatch.setenv("HINFGEN_CACHE", "/proc/hinfgen-cache")
+    codegen._environment.cache_clear()  # the template environment keeps its cache directory
+    try:
+        assert main(["generate", "planar2", "--out", str(tmp_path / "gen")]) == 2
+    finally:
+        codegen._environment.cache_clear()
+    err = capsys.readouterr().err
+    assert err.startswith("hinfgen generate: error: /proc/hinfgen-cache") and "Traceback" not in err
+    assert not (tmp_path / "gen").exists()
 
 
 def test_pd_law_has_no_integral_gain(tmp_path):

@@ -17,7 +17,7 @@ DESCRIPTION = """\
 Generate the controller into a temporary directory (or --out), build it with cffi and compare
 M, C, G, control_law and consecutive step calls (integral, saturation, faults) with the
 independent NumPy reference (hinfgen.reference, hinfgen.stepref) on reproducible random vectors.
-Error per sample: ||got - ref||_2 / max(1, ||ref||_2); tolerance 1e-10 (double), 1e-4 (float).
+Error per sample: ||got - ref||_2 / max(1, ||ref||_2); tolerance 1e-13 (double), 1e-5 (float).
 --precision float also checks the double build and reports what float loses against it.
 --target ppc750 cross-compiles for the PowerPC 750 (C89, -mcpu=750, static) and runs the same
 vectors under qemu-ppc (apt-get install gcc-powerpc-linux-gnu libc6-dev-powerpc-cross qemu-user).
@@ -77,8 +77,9 @@ def _progress_printer():
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.states < 0 or args.steps < 0:
-        raise HinfgenError("--states and --steps must be >= 0")
+    for option, count in (("--states", args.states), ("--steps", args.steps), ("--jobs", args.jobs)):
+        if count is not None and count < 1:
+            raise HinfgenError(f"{option} must be a count >= 1 (nothing would be compared), got {count}")
     if not (0 < args.dt < 1.0):
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {args.dt}")
     robot = common.robot_from_args(args, show_warnings=not args.json)
@@ -86,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     report = verify.verify_controller(robot, design, states=args.states, steps=args.steps,
                                       precision=args.precision, target=args.target, seed=args.seed, dt=args.dt,
-                                      out=args.out, jobs=max(1, jobs), sizes=args.sizes,
+                                      out=args.out, jobs=jobs, sizes=args.sizes,
                                       progress=_progress_printer(),
                                       compensation=common.compensation_from_args(args, robot))
     if args.json:
