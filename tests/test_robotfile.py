@@ -11,6 +11,7 @@ from hinfgen import reference
 from hinfgen.cli import main
 from hinfgen.errors import InputFileError
 from hinfgen.robotfile import builtin_names, load_robot, parse_robot
+from hinfgen.yamlsource import LocatedYaml
 
 GOOD = textwrap.dedent("""\
     name: arm
@@ -157,9 +158,13 @@ def test_cli_model_summary(capsys):
                                             ("-0.0", -0.0), ("1e308", 1e308), ("200e-6", 200e-6), ("3", 3.0)])
 def test_numbers_are_read_as_yaml_1_2(spelling, value):
     """PyYAML alone (YAML 1.1) reads 1e-3 and 1E3 as strings; robot files use the 1.2 core schema."""
+    scalar = LocatedYaml(f"x: {spelling}\n", "robot.yaml").data["x"]
+    assert isinstance(scalar, (int, float)) and scalar == value
+    assert math.copysign(1.0, scalar) == math.copysign(1.0, value)
+    # the model's arithmetic is exact, where -0.0 and 0.0 are the same number
     robot = parse_robot(edit("mass: 2.0", f"mass: {spelling}"), "robot.yaml")
     mass = robot.joints[0].mass
-    assert isinstance(mass, float) and mass == value and math.copysign(1.0, mass) == math.copysign(1.0, value)
+    assert isinstance(mass, float) and mass == value
 
 
 @pytest.mark.parametrize("spelling", ["yes", "1_000", "0x", "1e", "1.2.3", "'1e-3'"])
