@@ -8,5 +8,5 @@ __version__ = "0.1.0"
 
 def load_controller(path, **kwargs):
     """Build (cached) and load a generated controller directory with cffi."""
-    from .binding import load_controller as _load
+    from .check.binding import load_controller as _load
     return _load(path, **kwargs)

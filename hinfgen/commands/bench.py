@@ -5,7 +5,7 @@ import argparse
 import json
 import sys
 
-from .. import bench
+from ..bench import benchmark as bench
 from . import common
 
 EPILOG = """\

@@ -4,9 +4,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..compensation import DEFAULT_VELOCITY, FrictionCompensation
-from ..model import Robot
-from ..robotfile import builtin_names, load_robot
+from ..design.compensation import DEFAULT_VELOCITY, FrictionCompensation
+from ..robot.model import Robot
+from ..robot.robotfile import builtin_names, load_robot
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:

@@ -5,8 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..errors import HinfgenError
-from ..outdir import write_file
+from ..util.errors import HinfgenError
+from ..util.outdir import write_file
 from . import common
 
 EPILOG = """\
@@ -33,12 +33,12 @@ def run_command(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args)
     documents = []
     if args.mjcf is not None:
-        from ..export_mjcf import write_mjcf
+        from ..export.mjcf import write_mjcf
 
         mjcf = write_mjcf(robot)  # compiled by MuJoCo before anything is written
         documents.append((args.mjcf, mjcf.text, mjcf.notes))
     if args.urdf is not None:
-        from ..export_urdf import write_urdf
+        from ..export.urdf import write_urdf
 
         documents.append((args.urdf, *write_urdf(robot)))
     for path, text, notes in documents:

@@ -6,11 +6,11 @@ import json
 import sys
 import time
 
-from .. import gains
-from ..gamma_search import min_gamma_rho_design
-from ..errors import HinfgenError
-from ..gains_report import format_design
-from ..weights import GeneralWeights, ParticularWeights, load_weights, table2
+from ..design import gains
+from ..design.search import min_gamma_rho_design
+from ..util.errors import HinfgenError
+from ..design.report import format_design
+from ..design.weights import GeneralWeights, ParticularWeights, load_weights, table2
 from . import common
 
 DESCRIPTION = """\
@@ -51,7 +51,7 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
                            ("w3", "integral-error weight (PID only)"), ("wu", "control-effort weight")):
         w.add_argument(f"--{name}", type=float, default=None, metavar="W", help=helptext)
     parser.add_argument("--weights", metavar="FILE",
-                        help="weights file (YAML): w1, w2, w3, wu or full Q, R, Cbar (see hinfgen.weights)")
+                        help="weights file (YAML): w1, w2, w3, wu or full Q, R, Cbar (see hinfgen.design.weights)")
     g = parser.add_mutually_exclusive_group()
     g.add_argument("--gamma", type=float, default=None,
                    help="attenuation level (default: the file's gamma; particular case sqrt(2)*wu)")

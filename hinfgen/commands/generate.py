@@ -5,9 +5,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from .. import codegen
-from ..errors import HinfgenError
-from ..spec import ControllerSpec
+from ..codegen import render as codegen
+from ..util.errors import HinfgenError
+from ..codegen.spec import ControllerSpec
 from . import common
 from .gains import add_design_arguments, design_from_args
 

@@ -5,8 +5,8 @@ import json
 import sys
 from pathlib import Path
 
-from .. import outdir
-from ..dynamics import BACKENDS, derive
+from ..util import outdir
+from ..dynamics.symbolic import BACKENDS, derive
 from .common import add_robot_argument, robot_from_args
 
 
@@ -49,7 +49,7 @@ def run(args) -> int:
         if robot.description:
             print(f"  {robot.description}")
         if str(args.robot).lower().endswith(".urdf"):
-            from ..urdf import describe_chain
+            from ..robot.urdf import describe_chain
             print(describe_chain(args.robot, args.base, args.tip))
         print("  masses (kg): " + ", ".join(f"{m:g}" for m in robot.masses))
         print(f"  derived M, G, Mdot (eq. 9), N (eq. 10), C = Mdot/2 + N with {backend} "

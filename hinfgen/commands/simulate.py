@@ -7,8 +7,9 @@ import sys
 import time
 from pathlib import Path
 
-from .. import gains
-from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario, friction_model, make_design, simulate
+from ..design import gains
+from ..sim.simulate import (
+    LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario, friction_model, make_design, simulate)
 from . import common
 
 EPILOG = """\
@@ -140,7 +141,7 @@ def run_command(args: argparse.Namespace) -> int:
     designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
                                 gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
     out = args.out or Path("results") / robot.name
-    from ..results import check_destination, write_results
+    from ..sim.results import check_destination, write_results
 
     check_destination(out)  # fail before the run, not after it
     progress = None if args.quiet else Progress()

@@ -8,15 +8,15 @@ import sys
 import time
 from pathlib import Path
 
-from .. import verify
-from ..errors import HinfgenError
+from ..check import verify
+from ..util.errors import HinfgenError
 from . import common
 from .gains import add_design_arguments, design_from_args
 
 DESCRIPTION = """\
 Generate the controller into a temporary directory (or --out), build it with cffi and compare
 M, C, G, control_law and consecutive step calls (integral, saturation, faults) with the
-independent NumPy reference (hinfgen.reference, hinfgen.stepref) on reproducible random vectors.
+independent NumPy reference (hinfgen.dynamics.reference, hinfgen.check.stepref) on reproducible random vectors.
 Error per sample: ||got - ref||_2 / max(1, ||ref||_2); tolerance 1e-13 (double), 1e-5 (float).
 --precision float also checks the double build and reports what float loses against it.
 --target ppc750 cross-compiles for the PowerPC 750 (C89, -mcpu=750, static) and runs the same

@@ -1,1 +1,0 @@
-"""C and C++ sources of the benchmark harness (read by hinfgen.bench through importlib.resources)."""

@@ -1,0 +1,327 @@
+"""Render a ``ControllerSpec`` into the C files of ``generated/<p>/`` (Jinja2 templates).
+
+The context handed to the templates is plain data built from the spec alone:
+the same spec always renders the same bytes (no dates, no paths, sorted
+everything). The file list is explicit data, not a directory walk. Output is
+written to a temporary directory beside the destination and moved into place
+only when complete; a destination that hinfgen did not create is never touched.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import importlib.resources
+import math
+from pathlib import Path
+from typing import Callable
+
+import casadi as ca
+import jinja2
+
+from .. import __version__
+from ..util import exact
+from ..targets import footprint
+from . import lawgraph, sincos
+from ..design import sampling
+from ..design.gains import law_matrices
+from ..dynamics.graphs import coriolis_matrix_function, gravity_function, mass_matrix_function
+from ..util.cache import cache_root
+from .cprinter import OpCount, PrintedBody, literal, print_function
+from ..util.errors import HinfgenError
+from ..util.outdir import replace_directory
+from .spec import ControllerSpec
+
+MANIFEST = ".hinfgen-manifest"
+PAPER_QF = (0.6, -0.3, -0.3, 0.6, 0.6, 0.6)
+PAPER_T = 4.3
+
+# (template, output file name with {p} for the prefix, targets that get it)
+FILES = (
+    ("c/hinf.h.j2", "{p}_hinf.h", ("host", "ds1103")),
+    ("c/hinf.c.j2", "{p}_hinf.c", ("host", "ds1103")),
+    ("c/traj.h.j2", "{p}_traj.h", ("host", "ds1103")),
+    ("c/traj.c.j2", "{p}_traj.c", ("host", "ds1103")),
+    ("c/Makefile.j2", "Makefile", ("host", "ds1103")),
+    # the target-independent real-time step, its board-adapter interface and the host SIL harness
+    ("rt/rt.h.j2", "{p}_rt.h", ("host", "ds1103")),
+    ("rt/rt.c.j2", "{p}_rt.c", ("host", "ds1103")),
+    ("rt/board.h.j2", "{p}_board.h", ("host", "ds1103")),
+    ("sil/board_sil.h.j2", "{p}_board_sil.h", ("host", "ds1103")),
+    ("sil/board_sil.c.j2", "{p}_board_sil.c", ("host", "ds1103")),
+    ("sil/sil_main.c.j2", "{p}_sil_main.c", ("host", "ds1103")),
+    # the hand-coded DS1103 application, its board adapter, and the RTLib declarations for the host check
+    ("ds1103/board_ds1103.c.j2", "{p}_board_ds1103.c", ("ds1103",)),
+    ("ds1103/ds1103_main.c.j2", "{p}_ds1103_main.c", ("ds1103",)),
+    ("ds1103/rtlib_decl.h.j2", "ds1103_rtlib_decl.h", ("ds1103",)),
+)
+
+#: Digital incremental-encoder channels of the DS1103 (1-6; channel 7 is the analogue sin/cos interface).
+DS1103_ENCODERS = 6
+#: Counter range in encoder lines (4 counts a line): channels 1-5 count 24 bits, channel 6 32 bits
+#: (the board adapter selects its 32-bit mode).
+DS1103_COUNTER_LINES = {ch: (2 ** 23 if ch <= 5 else 2 ** 31) / 4 for ch in range(1, DS1103_ENCODERS + 1)}
+#: Default velocity-filter cutoff as a fraction of the sample rate (see the rt header).
+VEL_CUTOFF_PER_RATE = 0.25
+#: Default pass bounds of the SIL program: max |q - qr| over the run and at its end (rad or m).
+SIL_E_MAX = 0.02
+SIL_E_FINAL = 0.002
+
+
+@dataclasses.dataclass(frozen=True)
+class FunctionBody:
+    """One generated C function: its parameters (to mark as used), declarations, statements."""
+
+    params: tuple[str, ...]
+    declarations: tuple[str, ...]
+    statements: tuple[str, ...]
+    ops: OpCount
+    uses_sincos: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class Rendered:
+    """Generated files (name -> text) and the figures worth showing a user."""
+
+    prefix: str
+    files: dict[str, str]
+    ops: dict[str, OpCount]
+    digest: str
+    ppc750: footprint.Footprint | None = None  # measured for the DS1103 target
+
+
+def _body(printed: PrintedBody, params: tuple[str, ...]) -> FunctionBody:
+    return FunctionBody(params, tuple(printed.declarations), tuple(printed.statements), printed.ops,
+                        printed.uses_sincos)
+
+
+def build_graphs(spec: ControllerSpec) -> dict[str, tuple[ca.Function, tuple[str, ...], tuple[str, ...]]]:
+    """Symbolic graphs of the exported functions with their C parameter names."""
+    robot = spec.robot
+    law_params = ("q", "qd", "qr", "qdr", "qddr", "ei")
+    matrices = law_matrices(spec.design)
+    return {
+        "control_law": (lawgraph.control_law_function(robot, *matrices, spec.friction_compensation), law_params,
+                        ("tau",)),
+        "integral_gain": (lawgraph.integral_gain_function(robot, *matrices), ("q", "qd"), ("gain",)),
+        "mass_matrix": (mass_matrix_function(robot), ("q",), ("M",)),
+        "coriolis_matrix": (coriolis_matrix_function(robot), ("q", "qd"), ("C",)),
+        "gravity": (gravity_function(robot), ("q",), ("G",)),
+    }
+
+
+def build_functions(spec: ControllerSpec, graphs=None) -> dict[str, FunctionBody]:
+    """The exported functions printed as C."""
+    graphs = graphs or build_graphs(spec)
+    upper, real = spec.prefix.upper(), f"{spec.prefix}_real"
+    return {name: _body(print_function(fn, list(ins), list(outs), upper, real, spec.precision,
+                                      sincos=f"{spec.prefix}_sincos"), ins)
+            for name, (fn, ins, outs) in graphs.items()}
+
+
+def inputs_reach_outputs(law: ca.Function) -> bool:
+    """True when every entry of q, qd, qr, qdr, qddr reaches tau (q and qr also reach the integral).
+
+    The law has no division, comparison or min/max, so a non-finite value anywhere in its
+    inputs' paths stays non-finite up to tau: a structural dependency is enough."""
+    if any(law.instruction_id(k) in (ca.OP_DIV, ca.OP_INV) for k in range(law.n_instructions())):
+        return False
+    inputs = law.sx_in()
+    tau = law.call(inputs)[0]
+    reaches = [ca.which_depends(tau, inputs[i], 1, True) for i in (1, 3, 4)]  # qd, qdr, qddr
+    return all(all(flags) for flags in reaches)
+
+
+def step_overhead(n: int) -> OpCount:
+    """Arithmetic that a normal step adds to the law: 2n finiteness tests and the integral update."""
+    return OpCount(adds=2 * n + 2 * n, multiplies=n)
+
+
+def design_summary(design) -> str:
+    data = design.to_dict()
+    keys = [k for k in ("law", "case", "gamma", "rho", "weights") if k in data]
+    return ", ".join(f"{k}={data[k]}" for k in keys)
+
+
+def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
+    """Drive, limit and default-tuning data of the real-time step, the board adapters and the SIL."""
+    robot, dt = spec.robot, spec.dt
+    if spec.target == "ds1103" and robot.ndof > DS1103_ENCODERS:
+        raise HinfgenError(f"{robot.name} has {robot.ndof} joints; the DS1103 has {DS1103_ENCODERS} digital "
+                           "incremental-encoder channels (1-6; channel 7 is the analogue sin/cos interface)")
+    big = 1e30  # 'no limit' in the C tables
+    joints = []
+    for i, joint in enumerate(robot.joints):
+        drive, limits = joint.drive, joint.limits
+        for field in ("encoder_lines", "gear_ratio", "torque_full_scale"):
+            value = getattr(drive, field)
+            if not (math.isfinite(value) and value > 0):
+                raise HinfgenError(f"joint {i + 1} ({joint.name}): drive {field} must be a positive number, "
+                                   f"got {value!r}")
+        lines = exact.to_float(exact.rational(drive.encoder_lines) * exact.rational(drive.gear_ratio)
+                               / (2 * exact.pi()))
+        unit = "rad" if joint.kind == "revolute" else "m"
+        span = DS1103_COUNTER_LINES[min(i + 1, DS1103_ENCODERS)] / lines
+        if spec.target == "ds1103" and limits.position is not None and max(map(abs, limits.position)) >= span:
+            raise HinfgenError(f"joint {i + 1} ({joint.name}): the DS1103 counter of channel {i + 1} covers "
+                               f"+-{span:.4g} {unit} of joint motion, less than the position limits")
+        q_min, q_max = limits.position if limits.position is not None else (-big, big)
+        tau_ref = limits.torque if limits.torque is not None else drive.torque_full_scale
+        joints.append({
+            "index": i, "name": joint.name, "kind": joint.kind, "unit": unit, "channel": i + 1,
+            "encoder_lines": f"{drive.encoder_lines:g}", "gear_ratio": f"{drive.gear_ratio:g}",
+            "lines_per_unit": literal(lines, ""), "lines_per_unit_text": f"{lines:.6g}",
+            "counts_per_unit": literal(4 * lines, lit), "counter_span": f"{span:.4g}",
+            "full_scale": literal(drive.torque_full_scale, lit), "full_scale_text": f"{drive.torque_full_scale:g}",
+            "q_min": literal(q_min, lit), "q_max": literal(q_max, lit),
+            "qd_max": literal(limits.velocity if limits.velocity is not None else big, lit),
+            "e_max": literal(0.25 if joint.kind == "revolute" else 0.05, lit),
+            "tau_ref": literal(tau_ref, lit),
+        })
+    alpha = exact.to_float(1 - exact.exp(-2 * exact.pi() * exact.rational(VEL_CUTOFF_PER_RATE)))
+    ka, kv, ku = (m.reshape(-1).tolist() for m in law_matrices(spec.design))
+    return {
+        "joints": joints,
+        "dt_text": f"{dt:g}",
+        "vel_alpha": literal(alpha, lit), "vel_alpha_text": f"{alpha:.4g}",
+        "vel_cutoff_text": f"{VEL_CUTOFF_PER_RATE / dt:.4g}",
+        "turnaround_max": literal(float(f"{0.9 * dt:.12g}"), lit),
+        "watchdog": literal(float(f"{5 * dt:.12g}"), lit),
+        "gains": {name: [literal(v, lit, spec.precision) for v in values]
+                  for name, values in (("ka", ka), ("kv", kv), ("ku", ku))},
+        "sil": {"e_max": literal(SIL_E_MAX, ""), "e_max_text": f"{SIL_E_MAX:g}",
+                "e_final": literal(SIL_E_FINAL, ""), "e_final_text": f"{SIL_E_FINAL:g}"},
+    }
+
+
+def _compensation_context(compensation) -> dict | None:
+    """The header's table of the feed-forward friction compensation (``compensation.py``)."""
+    if compensation is None:
+        return None
+    return {"fraction": f"{compensation.fraction:g}",
+            "joints": [{"index": i + 1, "viscous": f"{b:g}", "plus": f"{c[0]:g}", "minus": f"{c[1]:g}",
+                        "velocity": f"{v:g}"}
+                       for i, (b, c, v) in enumerate(zip(compensation.viscous, compensation.coulomb,
+                                                          compensation.velocity))]}
+
+
+def _horner(coefficients: list[str]) -> str:
+    """c0 + z * (c1 + z * (...)) as C text."""
+    text = coefficients[-1]
+    for c in reversed(coefficients[:-1]):
+        text = f"({c} + z * {text})"
+    return text
+
+
+def _sincos_context(lit: str, precision: str) -> dict:
+    """Literals of the generated ``<p>_sincos`` (``sincos.py``), in the code's precision."""
+    values = sincos.constants(precision)
+
+    def text(value: float) -> str:
+        return literal(value, lit, precision)
+
+    return {
+        "segments": sincos.SEGMENTS,
+        "half_turn": sincos.SEGMENTS // 2,
+        "limit": text(values["limit"]),
+        "limit_value": f"{values['limit']:g}",
+        "shift_exponent": int(values["round_shift"] / 1.5).bit_length() - 1,
+        "round_shift": text(values["round_shift"]),
+        "inverse_step": text(values["inverse_step"]),
+        "c1": text(values["c1"]),
+        "c2": text(values["c2"]),
+        "sin_poly": _horner([text(v) for v in values["sin_taylor"]]),
+        "cos_poly": _horner([text(v) for v in values["cos_taylor"]]),
+        "table": [(text(s), text(c)) for s, c in values["table"]],
+    }
+
+
+def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None) -> Rendered:
+    """All files of the controller, as text. For the DS1103 target the header also states the
+    PowerPC 750 object size, measured by compiling the controller (``footprint``; ``on_compile``
+    is told when that compiler runs)."""
+    robot, p = spec.robot, spec.prefix
+    upper = p.upper()
+    lit = f"{upper}_LIT"
+    graphs = build_graphs(spec)
+    functions = build_functions(spec, graphs)
+    n = robot.ndof
+    ops = {"law": functions["control_law"].ops, "step": functions["control_law"].ops + step_overhead(n)}
+    if robot.torque_limits is not None:  # called by a step only when a joint saturates
+        ops["integral_gain"] = functions["integral_gain"].ops
+    limits = robot.torque_limits
+    paper_qf = [PAPER_QF[i] if i < len(PAPER_QF) else 0.0 for i in range(n)]
+    kinds = sorted({j.kind for j in robot.joints})
+    digest = spec.digest()
+    context = {
+        "p": p,
+        "P": upper,
+        "version": __version__,
+        "digest": digest,
+        "ndof": n,
+        "joint_kinds": ", ".join(kinds),
+        "reduction": robot.model_reduction,
+        "design_summary": design_summary(spec.design),
+        "compensation": _compensation_context(spec.friction_compensation),
+        "precision": spec.precision,
+        "dt_literal": literal(spec.dt, lit),
+        "ops": {k: str(v) for k, v in ops.items()},
+        "functions": functions,
+        "sincos": _sincos_context(lit, spec.precision) if any(f.uses_sincos for f in functions.values()) else None,
+        "inputs_reach_outputs": inputs_reach_outputs(graphs["control_law"][0]),
+        "has_torque_limits": limits is not None,
+        "torque_limits": [literal(v, lit) for v in limits] if limits is not None else [],
+        "paper": {"qf": [literal(v, lit) for v in paper_qf], "zero": [literal(0.0, lit)] * n,
+                  "T_literal": literal(PAPER_T, lit)},
+        "target": spec.target,
+        "rt": _realtime_context(spec, lit),
+        "ppc750": None,
+    }
+    env = _environment()
+
+    def render_files() -> dict[str, str]:
+        return {output.format(p=p): env.get_template(template).render(context)
+                for template, output, targets in FILES if spec.target in targets}
+
+    files = render_files()
+    if spec.target == "ds1103":  # the size is a comment: the measured code is the final code
+        context["ppc750"] = footprint.measure(p, files, on_compile)
+        files = render_files()
+    files[MANIFEST] = _manifest(files, digest)
+    return Rendered(p, files, {k: v for k, v in ops.items()}, digest, context["ppc750"])
+
+
+@functools.lru_cache(maxsize=None)
+def _environment() -> jinja2.Environment:
+    root = importlib.resources.files("hinfgen.templates")
+    compiled = cache_root() / "jinja"  # compiled templates: parsing them costs more than rendering
+    compiled.mkdir(parents=True, exist_ok=True)
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(root)), undefined=jinja2.StrictUndefined,
+                              bytecode_cache=jinja2.FileSystemBytecodeCache(str(compiled)),
+                              autoescape=False, keep_trailing_newline=True, trim_blocks=True,
+                              lstrip_blocks=True)
+
+
+def _manifest(files: dict[str, str], digest: str) -> str:
+    lines = [f"hinfgen {__version__}", f"spec {digest}"] + sorted(files)
+    return "\n".join(lines) + "\n"
+
+
+def write(rendered: Rendered, out: Path) -> Path:
+    """Write the files to ``out`` atomically; refuse a directory hinfgen did not create."""
+    def fill(staging: Path) -> None:
+        for name, text in sorted(rendered.files.items()):
+            (staging / name).write_text(text)
+
+    return replace_directory(out, MANIFEST, "hinfgen generate", fill)
+
+
+def warnings(spec: ControllerSpec) -> list[str]:
+    """What a user should know before running the generated controller."""
+    out = []
+    limit = sampling.dt_limit(spec.robot, spec.design)
+    if spec.dt >= limit:
+        out.append(f"dt = {spec.dt:g} s is above the estimated zero-order-hold stability limit "
+                   f"{limit:.3g} s of the fast s-loop (notes section 6); expect an unstable closed loop")
+    elif spec.dt > 0.5 * limit:
+        out.append(f"dt = {spec.dt:g} s is more than half the estimated stability limit {limit:.3g} s")
+    return out

@@ -1,0 +1,261 @@
+"""Robot files (YAML, SI units) and the built-in models, validated into a ``Robot``.
+
+The DH front end turns a standard or modified DH table into the chain of fixed
+transforms and joint axes of ``model.py``:
+
+* standard DH, link frame i after ``Rz(theta+q) Tz(d) Tx(a) Rx(alpha)``: the
+  joint frame is ``Rz(theta) Tz(d)`` after the previous link's ``Tx(a) Rx(alpha)``,
+  and the inertial data, given in DH frame i, is moved back through ``Tx(a) Rx(alpha)``;
+* modified DH (Craig), ``Rx(alpha) Tx(a) Rz(theta+q) Tz(d)``: the joint frame is
+  the DH frame itself.
+
+Every problem in a file is collected and reported together, each with its
+line and field (``links[2].inertia``) and what is allowed.
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..util import exact
+from ..util.errors import InputFileError, Problem
+from .bodies import C_IDENTIFIER, combine_bodies, move_inertia, rot_x, rot_z, snap, trans
+from .model import Drive, Joint, Limits, Robot
+from .urdf import load_urdf
+from ..util.yamlsource import LocatedYaml
+
+BUILTIN_ALIASES = {"rm10_diagonal": ("rm10", "diagonal")}
+TOP_KEYS = {"name", "description", "source", "convention", "gravity", "links", "payload",
+            "model_reduction", "assumed"}
+LINK_KEYS = {"joint", "alpha", "a", "d", "theta", "mass", "com", "inertia", "limits", "drive", "name"}
+LIMIT_KEYS = {"position", "velocity", "torque"}
+DRIVE_KEYS = {"encoder_lines", "gear_ratio", "torque_full_scale"}
+PAYLOAD_KEYS = {"mass", "com", "inertia"}
+CONVENTIONS = ("standard_dh", "modified_dh")
+
+
+def builtin_names() -> list[str]:
+    files = importlib.resources.files("hinfgen.robot.builtin")
+    names = sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
+    return sorted(names + list(BUILTIN_ALIASES))
+
+
+def load_robot(spec: str | Path, *, base: str | None = None, tip: str | None = None) -> Robot:
+    """Load a built-in model by name (``rm10``) or a robot file by path.
+
+    ``base`` and ``tip`` pick the chain of a URDF file (``urdf.load_urdf``); YAML ignores them."""
+    text_spec = str(spec)
+    if text_spec in BUILTIN_ALIASES:
+        builtin, reduction = BUILTIN_ALIASES[text_spec]
+        return load_robot(builtin).with_reduction(reduction)
+    path = Path(text_spec)
+    if path.suffix.lower() == ".urdf":
+        return load_urdf(path, base=base, tip=tip)
+    if not path.exists() and C_IDENTIFIER.match(text_spec):
+        resource = importlib.resources.files("hinfgen.robot.builtin") / f"{text_spec}.yaml"
+        if not resource.is_file():
+            raise InputFileError([Problem(text_spec, None, "", "no such file, and not a built-in model "
+                                          f"(built-ins: {', '.join(builtin_names())})")])
+        return parse_robot(resource.read_text(), f"<built-in {text_spec}>")
+    if not path.is_file():
+        raise InputFileError([Problem(text_spec, None, "", "no such file")])
+    return parse_robot(path.read_text(), str(path))
+
+
+# --------------------------------------------------------------------------- validation
+
+class _Checker:
+    """Collects problems while reading values out of a ``LocatedYaml``."""
+
+    def __init__(self, doc: LocatedYaml):
+        self.doc = doc
+        self.problems: list[Problem] = []
+        self.warnings: list[Problem] = []
+
+    def error(self, path: str, message: str):
+        self.problems.append(self.doc.problem(path, message))
+
+    def warn(self, path: str, message: str):
+        self.warnings.append(self.doc.problem(path, message))
+
+    def keys(self, mapping, path: str, allowed: set[str], required: set[str]) -> bool:
+        if not isinstance(mapping, dict):
+            self.error(path, f"must be a mapping with keys {sorted(allowed)}")
+            return False
+        for key in mapping:
+            if key not in allowed:
+                self.error(f"{path}.{key}" if path else str(key),
+                           f"unknown key; allowed here: {', '.join(sorted(allowed))}")
+        for key in sorted(required - set(mapping)):
+            self.error(path or "(top level)", f"missing required field '{key}'")
+        return True
+
+    def number(self, value, path: str, *, positive=False, nonnegative=False) -> float | None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.error(path, f"must be a number, got {value!r}")
+            return None
+        value = float(value)
+        if not math.isfinite(value):
+            self.error(path, f"must be finite, got {value!r}")
+            return None
+        if positive and value <= 0:
+            self.error(path, f"must be > 0, got {value!r}")
+            return None
+        if nonnegative and value < 0:
+            self.error(path, f"must be >= 0, got {value!r}")
+            return None
+        return value
+
+    def vector(self, value, path: str, size: int) -> np.ndarray | None:
+        if not isinstance(value, list) or len(value) != size:
+            self.error(path, f"must be a list of {size} numbers, got {value!r}")
+            return None
+        items = [self.number(v, f"{path}[{k}]") for k, v in enumerate(value)]
+        return None if any(v is None for v in items) else np.array(items)
+
+    def matrix3(self, value, path: str) -> np.ndarray | None:
+        if not isinstance(value, list) or len(value) != 3:
+            self.error(path, "must be a 3x3 list of lists, e.g. [[Ixx,Ixy,Ixz],[Ixy,Iyy,Iyz],[Ixz,Iyz,Izz]]")
+            return None
+        rows = [self.vector(row, f"{path}[{k}]", 3) for k, row in enumerate(value)]
+        return None if any(r is None for r in rows) else np.array(rows)
+
+    def inertia(self, value, path: str) -> np.ndarray | None:
+        tensor = self.matrix3(value, path)
+        if tensor is None:
+            return None
+        scale = max(1.0, float(np.max(np.abs(tensor))))
+        if np.max(np.abs(tensor - tensor.T)) > 1e-9 * scale:
+            self.error(path, "must be symmetric (an inertia tensor about the COM)")
+            return None
+        eig = np.linalg.eigvalsh(tensor)
+        if eig[0] < -1e-12 * scale:
+            self.error(path, f"must be positive semidefinite; its eigenvalues are {eig.tolist()}")
+            return None
+        p = np.sort(eig)
+        if p[0] + p[1] < p[2] - 1e-9 * scale:
+            self.warn(path, "principal moments violate the triangle inequality "
+                      f"({p[0]:.4g} + {p[1]:.4g} < {p[2]:.4g}): not a physical rigid body")
+        return tensor
+
+
+def parse_robot(text: str, filename: str) -> Robot:
+    """Validate a robot file's text and build the ``Robot``; raise ``InputFileError``
+    listing every problem. Warnings are kept in the returned robot's ``warnings``."""
+    doc = LocatedYaml(text, filename)
+    check = _Checker(doc)
+    data = doc.data
+    if not check.keys(data, "", TOP_KEYS, {"name", "convention", "gravity", "links"}):
+        raise InputFileError(check.problems)
+
+    name = data.get("name")
+    if name is not None and (not isinstance(name, str) or not C_IDENTIFIER.match(name)):
+        check.error("name", f"must be a C identifier (letters, digits, _; not starting with a digit), got {name!r}")
+    convention = data.get("convention")
+    if convention is not None and convention not in CONVENTIONS:
+        check.error("convention", f"must be one of {', '.join(CONVENTIONS)}, got {convention!r}")
+    reduction = data.get("model_reduction", "full")
+    if reduction not in ("full", "diagonal"):
+        check.error("model_reduction", f"must be 'full' or 'diagonal', got {reduction!r}")
+    gravity = check.vector(data["gravity"], "gravity", 3) if "gravity" in data else None
+    for key in ("description", "source"):
+        if key in data and not isinstance(data[key], str):
+            check.error(key, "must be text")
+
+    links = data.get("links")
+    parsed_links = []
+    if links is not None:
+        if not isinstance(links, list) or not links:
+            check.error("links", "must be a non-empty list, one entry per joint, base to tip")
+        else:
+            parsed_links = [_parse_link(check, link, f"links[{i}]") for i, link in enumerate(links)]
+
+    payload = None
+    if "payload" in data:
+        payload = _parse_payload(check, data["payload"])
+
+    if check.problems:
+        raise InputFileError(check.problems)
+
+    robot = _build_chain(name, convention, gravity, parsed_links, payload)
+    return dataclasses.replace(robot, description=data.get("description", ""),
+                               source=data.get("source", ""), model_reduction=reduction,
+                               warnings=tuple(check.warnings))
+
+
+def _parse_link(check: _Checker, link, path: str) -> dict | None:
+    if not check.keys(link, path, LINK_KEYS, {"joint", "alpha", "a", "d", "mass", "com", "inertia"}):
+        return None
+    out = {"name": link.get("name", f"joint{path[6:-1]}")}
+    kind = link.get("joint")
+    if kind is not None and kind not in ("revolute", "prismatic"):
+        check.error(f"{path}.joint", f"must be 'revolute' or 'prismatic', got {kind!r}")
+    out["kind"] = kind
+    for key in ("alpha", "a", "d", "theta"):
+        out[key] = check.number(link[key], f"{path}.{key}") if key in link else (0.0 if key == "theta" else None)
+    out["mass"] = check.number(link["mass"], f"{path}.mass", nonnegative=True) if "mass" in link else None
+    out["com"] = check.vector(link["com"], f"{path}.com", 3) if "com" in link else None
+    out["inertia"] = check.inertia(link["inertia"], f"{path}.inertia") if "inertia" in link else None
+    out["limits"] = _parse_limits(check, link.get("limits", {}), f"{path}.limits")
+    out["drive"] = _parse_drive(check, link.get("drive", {}), f"{path}.drive")
+    return out
+
+
+def _parse_limits(check: _Checker, limits, path: str) -> Limits:
+    if not check.keys(limits, path, LIMIT_KEYS, set()):
+        return Limits()
+    position = None
+    if "position" in limits:
+        pair = check.vector(limits["position"], f"{path}.position", 2)
+        if pair is not None:
+            if pair[0] >= pair[1]:
+                check.error(f"{path}.position", f"must be [lower, upper] with lower < upper, got {pair.tolist()}")
+            position = (float(pair[0]), float(pair[1]))
+    velocity = check.number(limits["velocity"], f"{path}.velocity", positive=True) if "velocity" in limits else None
+    torque = check.number(limits["torque"], f"{path}.torque", positive=True) if "torque" in limits else None
+    return Limits(position=position, velocity=velocity, torque=torque)
+
+
+def _parse_drive(check: _Checker, drive, path: str) -> Drive:
+    if not check.keys(drive, path, DRIVE_KEYS, set()):
+        return Drive()
+    values = {k: check.number(drive[k], f"{path}.{k}", positive=True) for k in DRIVE_KEYS if k in drive}
+    return Drive(**{k: v for k, v in values.items() if v is not None})
+
+
+def _parse_payload(check: _Checker, payload) -> dict | None:
+    if not check.keys(payload, "payload", PAYLOAD_KEYS, {"mass", "com"}):
+        return None
+    mass = check.number(payload.get("mass"), "payload.mass", nonnegative=True) if "mass" in payload else None
+    com = check.vector(payload["com"], "payload.com", 3) if "com" in payload else None
+    inertia = check.inertia(payload["inertia"], "payload.inertia") if "inertia" in payload else np.zeros((3, 3))
+    return {"mass": mass, "com": com, "inertia": inertia}
+
+
+def _build_chain(name, convention, gravity, links, payload) -> Robot:
+    joints = []
+    previous_post = exact.identity(4)  # standard DH: the previous link's Tx(a) Rx(alpha)
+    for i, link in enumerate(links):
+        prismatic = link["kind"] == "prismatic"
+        if convention == "standard_dh":
+            origin = exact.matmul(exact.matmul(previous_post, rot_z(link["theta"])), trans(0, 0, link["d"]))
+            post = exact.matmul(trans(link["a"], 0, 0), rot_x(link["alpha"]))
+        else:
+            origin = exact.matmul(exact.matmul(rot_x(link["alpha"]), trans(link["a"], 0, 0)),
+                                  exact.matmul(rot_z(link["theta"]), trans(0, 0, link["d"])))
+            post = exact.identity(4)
+        com, inertia = move_inertia(snap(post), link["com"], link["inertia"])
+        mass = exact.rational(link["mass"])
+        if payload is not None and i == len(links) - 1 and payload["mass"] > 0:
+            p_com, p_inertia = move_inertia(snap(post), payload["com"], payload["inertia"])
+            mass, com, inertia = combine_bodies(mass, com, inertia, payload["mass"], p_com, p_inertia)
+        joints.append(Joint(name=link["name"], kind="prismatic" if prismatic else "revolute",
+                            origin=exact.to_array(snap(origin)), axis=(0.0, 0.0, 1.0), mass=exact.to_float(mass),
+                            com=exact.to_array(com), inertia=exact.to_array(inertia), limits=link["limits"],
+                            drive=link["drive"]))
+        previous_post = post
+    return Robot(name=name, joints=tuple(joints), gravity=gravity, tool=exact.to_array(snap(previous_post)))

@@ -1,0 +1,120 @@
+"""MuJoCo as the plant of the closed loop: an independent rigid-body engine and its own dry friction.
+
+``simulate.run_law`` runs the same sampled loop (zero-order hold, the generated
+C ``<p>_step`` through cffi, noise, quantisation, delay, ``d_τ(t)``); only the
+plant between two samples is MuJoCo's. The true robot (payload and mass
+mismatch already merged by ``simulate.plant_robot``) is written with
+``export_mjcf.write_mjcf`` and compiled once per run; each sub-step sets
+``qfrc_applied`` to the held torque and calls ``mj_step``.
+
+Integrator and step: MuJoCo's classical ``RK4`` at the loop's sub-step
+``h = dt / substeps`` (0.25 ms at dt = 1 ms, as the CasADi plant), so that
+without friction both plants integrate eq. (6) with the same method and step
+and differ only by rounding and by the engines' own dynamics algorithms. The
+viscous friction ``F_v`` is MuJoCo joint ``damping`` (``simulate.default_substeps``
+keeps ``h F_v / λmin(M) ≤ 0.5`` as for the CasADi plant); the Coulomb
+friction ``F_c`` is ``frictionloss``, which MuJoCo solves as a soft constraint
+each step (``solref``/``solimp`` defaults): the joint force is bounded by
+``F_c`` and a held joint creeps at a small velocity instead of sticking
+exactly. Karnopp stiction (static friction above ``F_c``) has no MuJoCo
+counterpart and is refused; joint position limits are left out (the CasADi
+plant has none either). The friction is the scenario's (``simulate.Friction``)
+when it has one, otherwise the robot file's joint friction
+(:func:`robot_friction`), never both.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..util.errors import HinfgenError
+from ..export.mjcf import TIMESTEP, import_mujoco, load_model, write_mjcf
+from ..robot.model import Robot
+from ..dynamics.reference import full_model
+
+
+class MujocoPlant:
+    """The true robot in MuJoCo: ``terms`` for ``M, V + G``; ``integrator`` for the loop."""
+
+    backend = "mujoco"
+
+    def __init__(self, robot: Robot):
+        self.mujoco = import_mujoco()
+        self.robot = full_model(robot)
+        self.n = self.robot.ndof
+        self.model = self._compile(np.zeros(self.n), np.zeros(self.n), TIMESTEP)
+        self.data = self.mujoco.MjData(self.model)
+
+    def _compile(self, damping, frictionloss, h):
+        return load_model(write_mjcf(self.robot, damping=damping, frictionloss=frictionloss, joint_limits=False,
+                                     actuators=False, timestep=h, integrator="RK4").text)
+
+    def terms(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """``(M(q), V(q, q̇) + G(q))`` from MuJoCo: ``mj_fullM`` (armature included) and ``qfrc_bias``."""
+        mj, d = self.mujoco, self.data
+        d.qpos[:], d.qvel[:] = q, qd
+        mj.mj_forward(self.model, d)
+        M = np.zeros((self.n, self.n))
+        mj.mj_fullM(self.model, d, M)
+        return M, d.qfrc_bias.copy()
+
+    def integrator(self, friction, dt: float, substeps: int) -> "MujocoIntegrator":
+        return MujocoIntegrator(self, friction, dt, substeps)
+
+
+class MujocoIntegrator:
+    """One control sample on MuJoCo: ``substeps`` ``mj_step`` calls (RK4) with the torque of each row held."""
+
+    refined_samples = 0  # MuJoCo decides stick/slip inside its own solver
+
+    def __init__(self, plant: MujocoPlant, friction, dt: float, substeps: int):
+        damping, frictionloss = (robot_friction(plant.robot) if friction is None
+                                 else scenario_friction(friction, plant.n))
+        self.mujoco = plant.mujoco
+        self.model = plant._compile(damping, frictionloss, dt / substeps)
+        self.data = self.mujoco.MjData(self.model)
+
+    def advance(self, q, qd, drive) -> tuple[np.ndarray, np.ndarray]:
+        """State after one sample; ``drive`` is ``(substeps, n)``: the joint torque held in each sub-step."""
+        mj, m, d = self.mujoco, self.model, self.data
+        d.qpos[:], d.qvel[:] = q, qd
+        for row in drive:
+            d.qfrc_applied[:] = row
+            mj.mj_step(m, d)
+        return d.qpos.copy(), d.qvel.copy()
+
+
+STICTION = ("the MuJoCo plant cannot express Karnopp stiction: {what} (MuJoCo's frictionloss is one level for "
+            "sticking and sliding); use --plant casadi for stiction, or friction without it")
+
+
+def scenario_friction(friction, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(damping, frictionloss)`` of a ``simulate.Friction``; stiction above Coulomb is refused."""
+    if friction.coulomb.shape != (n,):
+        raise HinfgenError(f"friction needs {n} values per kind, got {friction.coulomb.shape[0]}")
+    if np.any(friction.static > friction.coulomb):
+        raise HinfgenError(STICTION.format(what=f"static friction {friction.static.tolist()} above the Coulomb "
+                                                f"friction {friction.coulomb.tolist()}"))
+    return np.array(friction.viscous), np.array(friction.coulomb)
+
+
+def robot_friction(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """``(damping, frictionloss)`` of the robot file's joint friction (``model.Friction``).
+
+    Only what MuJoCo holds exactly is taken: viscous and symmetric Coulomb
+    friction. Asymmetric Coulomb, stiction, a Stribeck velocity or an actuator
+    dead zone would change the plant's physics on the way, so they are refused.
+    """
+    for j in robot.joints:
+        f = j.friction
+        tc_plus, tc_minus = f.coulomb
+        if tc_plus != -tc_minus:
+            raise HinfgenError(f"joint {j.name}: the MuJoCo plant cannot express asymmetric Coulomb friction "
+                               f"({tc_plus:g}, {tc_minus:g}): frictionloss is symmetric")
+        if f.static and f.static > tc_plus:
+            raise HinfgenError(f"joint {j.name}: " + STICTION.format(what=f"static friction {f.static:g} above "
+                                                                         f"the Coulomb friction {tc_plus:g}"))
+        if f.stribeck_velocity or f.dead_zone:
+            raise HinfgenError(f"joint {j.name}: the MuJoCo plant has no Stribeck friction nor actuator dead zone "
+                               f"(stribeck_velocity {f.stribeck_velocity}, dead_zone {f.dead_zone:g})")
+    return (np.array([j.friction.viscous for j in robot.joints], dtype=float),
+            np.array([j.friction.coulomb[0] for j in robot.joints], dtype=float))

@@ -1,0 +1,1 @@
+"""The C toolchains (host, sanitizers, PowerPC 750), ELF objects and the PowerPC footprint of a controller."""
