@@ -19,6 +19,10 @@ Links are regrouped from the tip to the base; what reaches the fixed base drops
 out. The result is exact (a re-parametrisation, not an approximation), so every
 torque, M, C and G equal the unregrouped ones to rounding; the tests check it
 against the independent NumPy reference.
+
+A joint's drive armature (``Joint.armature``, constant, on M's diagonal) is not a
+link parameter: it is a base parameter of its own joint, never regrouped, and
+``kinematics.newton_euler`` adds ``I_a,i qdd_i`` to tau_i.
 """
 from __future__ import annotations
 

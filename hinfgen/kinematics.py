@@ -203,7 +203,9 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
     """Recursive Newton–Euler in link frames (eq. 6) with the Christoffel product.
 
     Returns ``M(q) qdd + C(q, a) b [+ G(q)]`` for ``velocities = (a, b)`` (no velocity
-    terms for ``None``), C the Christoffel matrix (eqs. 9, 10). ``C(q, a) b`` is the
+    terms for ``None``), C the Christoffel matrix (eqs. 9, 10). M includes each joint's
+    drive armature I_a (link side, constant): ``I_a,i qdd_i`` is added to tau_i, its own
+    base parameter (a constant diagonal term leaves Mdot and C unchanged). ``C(q, a) b`` is the
     symmetric bilinear form B(a, b) with B(w, w) = V(q, w), so every product P(w, w)
     of two velocity terms of the textbook recursion becomes P(a, h) + P(h, a) with
     h = b / 2; the linear chain (accelerations, forces) and the backward pass run
@@ -267,7 +269,7 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         if i + 1 < n:
             moment = vadd(moment, cross(poses[i + 1].position, f_next))
         u = [float(c) for c in joint.axis]
-        tau[i] = dot(moment if joint.kind == "revolute" else force, u)
+        tau[i] = add(dot(moment if joint.kind == "revolute" else force, u), mul(float(joint.armature), qdd[i]))
         f_next = matvec(poses[i].rotation, force)
         n_next = matvec(poses[i].rotation, moment)
     return tau
@@ -275,7 +277,8 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
 
 def jacobian_mass_matrix(robot, q: Sequence, cos: Callable, sin: Callable) -> tuple[list, list]:
     """M(q) and G(q) from the link Jacobians (energy form, eq. 6):
-    M = sum_k m_k Jv_k^T Jv_k + Jw_k^T R_k I_k R_k^T Jw_k,  G = -sum_k m_k Jv_k^T g."""
+    M = sum_k m_k Jv_k^T Jv_k + Jw_k^T R_k I_k R_k^T Jw_k + diag(I_a),  G = -sum_k m_k Jv_k^T g,
+    with I_a the drives' armatures (link side)."""
     n = robot.ndof
     poses = link_poses(robot, q, cos, sin)
     world = world_poses(poses)
@@ -314,7 +317,8 @@ def jacobian_mass_matrix(robot, q: Sequence, cos: Callable, sin: Callable) -> tu
                 term = add(mul(m_k, dot(jv[i], jv[j])), dot(jw[j], iw_i))
                 mass[i][j] = add(mass[i][j], term)
             grav[i] = sub(grav[i], mul(m_k, dot(jv[i], g)))
-    for i in range(n):
+    for i, joint in enumerate(robot.joints):
+        mass[i][i] = add(mass[i][i], float(joint.armature))  # drive armature, link side
         for j in range(i):
             mass[i][j] = mass[j][i]
     return mass, grav

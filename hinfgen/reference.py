@@ -5,6 +5,7 @@ the equations of motion of the paper's eq. (6),
 
     M(q) qdd + V(q, qd) + G(q) = tau (+ d_tau),
 
+with M including the drives' armature ``diag(I_a)`` (link side, ``Joint.armature``),
 are evaluated with two textbook recursive algorithms that check each other:
 
 * :func:`rnea` -- recursive Newton-Euler (link-frame vectors, forward pass for
@@ -188,7 +189,7 @@ def rnea(robot: Robot, q, qd, qdd, gravity=True) -> np.ndarray:
             n_out = np.zeros(3, dtype=dtype)
         f_child = forces[i] + f_out
         n_child = moments[i] + np.cross(joint.com, forces[i]) + n_out
-        tau[i] = (n_child if joint.kind == "revolute" else f_child) @ joint.axis
+        tau[i] = (n_child if joint.kind == "revolute" else f_child) @ joint.axis + joint.armature * qdd[i]
     return tau
 
 
@@ -235,6 +236,7 @@ def _crba(robot: Robot, q) -> np.ndarray:
         force = composite @ subspaces[i]  # I^c_i S_i
         for j in range(i + 1):
             m[i, j] = m[j, i] = subspaces[j] @ force
+        m[i, i] += robot.joints[i].armature  # the drive's rotor, reflected through the gearbox
     return m
 
 

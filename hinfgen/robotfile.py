@@ -23,16 +23,18 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputFileError, Problem
-from .model import Drive, Joint, Limits, Robot
+from .model import Drive, Friction, Joint, Limits, Robot
 from .yamlsource import LocatedYaml
 
 BUILTIN_ALIASES = {"rm10_diagonal": ("rm10", "diagonal")}
 C_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 TOP_KEYS = {"name", "description", "source", "convention", "gravity", "links", "payload",
             "model_reduction", "assumed"}
-LINK_KEYS = {"joint", "alpha", "a", "d", "theta", "mass", "com", "inertia", "limits", "drive", "name"}
+LINK_KEYS = {"joint", "alpha", "a", "d", "theta", "mass", "com", "inertia", "limits", "drive", "armature",
+             "friction", "name"}
 LIMIT_KEYS = {"position", "velocity", "torque"}
-DRIVE_KEYS = {"encoder_lines", "gear_ratio", "torque_full_scale"}
+DRIVE_KEYS = {"encoder_lines", "gear_ratio", "torque_full_scale", "rotor_inertia"}
+FRICTION_KEYS = {"viscous", "coulomb", "static", "stribeck_velocity", "dead_zone"}
 PAYLOAD_KEYS = {"mass", "com", "inertia"}
 CONVENTIONS = ("standard_dh", "modified_dh")
 SNAP_TOLERANCE = 1e-12
@@ -141,19 +143,21 @@ class _Checker:
             self.error(path or "(top level)", f"missing required field '{key}'")
         return True
 
-    def number(self, value, path: str, *, positive=False, nonnegative=False) -> float | None:
+    def number(self, value, path: str, *, positive=False, nonnegative=False, unit: str = "") -> float | None:
+        """A finite number (``unit``, if given, is named in the messages)."""
+        suffix = f" ({unit})" if unit else ""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.error(path, f"must be a number, got {value!r}")
+            self.error(path, f"must be a number{suffix}, got {value!r}")
             return None
         value = float(value)
         if not math.isfinite(value):
-            self.error(path, f"must be finite, got {value!r}")
+            self.error(path, f"must be finite{suffix}, got {value!r}")
             return None
         if positive and value <= 0:
-            self.error(path, f"must be > 0, got {value!r}")
+            self.error(path, f"must be > 0{suffix}, got {value!r}")
             return None
         if nonnegative and value < 0:
-            self.error(path, f"must be >= 0, got {value!r}")
+            self.error(path, f"must be >= 0{suffix}, got {value!r}")
             return None
         return value
 
@@ -249,6 +253,8 @@ def _parse_link(check: _Checker, link, path: str) -> dict | None:
     out["inertia"] = check.inertia(link["inertia"], f"{path}.inertia") if "inertia" in link else None
     out["limits"] = _parse_limits(check, link.get("limits", {}), f"{path}.limits")
     out["drive"] = _parse_drive(check, link.get("drive", {}), f"{path}.drive")
+    out["armature"] = _parse_armature(check, link, out["drive"], path, kind == "prismatic")
+    out["friction"] = _parse_friction(check, link.get("friction", {}), f"{path}.friction", kind == "prismatic")
     return out
 
 
@@ -270,8 +276,57 @@ def _parse_limits(check: _Checker, limits, path: str) -> Limits:
 def _parse_drive(check: _Checker, drive, path: str) -> Drive:
     if not check.keys(drive, path, DRIVE_KEYS, set()):
         return Drive()
-    values = {k: check.number(drive[k], f"{path}.{k}", positive=True) for k in DRIVE_KEYS if k in drive}
+    values = {k: check.number(drive[k], f"{path}.{k}", positive=True)
+              for k in sorted(DRIVE_KEYS - {"rotor_inertia"}) if k in drive}
+    if "rotor_inertia" in drive:
+        values["rotor_inertia"] = check.number(drive["rotor_inertia"], f"{path}.rotor_inertia", nonnegative=True,
+                                               unit="kg m^2, motor side")
     return Drive(**{k: v for k, v in values.items() if v is not None})
+
+
+def _parse_armature(check: _Checker, link: dict, drive: Drive, path: str, prismatic: bool) -> float:
+    """Link-side armature: ``armature`` directly, or ``drive.rotor_inertia * gear_ratio**2``, never both."""
+    unit = "kg" if prismatic else "kg m^2"
+    if "armature" in link:
+        if drive.rotor_inertia is not None:
+            check.error(f"{path}.armature", "give either armature (link side) or drive.rotor_inertia (motor side, "
+                        "armature = rotor_inertia * gear_ratio^2), not both")
+            return 0.0
+        value = check.number(link["armature"], f"{path}.armature", nonnegative=True, unit=f"{unit}, link side")
+        return 0.0 if value is None else value
+    if drive.rotor_inertia is not None:
+        return drive.rotor_inertia * drive.gear_ratio ** 2
+    return 0.0
+
+
+def _parse_friction(check: _Checker, friction, path: str, prismatic: bool) -> Friction:
+    """Link-side joint friction and actuator dead zone (``model.Friction``); units in the messages."""
+    if not check.keys(friction, path, FRICTION_KEYS, set()):
+        return Friction()
+    force = "N" if prismatic else "N m"
+    speed = "m/s" if prismatic else "rad/s"
+    units = {"viscous": "N s/m" if prismatic else "N m s/rad", "static": force, "dead_zone": force,
+             "stribeck_velocity": speed}
+    values = {key: check.number(friction[key], f"{path}.{key}", nonnegative=key != "stribeck_velocity",
+                                positive=key == "stribeck_velocity", unit=units[key])
+              for key in sorted(units) if key in friction}
+    if "coulomb" in friction:
+        pair = check.vector(friction["coulomb"], f"{path}.coulomb", 2)
+        if pair is not None and (pair[0] < 0 or pair[1] > 0):
+            check.error(f"{path}.coulomb", f"must be [Tc+, Tc-] with Tc+ >= 0 >= Tc- ({force}: the friction while "
+                        f"moving in the positive and in the negative direction), got {pair.tolist()}")
+            pair = None
+        values["coulomb"] = None if pair is None else (float(pair[0]), float(pair[1]))
+    if any(v is None for v in values.values()):
+        return Friction()
+    result = Friction(**values)
+    if result.static is not None and result.static < max(result.coulomb[0], -result.coulomb[1]):
+        check.error(f"{path}.static", f"the static (break-away) friction {result.static:g} {force} must be at "
+                    f"least the Coulomb friction {max(result.coulomb[0], -result.coulomb[1]):g} {force}")
+    if result.stribeck_velocity is not None and result.static is None:
+        check.error(f"{path}.stribeck_velocity", "needs friction.static (the Stribeck curve decays from the static "
+                    "to the Coulomb friction)")
+    return result
 
 
 def _parse_payload(check: _Checker, payload) -> dict | None:
@@ -301,6 +356,7 @@ def _build_chain(name, convention, gravity, links, payload) -> Robot:
             mass, com, inertia = combine_bodies(mass, com, inertia, payload["mass"], p_com, p_inertia)
         joints.append(Joint(name=link["name"], kind="prismatic" if prismatic else "revolute",
                             origin=snap(origin), axis=(0.0, 0.0, 1.0), mass=mass, com=com,
-                            inertia=inertia, limits=link["limits"], drive=link["drive"]))
+                            inertia=inertia, limits=link["limits"], drive=link["drive"],
+                            armature=link["armature"], friction=link["friction"]))
         previous_post = post
     return Robot(name=name, joints=tuple(joints), gravity=gravity, tool=snap(previous_post))

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputFileError, Problem
-from .model import Joint, Limits, Robot
+from .model import Friction, Joint, Limits, Robot
 from .robotfile import C_IDENTIFIER, combine_bodies, move_inertia, snap
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -536,6 +536,29 @@ class _Extraction:
                 values[key] = float(value)
         return Limits(position=position, **values)
 
+    def _friction(self, joint) -> Friction:
+        """``<dynamics damping friction>``: viscous (N m s/rad or N s/m) and symmetric Coulomb friction."""
+        dynamics = joint.dynamics
+        if dynamics is None:
+            return Friction()
+        values = {}
+        for attribute, unit in (("damping", "N s/m" if joint.type == "prismatic" else "N m s/rad"),
+                                ("friction", "N" if joint.type == "prismatic" else "N m")):
+            text = getattr(dynamics, attribute, None)
+            if text is None:
+                continue
+            try:
+                value = float(text)
+            except ValueError:
+                value = float("nan")
+            if not math.isfinite(value) or value < 0:
+                self.error("joint", joint.name, ("dynamics",),
+                           f"{attribute} must be a finite number >= 0 ({unit}), got {text!r}")
+            else:
+                values[attribute] = float(value)
+        coulomb = values.get("friction", 0.0)
+        return Friction(viscous=values.get("damping", 0.0), coulomb=(coulomb, -coulomb))
+
     def _gravity(self) -> np.ndarray:
         """Gravity, -z of the root link, in the base frame (at q = 0 above the base)."""
         transform, link, moving = np.eye(4), self.base, []
@@ -566,7 +589,8 @@ class _Extraction:
                 continue
             joints.append(Joint(name=joint.name, kind="prismatic" if joint.type == "prismatic" else "revolute",
                                 origin=snap(entry["origin"]), axis=axis, mass=body.mass, com=body.com,
-                                inertia=0.5 * (body.inertia + body.inertia.T), limits=limits))
+                                inertia=0.5 * (body.inertia + body.inertia.T), limits=limits,
+                                friction=self._friction(joint)))
         gravity = self._gravity()
         if self.problems:
             raise InputFileError(self.problems)

@@ -88,14 +88,11 @@ def test_planar2_matches_closed_form(q, qd, qdd):
 # Published numbers of Peter Corke's Robotics Toolbox, whose Puma 560 model
 # (mdl_puma560 / models.DH.Puma560: Armstrong, Khatib & Burdick 1986 via Corke &
 # Armstrong-Helouvry 1994, standard DH, m1 = 0, g = 9.81) has exactly the
-# rigid-body parameters of hinfgen/robots/puma560.yaml. The toolbox adds motor
-# armature Jm G^2 to the diagonal of the inertia matrix (and to rne); we add it
-# to ours before comparing. Its coriolis() removes friction and is the symmetric
-# (Christoffel) split of the velocity terms, i.e. the same C as ours. Values are
+# rigid-body parameters and drive data of hinfgen/robots/puma560.yaml. The toolbox
+# adds motor armature Jm G^2 to the diagonal of the inertia matrix (and to rne);
+# so does our model, from the file's rotor_inertia and gear_ratio (nothing is
+# added here). Its coriolis() removes friction and is the symmetric (Christoffel) split of the velocity terms, i.e. the same C as ours. Values are
 # printed to 4 decimals, so they are compared to 1e-4.
-PUMA_JM = np.array([200e-6, 200e-6, 200e-6, 33e-6, 33e-6, 33e-6])
-PUMA_GEAR = np.array([-62.6111, 107.815, -53.7063, 76.0364, 71.923, 76.686])
-PUMA_ARMATURE = np.diag(PUMA_JM * PUMA_GEAR**2)
 PUMA_QN = np.array([0.0, np.pi / 4, np.pi, 0.0, np.pi / 4, 0.0])
 
 # Python toolbox, petercorke/robotics-toolbox-python tests/test_DHRobot.py
@@ -177,13 +174,13 @@ def puma():
 
 
 def test_puma_python_toolbox_qn(puma):
-    inertia = ref.mass_matrix(puma, PUMA_QN) + PUMA_ARMATURE
+    inertia = ref.mass_matrix(puma, PUMA_QN)
     np.testing.assert_allclose(inertia, RTBP_INERTIA_QN, rtol=0, atol=PRINTED)
     np.testing.assert_allclose(ref.gravity(puma, PUMA_QN), RTBP_GRAVLOAD_QN, rtol=0, atol=PRINTED)
     np.testing.assert_allclose(ref.coriolis_matrix(puma, PUMA_QN, RTBP_CORIOLIS_QD), RTBP_CORIOLIS_QN,
                                rtol=0, atol=PRINTED)
     np.testing.assert_allclose(inertia @ RTBP_ITORQUE_QDD, RTBP_ITORQUE_QN, rtol=0, atol=PRINTED)
-    tau = ref.rnea(puma, PUMA_QN, np.zeros(6), np.ones(6)) + PUMA_ARMATURE @ np.ones(6)
+    tau = ref.rnea(puma, PUMA_QN, np.zeros(6), np.ones(6))
     np.testing.assert_allclose(tau, RTBP_RNE_QN_QDD1, rtol=1e-5, atol=1e-6)
 
 
@@ -192,7 +189,7 @@ def test_puma_python_toolbox_qn(puma):
     (RTBM_Q2, RTBM_INERTIA_Q2, RTBM_GRAVLOAD_Q2),
 ])
 def test_puma_matlab_toolbox_inertia_gravload(puma, q, inertia, gravload):
-    np.testing.assert_allclose(ref.mass_matrix(puma, q) + PUMA_ARMATURE, inertia, rtol=0, atol=PRINTED)
+    np.testing.assert_allclose(ref.mass_matrix(puma, q), inertia, rtol=0, atol=PRINTED)
     np.testing.assert_allclose(ref.gravity(puma, q), gravload, rtol=0, atol=PRINTED)
 
 
@@ -201,7 +198,7 @@ def test_puma_matlab_toolbox_coriolis_itorque(puma):
                                rtol=0, atol=PRINTED)
     np.testing.assert_allclose(ref.coriolis_matrix(puma, RTBM_Q2, 0.2 * np.ones(6)), RTBM_CORIOLIS_Q2_QD02,
                                rtol=0, atol=PRINTED)
-    itorque = (ref.mass_matrix(puma, RTBM_Q1) + PUMA_ARMATURE) @ (0.5 * np.ones(6))
+    itorque = (ref.mass_matrix(puma, RTBM_Q1)) @ (0.5 * np.ones(6))
     np.testing.assert_allclose(itorque, RTBM_ITORQUE_Q1_QDD05, rtol=0, atol=PRINTED)
 
 

@@ -69,6 +69,47 @@ def test_each_validation_error_names_field_and_rule(old, new, expected):
     assert any(expected in p for p in found), found
 
 
+DRIVE_LINE = "    limits: {position: [-3, 3], velocity: 5, torque: 50}\n"
+
+
+def with_drive(extra: str) -> str:
+    return edit(DRIVE_LINE, DRIVE_LINE + textwrap.indent(textwrap.dedent(extra), "    "))
+
+
+def test_drive_armature_and_friction_parse():
+    robot = parse_robot(with_drive("""\
+        drive: {gear_ratio: 62.5, rotor_inertia: 200.0e-6, encoder_lines: 4096, torque_full_scale: 60}
+        friction: {viscous: 5.8, coulomb: [2.9, -3.2], static: 3.5, stribeck_velocity: 0.01, dead_zone: 1.5}
+        """), "robot.yaml")
+    joint = robot.joints[0]
+    assert joint.armature == 200.0e-6 * 62.5**2  # rotor_inertia * G^2, link side
+    assert joint.drive.rotor_inertia == 200.0e-6 and joint.drive.torque_full_scale == 60
+    f = joint.friction
+    assert (f.viscous, f.coulomb, f.static, f.stribeck_velocity, f.dead_zone) == (5.8, (2.9, -3.2), 3.5, 0.01, 1.5)
+    assert reference.mass_matrix(robot, [0.3])[0, 0] == pytest.approx(0.05 + 2.0 * 0.25**2 + 0.78125, rel=1e-14)  # Izz + m c^2 + I_a
+    direct = parse_robot(with_drive("armature: 0.78125\n"), "robot.yaml")
+    assert direct.joints[0].armature == 0.78125 and direct.joints[0].friction.is_zero
+
+
+@pytest.mark.parametrize("extra,expected", [
+    ("armature: 0.5\ndrive: {rotor_inertia: 1.0e-4, gear_ratio: 50}\n",
+     "robot.yaml:13: links[0].armature: give either armature (link side) or drive.rotor_inertia"),
+    ("armature: -0.5\n", "robot.yaml:13: links[0].armature: must be >= 0 (kg m^2, link side), got -0.5"),
+    ("drive: {rotor_inertia: -1.0e-4}\n", "links[0].drive.rotor_inertia: must be >= 0 (kg m^2, motor side)"),
+    ("friction: {viscous: -1}\n", "robot.yaml:13: links[0].friction.viscous: must be >= 0 (N m s/rad), got -1.0"),
+    ("friction: {dead_zone: -1}\n", "links[0].friction.dead_zone: must be >= 0 (N m)"),
+    ("friction: {static: 1.0, coulomb: [2.0, -1.0]}\n",
+     "links[0].friction.static: the static (break-away) friction 1 N m must be at least the Coulomb friction 2 N m"),
+    ("friction: {coulomb: [-2.0, 1.0]}\n", "links[0].friction.coulomb: must be [Tc+, Tc-] with Tc+ >= 0 >= Tc-"),
+    ("friction: {stribeck_velocity: 0.01}\n", "links[0].friction.stribeck_velocity: needs friction.static"),
+    ("friction: {stribeck_velocity: 0}\n", "links[0].friction.stribeck_velocity: must be > 0 (rad/s)"),
+    ("friction: {sticky: 1}\n", "links[0].friction.sticky: unknown key; allowed here: coulomb, dead_zone"),
+])
+def test_drive_and_friction_validation(extra, expected):
+    found = problems_of(with_drive(extra))
+    assert any(expected in p for p in found), found
+
+
 def test_all_problems_reported_together():
     text = edit("name: arm", "name: 9").replace("mass: 2.0", "mass: -1").replace("a: 0.5", "a: .nan")
     found = problems_of(text)

@@ -3,6 +3,7 @@ merging, every joint type, every error, and two real third-party URDFs."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.metadata
 import textwrap
 from pathlib import Path
@@ -48,6 +49,10 @@ def library_fk(path, base, links, cfg):
     model = yourdfpy.URDF.load(str(path), build_scene_graph=True, load_meshes=False)
     model.update_cfg(cfg)
     return [model.get_transform(frame_to=link, frame_from=base) for link in links]
+
+
+def without_armature(robot):
+    return dataclasses.replace(robot, joints=tuple(dataclasses.replace(j, armature=0.0) for j in robot.joints))
 
 
 def assert_same_dynamics(a, b, samples=3, tol=1e-10):
@@ -105,7 +110,8 @@ def problems_of(path, **kwargs):
 @pytest.mark.parametrize("name", ["planar2", "puma560"])
 def test_urdf_equals_builtin_dh_model(name):
     urdf_robot = load_urdf(FIXTURES / f"{name}.urdf", base="base_link")
-    dh_robot = load_robot(name)
+    # URDF has no rotor inertia: compare with the built-in model's rigid bodies
+    dh_robot = without_armature(load_robot(name))
     assert urdf_robot.name == name
     assert_same_parameters(urdf_robot, dh_robot)
     np.testing.assert_allclose(urdf_robot.gravity, dh_robot.gravity, rtol=0, atol=1e-12)
@@ -256,6 +262,26 @@ def test_limits_and_warnings(tmp_path):
     messages = [w.message for w in robot.warnings]
     assert "lower = upper = 0: read as 'no position limits'" in messages
     assert "effort = 0: read as 'no torque limit'" in messages
+
+
+def test_dynamics_damping_and_friction_are_viscous_and_coulomb(tmp_path):
+    path = write_urdf(tmp_path, f"""
+        {link("b")}{link("l1")}{link("l2")}
+        {joint("j1", "b", "l1", extra='<axis xyz="0 0 1"/><dynamics damping="0.5" friction="1.25"/>')}
+        {joint("j2", "l1", "l2", extra='<axis xyz="0 0 1"/>')}
+    """)
+    first, second = load_urdf(path).joints
+    assert first.friction.viscous == 0.5 and first.friction.coulomb == (1.25, -1.25)
+    assert second.friction.is_zero and first.armature == 0.0
+
+
+def test_negative_damping_is_refused(tmp_path):
+    path = write_urdf(tmp_path, f"""
+        {link("b")}{link("l1")}
+        {joint("j1", "b", "l1", extra='<axis xyz="0 0 1"/><dynamics damping="-0.5"/>')}
+    """)
+    (problem,) = problems_of(path)
+    assert "damping must be a finite number >= 0 (N m s/rad)" in problem.message
 
 
 # --------------------------------------------------------------------------- errors
