@@ -14,11 +14,11 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The committed controllers in generated/ and how they are made (check-generated compares).
-# (the PUMA 560 has no motor armature in the model: wu = 10 keeps its fast loop stable at 1 ms)
+# (the PUMA 560 carries its drives' armature: the Table 2 design's sample-time limit is 49 ms, so Table 2 at 1 ms)
 GENERATED := rm10 puma560
 GEN_ARGS  := --target ds1103
 GEN_ARGS_rm10 :=
-GEN_ARGS_puma560 := --wu 10
+GEN_ARGS_puma560 :=
 
 demo: $(STAMP)
 	$(HINFGEN) model rm10

@@ -101,11 +101,11 @@ def test_diagonal_reduction_keeps_the_armature(arm):
 
 
 def test_puma_sample_time_limit_with_and_without_armature():
-    """Notes §6: 2 / (r / lambda_min(M) + a). The armature lifts the PUMA's lambda_min(M) from 4e-5 to
-    about 0.17 kg m^2, so the Table 2 design runs at 1 ms (without armature it needs about 12 us)."""
+    """Notes §6: 2 / (r / lambda_min(M) + a). The armature lifts the PUMA's lambda_min(M) from 4e-5
+    kg m^2, so the Table 2 design's limit goes from 12 us to 49 ms: it runs at 1 ms."""
     puma = load_robot("puma560")
     design = gains.particular_design(6, 0.5, 1.0, 3.0, 0.4)
     with_drives = sampling.dt_limit(puma, design)
     bare = sampling.dt_limit(without_armature(puma), design)
-    assert bare < 15e-6
-    assert with_drives > 2e-3 > 1e-3
+    assert 1.2e-5 < bare < 1.3e-5
+    assert 0.045 < with_drives < 0.055
