@@ -34,7 +34,9 @@ def _subtitle(sim: Simulation) -> str:
     if s.mismatch:
         parts.append(f"mass mismatch {s.mismatch:+g}")
     if s.friction is not None:
-        parts.append("friction" if np.any(s.friction.coulomb) else "viscous friction")
+        parts.append("friction" if np.any(s.friction.dry) else "viscous friction")
+        if s.friction.has_dead_zone:
+            parts.append("actuator dead zones")
     if s.noise or s.velocity_noise:
         parts.append(f"noise σ = {s.noise:g} rad")
     if s.quantize:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, outdir
+from . import __version__, outdir, section5
 from .simulate import LAW_TITLES, Simulation, law_metrics
 
 MARKER = ".hinfgen-simulate"
@@ -71,6 +71,9 @@ def summary_data(sim: Simulation) -> dict:
         "robot": {"name": sim.robot.name, "ndof": sim.robot.ndof, "model_reduction": sim.robot.model_reduction,
                   "digest": sim.robot.digest(), "plant_masses": list(sim.plant.masses),
                   "torque_limits": None if sim.robot.torque_limits is None else sim.robot.torque_limits.tolist()},
+        "controller_model_reduction": sim.robot.model_reduction,
+        "plant_friction": None if sim.scenario.friction is None else sim.scenario.friction.to_dict(),
+        "section5": _section5(sim),
         "scenario": sim.scenario.to_dict(),
         "laws": laws,
         "law_order": list(sim.runs),
@@ -78,6 +81,14 @@ def summary_data(sim: Simulation) -> dict:
         "warnings": list(sim.warnings),
         "wall_time": sim.wall_time,
     }
+
+
+def _section5(sim: Simulation) -> dict | None:
+    """``section5.claims`` of the H∞ PID run of a ``--paper`` simulation (None otherwise)."""
+    s = sim.scenario
+    if not s.paper or "pid" not in sim.runs or s.friction is None:
+        return None
+    return section5.claims(sim.runs["pid"], s, s.friction)
 
 
 def _fmt(v) -> str:
@@ -94,8 +105,8 @@ def _scenario_lines(sim: Simulation) -> list[str]:
     lines = [
         f"- reference: quintic from {np.round(q0, 4).tolist()} to {np.round(qf, 4).tolist()} in "
         f"{s.transition:g} s, then held; {s.duration:g} s in all",
-        f"- controller: generated C (`{sim.robot.name}_step`, {s.precision}), zero-order hold at dt = {s.dt:g} s"
-        + (", one-sample computation delay" if s.delay else ""),
+        f"- controller: generated C (`{sim.robot.name}_step`, {s.precision}) on the {sim.robot.model_reduction} "
+        f"model, zero-order hold at dt = {s.dt:g} s" + (", one-sample computation delay" if s.delay else ""),
         f"- plant: true dynamics ({s.plant} back end), RK4 with "
         f"{next(iter(sim.runs.values())).substeps if sim.runs else s.substeps} sub-steps per sample",
     ]
@@ -105,9 +116,7 @@ def _scenario_lines(sim: Simulation) -> list[str]:
     if s.mismatch:
         extras.append(f"plant link masses and inertias x {1 + s.mismatch:g}")
     if s.friction is not None:
-        f = s.friction
-        extras.append(f"friction Fc = {np.round(f.coulomb, 4).tolist()}, Fs = {np.round(f.static, 4).tolist()} "
-                      f"N m, Fv = {np.round(f.viscous, 4).tolist()} N m s/rad (Karnopp, band {f.v_stick:g} rad/s)")
+        extras.append(s.friction.describe())
     if s.noise or s.velocity_noise:
         extras.append(f"measurement noise σq = {s.noise:g} rad, σq̇ = {s.velocity_noise:g} rad/s (seed {s.seed})")
     if s.quantize:
@@ -155,6 +164,9 @@ def summary_markdown(sim: Simulation) -> str:
                 f"{m['step_time_max'] * 1e6:.1f} µs, {m['overruns']} calls longer than dt (host timing, "
                 "includes the Python call). "
                 f"Spec {run.digest[:16] or '–'}.", ""]
+    claims = _section5(sim)
+    if claims is not None:
+        out += section5.markdown(claims, float(sim.runs["pid"].t[-1]))
     pred = sim.predictions()
     if pred is not None:
         out += ["## Steady state under the gravity disturbance (notes §7)", "",

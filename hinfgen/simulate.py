@@ -23,8 +23,8 @@ sample. Two back ends evaluate it:
 
 Disturbances and faults (:class:`Scenario`): an end-effector payload and a
 link-mass mismatch in the plant only (the controller keeps the nominal
-model), Karnopp Coulomb/viscous friction with stiction (:class:`Friction`,
-notes §6), Gaussian measurement noise (seeded), encoder quantisation, a
+model), joint friction and actuator dead zones (``friction.Friction``: viscous,
+asymmetric Coulomb, Karnopp stiction or Stribeck, notes §6), Gaussian measurement noise (seeded), encoder quantisation, a
 one-sample computation delay and an extra joint torque ``d_τ(t)``. Torque
 saturation and conditional integration are the controller's own (``hinf.c``).
 
@@ -47,6 +47,7 @@ import numpy as np
 from . import __version__, codegen, gains, reference
 from .baseline import ComputedTorqueDesign, computed_torque_design
 from .errors import HinfgenError
+from .friction import Friction, friction_model
 from .model import Robot
 from .robotfile import combine_bodies
 from .spec import ControllerSpec
@@ -92,80 +93,6 @@ MAX_SUBSTEP = 2.5e-4
 DIVERGED = 1e4
 
 
-# =========================================================================== friction (notes §6)
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class Friction:
-    """Karnopp friction per joint: Coulomb ``Fc``, static (stiction) ``Fs ≥ Fc``, viscous ``Fv``.
-
-    A moving joint feels ``−Fc sign(q̇) − Fv q̇``. A joint whose velocity is in
-    the band ``|q̇| ≤ v_stick`` (or crossed zero during the last step) sticks,
-    with ``q̇ = 0``, as long as the friction torque needed to hold it is at
-    most ``Fs``; otherwise it breaks away in the direction of the net torque.
-    The decision is made before each integration step and the mode is kept
-    during it, so the RK4 only ever sees a smooth right-hand side (no stiff
-    regularisation of ``sign``).
-    """
-
-    coulomb: np.ndarray
-    static: np.ndarray
-    viscous: np.ndarray
-    v_stick: float = 1e-4
-
-    def __post_init__(self):
-        for name in ("coulomb", "static", "viscous"):
-            value = np.array(getattr(self, name), dtype=float).reshape(-1)
-            if not np.all(np.isfinite(value)) or np.any(value < 0):
-                raise HinfgenError(f"friction {name} must be finite and >= 0, got {value.tolist()}")
-            value.setflags(write=False)
-            object.__setattr__(self, name, value)
-        if not (self.coulomb.shape == self.static.shape == self.viscous.shape):
-            raise HinfgenError("friction coulomb, static and viscous need one value per joint")
-        if np.any(self.static < self.coulomb):
-            raise HinfgenError(f"static friction {self.static.tolist()} must be >= Coulomb friction "
-                               f"{self.coulomb.tolist()}")
-        if not (self.v_stick > 0 and math.isfinite(self.v_stick)):
-            raise HinfgenError(f"friction v_stick must be a positive velocity, got {self.v_stick!r}")
-
-    @property
-    def dry(self) -> np.ndarray:
-        """Joints with Coulomb or static friction (they need the stick/slip logic)."""
-        return (self.coulomb > 0) | (self.static > 0)
-
-    def to_dict(self) -> dict:
-        return {"coulomb": self.coulomb.tolist(), "static": self.static.tolist(),
-                "viscous": self.viscous.tolist(), "v_stick": self.v_stick}
-
-
-#: Default friction as fractions of each joint's torque limit (Fc, Fs, Fv per rad/s).
-FRICTION_FRACTIONS = {"coulomb": 0.02, "static": 0.03, "viscous": 0.01}
-#: Fallback limits when the robot file gives no torque limits (N m).
-FRICTION_FALLBACK_LIMIT = 50.0
-
-
-def friction_model(robot: Robot, kind: str, scale: float = 1.0, v_stick: float = 1e-4) -> Friction | None:
-    """``'none'`` → None, ``'viscous'`` → ``Fv`` only, ``'coulomb'`` → Karnopp ``Fc, Fs, Fv``.
-
-    Values are ``scale`` times 2 % (``Fc``), 3 % (``Fs``) and 1 % per rad/s
-    (``Fv``) of each joint's torque limit (planar2: ``Fc = (1.2, 0.6)`` N m,
-    close to the notes' §6 ``(0.8, 0.4)``). All of it is assumed: no friction
-    was identified for the RM-10.
-    """
-    if kind in (None, "none"):
-        return None
-    if kind not in ("viscous", "coulomb"):
-        raise HinfgenError(f"friction must be none, viscous or coulomb, got {kind!r}")
-    if not (scale >= 0 and math.isfinite(scale)):
-        raise HinfgenError(f"the friction scale must be >= 0, got {scale!r}")
-    limits = robot.torque_limits
-    if limits is None:
-        limits = np.full(robot.ndof, FRICTION_FALLBACK_LIMIT)
-    f = {k: scale * v * limits for k, v in FRICTION_FRACTIONS.items()}
-    if kind == "viscous":
-        f["coulomb"] = f["static"] = np.zeros(robot.ndof)
-    return Friction(f["coulomb"], f["static"], f["viscous"], v_stick=v_stick)
-
-
 # =========================================================================== scenario
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -183,6 +110,9 @@ class Scenario:
     (the same sequence for every law); ``quantize`` rounds the measured ``q``
     to the encoder resolution ``2π / (4 · lines · gear)``; ``delay`` applies the
     torque one sample late. ``external(t)`` is an extra joint torque ``d_τ``.
+    ``friction`` also carries the actuators' dead zones (applied to the
+    controller's torque). ``paper`` marks the paper's section 5 run
+    (``hinfgen simulate --paper``): the summary measures its claims (``section5``).
     """
 
     duration: float = 6.0
@@ -204,6 +134,7 @@ class Scenario:
     seed: int = 0
     precision: str = "double"
     external: Callable[[float], np.ndarray] | None = None
+    paper: bool = False
 
     def __post_init__(self):
         def positive(name, value, upper=None):
@@ -477,17 +408,18 @@ class Integrator:
     Without dry friction the sub-steps are plain RK4 steps. With it, the
     stick/slip mode (:meth:`modes`) is decided at the start of the sample:
     if every joint is held (and the torque is constant) nothing moves; if
-    every joint moves and none reverses or enters the stick band during the
-    sample the fixed-mode result stands; otherwise the sample is redone one
-    sub-step at a time, deciding the mode before each.
+    every joint moves, none reverses or enters the stick band during the
+    sample and no joint is slow enough for its Stribeck term to change, the
+    fixed-mode result stands; otherwise the sample is redone one sub-step at a
+    time, deciding the mode and the Coulomb (Stribeck) torque before each.
     """
 
     def __init__(self, plant: Plant, friction: Friction | None, dt: float, substeps: int):
         self.plant, self.friction, self.substeps = plant, friction, int(substeps)
         self.h = dt / self.substeps
         n = plant.n
-        if friction is not None and friction.coulomb.shape != (n,):
-            raise HinfgenError(f"friction needs {n} values per kind, got {friction.coulomb.shape[0]}")
+        if friction is not None and friction.n != n:
+            raise HinfgenError(f"friction needs {n} values per kind, got {friction.n}")
         self.fv = np.zeros(n) if friction is None else np.array(friction.viscous)
         self.dry = None if friction is None or not friction.dry.any() else friction.dry
         self.signs = np.zeros(n)
@@ -518,7 +450,7 @@ class Integrator:
             qd_held = np.where(stuck, 0.0, qd)
             signs = np.where(stuck, 0.0, np.where(candidates, release, vel_sign))
             M, bias = self.plant.terms(q, qd_held)
-            u = drive - f.coulomb * signs - self.fv * qd_held
+            u = drive + f.kinetic(signs, qd_held) - self.fv * qd_held
             free = ~stuck
             qdd = np.zeros(len(qd))
             if free.any():
@@ -536,8 +468,8 @@ class Integrator:
         signs = np.where(self.dry, signs, vel_sign)
         return (~stuck).astype(float), signs, np.where(stuck, 0.0, qd)
 
-    def _coulomb(self, signs) -> np.ndarray:
-        return -self.friction.coulomb * signs if self.dry is not None else 0.0
+    def _coulomb(self, signs, qd) -> np.ndarray:
+        return self.friction.kinetic(signs, qd) if self.dry is not None else 0.0
 
     def advance(self, q, qd, drive) -> tuple[np.ndarray, np.ndarray]:
         """State after one sample; ``drive`` is ``(substeps, n)``: the torque held in each sub-step."""
@@ -548,8 +480,8 @@ class Integrator:
         if not mask.any() and np.all(drive == drive[0]):  # every joint held by a constant torque: at rest
             self.signs = signs
             return q, qd_m
-        if mask.all():
-            q1, qd1 = plant.rk4_steps(q, qd_m, drive + self._coulomb(signs), self.fv, mask, h)
+        if mask.all() and not self.friction.stribeck_slow(signs, qd_m):
+            q1, qd1 = plant.rk4_steps(q, qd_m, drive + self._coulomb(signs, qd_m), self.fv, mask, h)
             moving = self.dry & (signs != 0)
             if np.all(np.sign(qd1[moving]) == signs[moving]) and np.all(np.abs(qd1[self.dry]) > self.friction.v_stick):
                 self.signs = signs
@@ -557,7 +489,7 @@ class Integrator:
         self.refined_samples += 1
         for row in drive:
             mask, signs, qd = self.modes(q, qd, row, self.signs)
-            q, qd = plant.rk4(q, qd, row + self._coulomb(signs), self.fv, mask, h)
+            q, qd = plant.rk4(q, qd, row + self._coulomb(signs, qd), self.fv, mask, h)
             self.signs = signs
         return q, qd
 
@@ -704,8 +636,8 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     ``robot`` is the controller's (nominal) model; the plant is
     :func:`plant_robot` of it with the scenario's payload and mismatch.
     Each sample: reference from the C trajectory generator, measurement
-    (noise, quantisation), ``<p>_step``, torque held (or delayed one sample),
-    RK4 sub-steps with friction. Stops early, with ``diverged_at`` set, when
+    (noise, quantisation), ``<p>_step``, torque held (or delayed one sample)
+    through the drives' dead zone, RK4 sub-steps with friction. Stops early, with ``diverged_at`` set, when
     the state leaves ``|q|, |q̇| < 1e4`` or becomes non-finite.
     """
     start = time.perf_counter()
@@ -758,7 +690,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
             progress(k, rows)
         if k == steps:
             break
-        drive = np.tile(applied, (substeps, 1))
+        drive = np.tile(applied if scenario.friction is None else scenario.friction.actuator(applied), (substeps, 1))
         if scenario.external is not None:
             drive = drive + np.array([np.asarray(scenario.external(tk + (j + 0.5) * h), dtype=float)
                                       for j in range(substeps)])

@@ -8,8 +8,12 @@ import time
 from pathlib import Path
 
 from .. import gains
-from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, Scenario, friction_model, make_design, simulate
+from ..friction import FRICTION_KINDS, friction_model
+from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, Scenario, make_design, simulate
 from . import common
+
+#: Simulated time of --paper (s): the 4.3-s reference, then long enough to see the dead zones.
+PAPER_TIME = 10.0
 
 EPILOG = """\
 examples:
@@ -17,6 +21,8 @@ examples:
   hinfgen simulate rm10 --law pid --law pd --law ct
   hinfgen simulate rm10 --payload 10 --friction coulomb --mismatch 0.2 --noise 1e-4 --law pd --law pid --law ct
   hinfgen simulate planar2 --time 3 --delay --encoder --out results/planar2-delay
+  hinfgen simulate rm10 --paper              # section 5 as run: diagonal-model controller, plant with the
+                                             #   drives' friction and dead zones; the summary checks its claims
 
 writes results/<robot>/ (or --out): position_errors.png, speed_errors.png, torques.png (the paper's
 figures 2-4), summary.md, summary.json and data.csv.
@@ -41,9 +47,14 @@ def register(subparsers) -> None:
     laws.add_argument("--gamma", type=float, default=None, help="attenuation level (default sqrt(2) wu)")
     laws.add_argument("--ct-bandwidth", type=float, default=None, metavar="RAD_S",
                       help="ct: pole of the critically damped triple (default sqrt(w3/w1), the H-inf filter's)")
+    parser.add_argument("--paper", action="store_true",
+                        help="the paper's section 5 as it was run: the controller from the diagonal model "
+                             "(--reduction diagonal), the plant the full model with the robot file's friction and "
+                             "actuator dead zones (--friction robot), Table 2, the paper's reference, 1 ms, "
+                             f"{PAPER_TIME:g} s; summary.md checks the section's three claims")
     run = parser.add_argument_group("experiment")
     run.add_argument("--dt", type=float, default=1e-3, help="controller sample time, s (default 1e-3)")
-    run.add_argument("--time", type=float, default=6.0, help="simulated time, s (default 6)")
+    run.add_argument("--time", type=float, default=None, help=f"simulated time, s (default 6; --paper {PAPER_TIME:g})")
     run.add_argument("--transition", type=float, default=PAPER_TRANSITION,
                      help=f"duration of the quintic reference, s (default {PAPER_TRANSITION:g})")
     run.add_argument("--qf", type=float, nargs="+", default=None, metavar="Q",
@@ -61,9 +72,10 @@ def register(subparsers) -> None:
                       help="payload position in the flange frame, m")
     dist.add_argument("--mismatch", type=float, default=0.0, metavar="M",
                       help="plant link masses and inertias x (1 + M)")
-    dist.add_argument("--friction", choices=["none", "viscous", "coulomb"], default="none",
+    dist.add_argument("--friction", choices=FRICTION_KINDS, default=None,
                       help="coulomb: Karnopp Coulomb + viscous friction with stiction (2%%/3%%/1%% of the torque "
-                           "limits)")
+                           "limits); robot: the robot file's per-joint friction and actuator dead zones "
+                           "(default none; --paper: robot)")
     dist.add_argument("--friction-scale", type=float, default=1.0, help="multiply the friction values")
     dist.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
                       help="Gaussian noise on the measured q, rad (standard deviation)")
@@ -122,8 +134,9 @@ def _without_torque_limits(robot):
 
 
 def scenario_from_args(args, robot) -> Scenario:
-    friction = friction_model(robot, args.friction, args.friction_scale)
-    return Scenario(duration=args.time, dt=args.dt, substeps=args.substeps, plant=args.plant, qf=args.qf,
+    friction = friction_model(robot, args.friction or ("robot" if args.paper else "none"), args.friction_scale)
+    duration = args.time if args.time is not None else (PAPER_TIME if args.paper else 6.0)
+    return Scenario(duration=duration, dt=args.dt, paper=args.paper, substeps=args.substeps, plant=args.plant, qf=args.qf,
                     transition=args.transition, initial_error=args.initial_error, payload=args.payload,
                     payload_offset=tuple(args.payload_offset), mismatch=args.mismatch, friction=friction,
                     noise=args.noise, velocity_noise=args.velocity_noise, quantize=args.encoder, delay=args.delay,
@@ -131,6 +144,8 @@ def scenario_from_args(args, robot) -> Scenario:
 
 
 def run_command(args: argparse.Namespace) -> int:
+    if args.paper and args.reduction is None:
+        args.reduction = "diagonal"  # section 5: "a very simplified model that only takes into account diagonal terms"
     robot = common.robot_from_args(args, show_warnings=not args.quiet)
     if args.no_torque_limits:
         robot = _without_torque_limits(robot)
