@@ -53,9 +53,10 @@ def with_torque_limits(robot, limits):
 
 # =========================================================================== the plant
 
-@pytest.mark.parametrize("name", ["planar2", "rm10", "rm10_diagonal"])
+@pytest.mark.parametrize("name", ["planar2", "rm10", "rm10_diagonal", "puma560"])
 def test_casadi_plant_matches_reference(name):
-    """Compiled CasADi plant = reference (CRBA + RNEA) to 1e-9 relative: accelerations, with stuck joints, RK4."""
+    """Compiled CasADi plant = reference (CRBA + RNEA) to 1e-9 relative: accelerations, with stuck joints, RK4
+    (the PUMA 560 with its drives' armature)."""
     robot = load_robot(name)
     compiled = name == "planar2"  # the 6-DOF plant's C takes seconds to compile: its graph is the same
     fast, ref = sim.Plant(robot, "casadi", compiled=compiled), sim.Plant(robot, "reference")
@@ -284,9 +285,13 @@ def test_computed_torque_zoh_limit():
 # =========================================================================== SIL options and diagnostics
 
 def test_dt_warnings():
-    """dt against the ZOH stability limit (sampling.dt_limit): PUMA 560 far above, RM-10 near, planar2 fine."""
+    """dt against the ZOH stability limit (sampling.dt_limit): the PUMA 560 without its drives' armature far
+    above, RM-10 near, planar2 fine."""
     pid6 = sim.make_design("pid", 6)
-    assert "above" in sim.dt_warnings(load_robot("puma560"), pid6, 1e-3)[0]
+    puma = load_robot("puma560")
+    bare = dataclasses.replace(puma, joints=tuple(dataclasses.replace(j, armature=0.0) for j in puma.joints))
+    assert "above" in sim.dt_warnings(bare, pid6, 1e-3)[0]
+    assert sim.dt_warnings(puma, pid6, 1e-3) == []
     rm10 = sim.dt_warnings(load_robot("rm10"), pid6, 1e-3)
     assert len(rm10) == 1 and "more than half" in rm10[0]
     assert sim.dt_warnings(PLANAR, sim.make_design("pid", 2), 1e-3) == []
