@@ -109,3 +109,14 @@ def test_puma_sample_time_limit_with_and_without_armature():
     bare = sampling.dt_limit(without_armature(puma), design)
     assert 1.2e-5 < bare < 1.3e-5
     assert 0.045 < with_drives < 0.055
+
+
+def test_cli_model_prints_drives_and_friction(capsys):
+    from hinfgen.cli import main
+
+    assert main(["model", "puma560"]) == 0
+    out = capsys.readouterr().out
+    row = next(line for line in out.splitlines() if line.split()[:1] == ["1"])
+    # joint 1: |G| = 62.61, Jm = 2e-4, armature Jm G^2 = 0.784, viscous B G^2 = 5.802, Coulomb Tc |G|
+    assert row.split() == ["1", "62.61", "0.0002", "0.784", "5.802", "24.73", "/", "-27.24", "-", "-", "0"]
+    assert "the armature is on the diagonal of M" in out

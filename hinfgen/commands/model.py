@@ -1,6 +1,7 @@
 """``hinfgen model``: derive a robot's dynamics and print a summary, or ``--check`` a robot file."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -39,6 +40,9 @@ def run(args) -> int:
         "derivation_seconds": round(dyn.seconds, 3),
         "op_counts_after_cse": ops,
         "digest": robot.digest(),
+        "armature": list(robot.armatures),
+        "drives": [dataclasses.asdict(j.drive) for j in robot.joints],
+        "friction": [dataclasses.asdict(j.friction) for j in robot.joints],
     }
     if args.json:
         print(json.dumps(summary, indent=2, sort_keys=True))
@@ -54,8 +58,26 @@ def run(args) -> int:
         print(f"  derived M, G, Mdot (eq. 9), N (eq. 10), C = Mdot/2 + N with {backend} "
               f"in {dyn.seconds:.3f} s")
         print("  operations after CSE: " + ", ".join(f"{k} {v}" for k, v in ops.items()))
+        for line in _drive_lines(robot):
+            print(line)
     if args.latex:
         tex = dyn.latex()
         Path(args.latex).write_text("".join(f"% {k}\n\\[ {k} = {v} \\]\n" for k, v in tex.items()))
         print(f"  LaTeX written to {args.latex}", file=sys.stderr)
     return 0
+
+
+def _drive_lines(robot) -> list[str]:
+    """Per joint: the drive (gear, rotor inertia, the armature on M's diagonal) and the plant's friction."""
+    if not any(j.armature or not j.friction.is_zero or j.drive.rotor_inertia for j in robot.joints):
+        return ["  drives: no armature, no friction in the robot file"]
+    def g(v):
+        return "-" if v is None else f"{v:.4g}"
+    lines = ["  drives and friction (link side; the armature is on the diagonal of M, friction is the plant's):",
+             "    joint    gear   rotor kg m^2  armature  viscous  coulomb +/-       static  stribeck  dead zone"]
+    for i, j in enumerate(robot.joints):
+        f = j.friction
+        lines.append(f"    {i + 1:5d} {j.drive.gear_ratio:7.4g} {g(j.drive.rotor_inertia):>13s} {j.armature:9.4g} "
+                     f"{f.viscous:8.4g}  {f.coulomb[0]:7.4g} / {f.coulomb[1]:<7.4g} {g(f.static):>7s} "
+                     f"{g(f.stribeck_velocity):>9s} {f.dead_zone:10.4g}")
+    return lines
