@@ -13,9 +13,10 @@ friction" that was "not compensated", and reports from Figs. 2-4:
 :func:`claims` measures the numbers behind each on one :class:`simulate.LawRun`: per
 joint the largest |e| (and its share of the joint's travel), |e| at the end and
 whether the joint still moves in the last ``window`` seconds, and for (c) every
-break-away of a stuck joint after the reference has stopped: the time of the last one
-and the ramp of the commanded torque (N m/s, a straight-line fit) over the stuck
-interval before it. A joint counts as stuck where the plant's Karnopp logic holds it
+break-away of a joint held for at least ``MIN_STICK`` after the reference has
+stopped: the time of the last one and the ramp of the commanded torque (N m/s, a
+straight-line fit) over the stuck interval before it (its sign: the direction the
+joint then breaks away in, against gravity or with it). A joint counts as stuck where the plant's Karnopp logic holds it
 (``q̇ = 0`` exactly, ``simulate.Integrator``).
 """
 from __future__ import annotations
@@ -24,6 +25,8 @@ import numpy as np
 
 #: Seconds at the end of the run in which "still moves" and the final drift are judged.
 END_WINDOW = 1.0
+#: A stuck interval shorter than this (s) is part of stick-slip creeping, not a hold-then-break-away.
+MIN_STICK = 0.1
 
 
 def _stuck_intervals(stuck: np.ndarray) -> list[tuple[int, int]]:
@@ -33,9 +36,7 @@ def _stuck_intervals(stuck: np.ndarray) -> list[tuple[int, int]]:
 
 
 def _ramp(t: np.ndarray, tau: np.ndarray) -> float:
-    """Slope of the least-squares line through ``(t, tau)`` (N m/s); 0 for fewer than 2 samples."""
-    if len(t) < 2:
-        return 0.0
+    """Slope of the least-squares line through ``(t, tau)`` (N m/s)."""
     centred = t - t.mean()
     return float(centred @ (tau - tau.mean()) / (centred @ centred))
 
@@ -47,10 +48,11 @@ def joint_claims(run, travel: np.ndarray, transition: float, window: float = END
     ``stuck_at_end``."""
     t, e, qd, tau = run.t, run.e, run.qd, run.tau_cmd
     end = t >= t[-1] - window
+    shortest = max(2, int(round(MIN_STICK / run.dt)))
     out = []
     for i in range(e.shape[1]):
         stuck = qd[:, i] == 0.0
-        intervals = [(a, b) for a, b in _stuck_intervals(stuck) if t[a] >= transition or t[b - 1] >= transition]
+        intervals = [(a, b) for a, b in _stuck_intervals(stuck) if t[b - 1] >= transition and b - a >= shortest]
         releases = [(a, b) for a, b in intervals if b < len(t)]  # followed by a break-away
         last = releases[-1] if releases else None
         ramp_interval = last or (intervals[-1] if intervals else None)
@@ -117,7 +119,9 @@ def markdown(result: dict, t_end: float) -> list[str]:
             f"{result['a_worst_joint']}), at most {100 * result['a_max_travel_share']:.2g} % of a joint's travel.",
             f"- (b) the error does not tend to zero: at t = {t_end:g} s the largest |e| is {result['b_final_abs_e']:.3g} "
             f"rad (joint {result['b_worst_joint']}); "
-            + (f"joints {', '.join(map(str, stuck))} are stuck there, held by friction while the integral charges."
+            + (f"joints {', '.join(map(str, stuck))} are stuck there (|e| from "
+               f"{min(j[i - 1]['final_abs_e'] for i in stuck):.2g} to {max(j[i - 1]['final_abs_e'] for i in stuck):.2g} "
+               "rad), held by friction and the dead zone while the integral charges."
                if stuck else "no joint is stuck at the end."),
             "- (c) the control signals grow until the actuators leave their dead zones: "
             + (f"joints {', '.join(map(str, broke))} broke away after the reference stopped, the command ramping at up "

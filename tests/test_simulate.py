@@ -481,3 +481,44 @@ def test_dissipation_notes_setup(pid_design, pid_controller):
     for gamma in (0.41, 0.45, 0.5657, 0.8, 2.0, 10.0):
         result = sim.dissipation(pid_design, run, PLANAR, gamma)
         assert result["margin"] >= -1e-9 * result["rhs"], result
+
+
+# =========================================================================== section 5 as run (--paper)
+
+def test_paper_preset_summary_says_what_ran(tmp_path):
+    """--paper: diagonal-model controller, plant friction from the robot file; the claims' section is written."""
+    out = tmp_path / "paper"
+    assert main(["simulate", "rm10", "--paper", "--time", "0.5", "--no-plots", "--quiet", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controller_model_reduction"] == "diagonal"
+    assert summary["plant_friction"]["source"] == "robot file of rm10"
+    assert summary["plant_friction"]["dead_zone"] == [4.0, 6.0, 3.5, 0.9, 0.6, 0.4]
+    assert summary["scenario"]["paper"] is True and summary["scenario"]["dt"] == 1e-3
+    assert summary["laws"]["pid"]["design"]["weights"]["wu"] == 0.4 and len(summary["section5"]["joints"]) == 6
+    text = (out / "summary.md").read_text()
+    assert "## Section 5, claim by claim" in text and "on the diagonal model" in text
+    plain = tmp_path / "plain"
+    assert main(["simulate", "planar2", "--time", "0.2", "--no-plots", "--quiet", "--out", str(plain)]) == 0
+    summary = json.loads((plain / "summary.json").read_text())
+    assert summary["controller_model_reduction"] == "full" and summary["plant_friction"] is None
+    assert summary["section5"] is None
+
+
+@pytest.mark.slow
+def test_paper_run_claims(tmp_path):
+    """The README's figures of `hinfgen simulate rm10 --paper` (10 s): (a) max |e| 0.078 rad (joint 3);
+    (b) |e(end)| 7.5e-3 rad on joint 1, five joints stuck; (c) joint 1's command ramps at 0.29 N m/s
+    until it breaks away at 9.68 s, where |tau| reaches its dead zone + static friction (10 N m)."""
+    out = tmp_path / "paper"
+    assert main(["simulate", "rm10", "--paper", "--no-plots", "--quiet", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    claims = summary["section5"]
+    assert claims["a_max_abs_e"] == pytest.approx(0.078, rel=0.02) and claims["a_worst_joint"] == 3
+    assert claims["b_final_abs_e"] == pytest.approx(7.5e-3, rel=0.02) and claims["b_worst_joint"] == 1
+    assert claims["b_joints_stuck_at_end"] == [2, 3, 4, 5, 6]
+    first = claims["joints"][0]
+    assert first["ramp"] == pytest.approx(0.29, rel=0.03) and first["last_breakaway"] == pytest.approx(9.68, abs=0.02)
+    assert 1 in claims["c_joints_with_breakaway"] and first["moves_at_end"]
+    data = read_csv(out / "data.csv")["pid"]
+    k = int(np.searchsorted(data["time"], first["last_breakaway"]))
+    assert abs(data["tau1"][k - 1]) == pytest.approx(4.0 + 6.0, rel=0.01)  # dead zone + static friction of joint 1
