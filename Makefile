@@ -28,6 +28,8 @@ demo: $(STAMP)
 	@echo "controller library: build/demo/rm10/librm10_hinf.a ($$(wc -c < build/demo/rm10/librm10_hinf.a) bytes)"
 	$(HINFGEN) simulate rm10 --law pid --law pd --law ct --out build/demo/results
 	@echo "plots of the paper's experiment: build/demo/results/*.png (summary: build/demo/results/summary.md)"
+	$(HINFGEN) simulate rm10 --paper --out build/demo/paper
+	@echo "section 5 as run (diagonal-model controller, drive friction and dead zones): build/demo/paper/summary.md"
 
 regenerate: $(STAMP)
 	$(foreach robot,$(GENERATED),$(HINFGEN) generate $(robot) $(GEN_ARGS) $(GEN_ARGS_$(robot)) --out generated/$(robot) &&) true

@@ -29,6 +29,8 @@ DPI = 110
 def _subtitle(sim: Simulation) -> str:
     s = sim.scenario
     parts = [f"dt = {s.dt * 1e3:g} ms"]
+    if sim.robot.model_reduction != "full":
+        parts.append(f"{sim.robot.model_reduction}-model controller")
     if s.payload:
         parts.append(f"payload {s.payload:g} kg")
     if s.mismatch:
