@@ -288,7 +288,7 @@ def input_text(robot: Robot, design, states: np.ndarray, config: Config) -> str:
         kind = 0 if joint.kind == "revolute" else 1
         lines.append(f"joint {kind} {_numbers(joint.origin[:3, :3])} {_numbers(joint.origin[:3, 3])} "
                      f"{_numbers(joint.axis)} {_numbers([joint.mass])} {_numbers(joint.com)} "
-                     f"{_numbers(joint.inertia)}")
+                     f"{_numbers(joint.inertia)} {_numbers([joint.armature])}")
     lines += [f"scalar {scalar} {a!r} {b!r} {r!r}", f"ka {_numbers(ka)}", f"kv {_numbers(kv)}", f"ku {_numbers(ku)}",
               f"nstates {len(states)}"]
     lines += [_numbers(row) for row in states]

@@ -25,6 +25,7 @@ typedef struct {
     double mass;
     double com[3];       /* link frame */
     double inertia[9];   /* about the COM, link-frame axes, row-major */
+    double armature;     /* drive armature, link side: added to M_ii */
 } hb_joint;
 
 typedef struct {

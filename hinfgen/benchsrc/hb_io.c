@@ -55,7 +55,7 @@ int hb_read(const char *path, hb_input *in)
         hb_joint *j = &in->joint[i];
         ok = integer(f, "joint", &j->kind) && numbers(f, j->rotation, 9) && numbers(f, j->position, 3) &&
              numbers(f, j->axis, 3) && numbers(f, &j->mass, 1) && numbers(f, j->com, 3) &&
-             numbers(f, j->inertia, 9);
+             numbers(f, j->inertia, 9) && numbers(f, &j->armature, 1);
     }
     gain = 3L * n * n;
     ok = ok && integer(f, "scalar", &in->scalar) && numbers(f, &in->a, 1) && numbers(f, &in->b, 1) &&

@@ -4,7 +4,8 @@
 // joint i-1 with the robot file's fixed `origin` as its placement and a revolute (prismatic)
 // joint about (along) the axis: RX/RY/RZ (PX/PY/PZ) for a coordinate axis,
 // RevoluteUnaligned (PrismaticUnaligned) otherwise; the link's mass, COM and inertia about
-// the COM (link frame) are appended to the joint as its body. Gravity is the robot's.
+// the COM (link frame) are appended to the joint as its body, and the drive armature is the
+// joint's model.armature (on the diagonal of M in rnea and crba). Gravity is the robot's.
 //
 // Then writes, for the first `ncheck` stored states, M (symmetrised), G, C and the torque of
 // every route to the check file, and times (ns per call, see hb.h):
@@ -96,6 +97,7 @@ pinocchio::Model build_model(const hb_input &in)
         }
         const pinocchio::Inertia body(j.mass, Map<const Vector3d>(j.com), Map<const RowMajor3>(j.inertia).eval());
         model.appendBodyToJoint(id, body, pinocchio::SE3::Identity());
+        model.armature[model.joints[id].idx_v()] = j.armature;  // rnea and crba add it (Pinocchio >= 3)
         parent = id;
     }
     model.gravity = pinocchio::Motion(Map<const Vector3d>(in.gravity), Vector3d::Zero());
