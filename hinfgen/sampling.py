@@ -8,8 +8,10 @@ sampled with a zero-order hold it stays stable only while
 
 with r the largest eigenvalue of the velocity feedback Ku[:, :n] (1/wu^2 in the
 particular case) and a the largest eigenvalue magnitude of the acceleration
-feedback Ka[:, :n] (A2; KD for computed torque, where r = 0). This module
-estimates the bound over postures drawn inside the joint limits.
+feedback Ka[:, :n] (A2; KD for computed torque, where r = 0). M includes the
+drives' armature (``Joint.armature``), which is what keeps lambda_min(M) of a
+geared arm's wrist away from zero. This module estimates the bound over postures
+drawn inside the joint limits.
 """
 from __future__ import annotations
 
