@@ -92,6 +92,10 @@ def claims(run, scenario, friction) -> dict:
     }
 
 
+def _joints(numbers: list[int]) -> str:
+    return ("joint " if len(numbers) == 1 else "joints ") + ", ".join(map(str, numbers))
+
+
 def _fmt(v, spec=".3g") -> str:
     return "–" if v is None else format(v, spec)
 
@@ -115,16 +119,16 @@ def markdown(result: dict, t_end: float) -> list[str]:
     stuck = result["b_joints_stuck_at_end"]
     broke = result["c_joints_with_breakaway"]
     out += ["",
-            f"- (a) small errors on all axes: the largest |e| is {result['a_max_abs_e']:.3g} rad (joint "
+            f"- (a) paper: \"small errors\" on all axes. Measured: the largest |e| is {result['a_max_abs_e']:.3g} rad (joint "
             f"{result['a_worst_joint']}), at most {100 * result['a_max_travel_share']:.2g} % of a joint's travel.",
-            f"- (b) the error does not tend to zero: at t = {t_end:g} s the largest |e| is {result['b_final_abs_e']:.3g} "
+            f"- (b) paper: the position error \"does not tend to zero despite of the integral action\". Measured: at t = {t_end:g} s the largest |e| is {result['b_final_abs_e']:.3g} "
             f"rad (joint {result['b_worst_joint']}); "
-            + (f"joints {', '.join(map(str, stuck))} are stuck there (|e| from "
+            + (f"{_joints(stuck)} {'is' if len(stuck) == 1 else 'are'} stuck there (|e| from "
                f"{min(j[i - 1]['final_abs_e'] for i in stuck):.2g} to {max(j[i - 1]['final_abs_e'] for i in stuck):.2g} "
                "rad), held by friction and the dead zone while the integral charges."
                if stuck else "no joint is stuck at the end."),
-            "- (c) the control signals grow until the actuators leave their dead zones: "
-            + (f"joints {', '.join(map(str, broke))} broke away after the reference stopped, the command ramping at up "
+            "- (c) paper: control signals \"increase until their respective actuators leave their dead zones\". Measured: "
+            + (f"{_joints(broke)} broke away after the reference stopped, the command ramping at up "
                f"to {result['c_max_ramp']:.3g} N m/s while stuck." if broke else
                "no joint broke away after the reference stopped"
                + (f" (the command ramps at up to {result['c_max_ramp']:.3g} N m/s on the stuck joints)."
