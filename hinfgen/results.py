@@ -73,7 +73,7 @@ def summary_data(sim: Simulation) -> dict:
                   "torque_limits": None if sim.robot.torque_limits is None else sim.robot.torque_limits.tolist()},
         "controller_model_reduction": sim.robot.model_reduction,
         "plant_friction": None if sim.scenario.friction is None else sim.scenario.friction.to_dict(),
-        "section5": _section5(sim),
+        "section5": section5_claims(sim),
         "scenario": sim.scenario.to_dict(),
         "laws": laws,
         "law_order": list(sim.runs),
@@ -83,12 +83,18 @@ def summary_data(sim: Simulation) -> dict:
     }
 
 
-def _section5(sim: Simulation) -> dict | None:
+def section5_claims(sim: Simulation) -> dict | None:
     """``section5.claims`` of the H∞ PID run of a ``--paper`` simulation (None otherwise)."""
     s = sim.scenario
     if not s.paper or "pid" not in sim.runs or s.friction is None:
         return None
     return section5.claims(sim.runs["pid"], s, s.friction)
+
+
+def section5_lines(sim: Simulation) -> list[str]:
+    """The "Section 5, claim by claim" section of summary.md (none unless ``--paper``)."""
+    claims = section5_claims(sim)
+    return [] if claims is None else section5.markdown(claims, float(sim.runs["pid"].t[-1]))
 
 
 def _fmt(v) -> str:
@@ -164,9 +170,7 @@ def summary_markdown(sim: Simulation) -> str:
                 f"{m['step_time_max'] * 1e6:.1f} µs, {m['overruns']} calls longer than dt (host timing, "
                 "includes the Python call). "
                 f"Spec {run.digest[:16] or '–'}.", ""]
-    claims = _section5(sim)
-    if claims is not None:
-        out += section5.markdown(claims, float(sim.runs["pid"].t[-1]))
+    out += section5_lines(sim)
     pred = sim.predictions()
     if pred is not None:
         out += ["## Steady state under the gravity disturbance (notes §7)", "",

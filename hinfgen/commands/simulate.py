@@ -154,7 +154,7 @@ def run_command(args: argparse.Namespace) -> int:
     designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
                                 gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
     out = args.out or Path("results") / robot.name
-    from ..results import check_destination, write_results
+    from ..results import check_destination, section5_lines, write_results
 
     check_destination(out)  # fail before the run, not after it
     progress = None if args.quiet else Progress()
@@ -171,4 +171,7 @@ def run_command(args: argparse.Namespace) -> int:
             print(f"  {LAW_TITLES[law]:28s} {max(m['max_abs_e']):11.3g} {max(m['rms_e']):11.3g} "
                   f"{max(abs(v) for v in m['final_e']):12.3g} {m['saturation_time_any']:7.3g} {m['faults']:6d} "
                   f"{m['wall_time']:7.1f}")
+        for line in section5_lines(sim):
+            if line.startswith("- ("):  # the three claims, measured
+                print(line)
     return 0
