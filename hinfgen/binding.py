@@ -56,6 +56,7 @@ int {p}_step({p}_state *s, const {p}_real q[], const {p}_real qd[], const {p}_re
              const {p}_real qdr[], const {p}_real qddr[], {p}_real tau[]);
 void {p}_control_law(const {p}_real q[], const {p}_real qd[], const {p}_real qr[], const {p}_real qdr[],
                      const {p}_real qddr[], const {p}_real ei[], {p}_real tau[]);
+void {p}_integral_gain(const {p}_real q[], const {p}_real qd[], {p}_real gain[]);
 void {p}_mass_matrix(const {p}_real q[], {p}_real M[]);
 void {p}_coriolis_matrix(const {p}_real q[], const {p}_real qd[], {p}_real C[]);
 void {p}_gravity(const {p}_real q[], {p}_real G[]);
@@ -140,7 +141,7 @@ class Controller:
         self.dtype = np.dtype(np.float64 if real == "double" else np.float32)
         self._state = ffi.new(f"{prefix}_state *")
         self._fn = {name: getattr(lib, f"{prefix}_{name}") for name in (
-            "init", "step", "control_law", "mass_matrix", "coriolis_matrix", "gravity",
+            "init", "step", "control_law", "integral_gain", "mass_matrix", "coriolis_matrix", "gravity",
             "traj_init", "traj_init_paper", "traj_eval")}
         self.reset()
 
@@ -180,6 +181,12 @@ class Controller:
         out, buf = self._out(self.ndof)
         self._fn["control_law"](self._in("q", q), self._in("qd", qd), self._in("qr", qr),
                                 self._in("qdr", qdr), self._in("qddr", qddr), self._in("ei", ei), buf)
+        return out
+
+    def integral_gain(self, q, qd) -> np.ndarray:
+        """The diagonal of dtau/dei at (q, qd), which the step's conditional integration tests."""
+        out, buf = self._out(self.ndof)
+        self._fn["integral_gain"](self._in("q", q), self._in("qd", qd), buf)
         return out
 
     def reset(self) -> None:

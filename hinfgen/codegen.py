@@ -92,9 +92,10 @@ def build_graphs(spec: ControllerSpec) -> dict[str, tuple[ca.Function, tuple[str
     """Symbolic graphs of the exported functions with their C parameter names."""
     robot = spec.robot
     law_params = ("q", "qd", "qr", "qdr", "qddr", "ei")
+    matrices = lawgraph.law_matrices(spec.design)
     return {
-        "control_law": (lawgraph.control_law_function(robot, *lawgraph.law_matrices(spec.design)), law_params,
-                        ("tau",)),
+        "control_law": (lawgraph.control_law_function(robot, *matrices), law_params, ("tau",)),
+        "integral_gain": (lawgraph.integral_gain_function(robot, *matrices), ("q", "qd"), ("gain",)),
         "mass_matrix": (lawgraph.mass_matrix_function(robot), ("q",), ("M",)),
         "coriolis_matrix": (lawgraph.coriolis_matrix_function(robot), ("q", "qd"), ("C",)),
         "gravity": (lawgraph.gravity_function(robot), ("q",), ("G",)),
@@ -226,6 +227,8 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
     functions = build_functions(spec, graphs)
     n = robot.ndof
     ops = {"law": functions["control_law"].ops, "step": functions["control_law"].ops + step_overhead(n)}
+    if robot.torque_limits is not None:  # called by a step only when a joint saturates
+        ops["integral_gain"] = functions["integral_gain"].ops
     limits = robot.torque_limits
     paper_qf = [PAPER_QF[i] if i < len(PAPER_QF) else 0.0 for i in range(n)]
     kinds = sorted({j.kind for j in robot.joints})

@@ -20,6 +20,16 @@ velocity products P(w, w) become P(qd, w/2) + P(w/2, qd) gives M a_r + C v + G
 (``kinematics.newton_euler``), on the regrouped base inertial parameters
 (``inertia.base_parameters``).
 
+The conditional integration of the step needs the sign of the law's integral column,
+``integral_gain``: g_i = d tau_i / d ei_i, the diagonal of d tau / d ei = -(M Ka3 + C(q, qd) Kv3 + Ku3)
+(the ei blocks of Ka, Kv, Ku; tau is affine in ei). For the factored law Ka3 = 0, so with a
+diagonal A3 = Kv3 (the particular case: A3 = b I, Ku3 = r b I) g_i = -(C_ii(q, qd) A3_ii + Ku3_ii)
+= -b (C_ii + r): no longer negative once C_ii < -r. The diagonal of the Christoffel C is
+C_ii = Mdot_ii / 2 (the two N terms of eq. 10 cancel for j = i), the same expression as the
+diagonal reduction's, so diagonal ei blocks need only M_ii and its directional derivative; full
+blocks need row i of C against column i of Kv3: entry i of one Newton–Euler pass with the
+polarised velocity Kv3 e_i and the acceleration Ka3 e_i per joint.
+
 The same pass gives the columns of C for ``coriolis_matrix``; the columns of M
 are Newton–Euler at rest with unit accelerations. With the diagonal model
 reduction, M_ii comes from those columns and C_ii = Mdot_ii / 2 from its exact
@@ -100,6 +110,29 @@ def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.nd
                       for m, c, a, w, g in zip(mass, coriolis, a_ref, v, grav)]
     tau = [kin.sub(m, f) for m, f in zip(model_part, feedback)]
     return _function("control_law", symbols, _column(tau))
+
+
+def _is_diagonal(matrix: np.ndarray) -> bool:
+    return not np.any(matrix - np.diag(np.diag(matrix)))
+
+
+def integral_gain_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.ndarray) -> ca.Function:
+    """(q, qd) -> g, g_i = d tau_i / d ei_i of the affine law (module docstring)."""
+    n = robot.ndof
+    q_sym, qd_sym = _symbols(n, "q", "qd")
+    ka3, kv3, ku3 = (np.asarray(m, float)[:, 2 * n:] for m in (ka, kv, ku))
+    if robot.model_reduction != "full" or (_is_diagonal(ka3) and _is_diagonal(kv3)):
+        mass, coriolis, _ = _diagonal_model(robot, q_sym, qd_sym)
+        products = [kin.add(kin.mul(float(ka3[i, i]), mass[i]), kin.mul(float(kv3[i, i]), coriolis[i]))
+                    for i in range(n)]
+    else:
+        q, qd = _elements(q_sym), _elements(qd_sym)
+        poses = kin.link_poses(robot, q, ca.cos, ca.sin)
+        links = inertia.base_parameters(robot)
+        products = [_christoffel_product(robot, poses, links, qd, [float(v) for v in kv3[:, i]],
+                                         [float(v) for v in ka3[:, i]], gravity=False)[i] for i in range(n)]
+    gain = [kin.sub(-float(ku3[i, i]), p) for i, p in enumerate(products)]
+    return _function("integral_gain", [q_sym, qd_sym], _column(gain))
 
 
 def _mass_columns(robot: Robot, q: list) -> list[list]:

@@ -18,8 +18,9 @@ and classifies a non-finite result by its inputs instead, which gives the same c
    ``saturated`` are left as they were. The fault stays until :meth:`reset`.
 4. Otherwise clamp ``tau`` to ``±tau_max`` (when the robot gives torque limits for every joint),
    ``saturated`` = the number of clamped joints, and per joint take ``ei_i = ei_next_i`` unless
-   the joint is clamped high with ``q_i < qr_i`` or clamped low with ``q_i > qr_i`` (conditional
-   integration: ``dtau/dei = -KI``, so integrating would push it further into saturation);
+   the joint is clamped high with ``g_i e_i > 0`` or clamped low with ``g_i e_i < 0``, where
+   ``g_i = dtau_i/dei_i`` at (q, qd) (:func:`integral_gain`; integrating moves ``tau_i`` by
+   ``g_i dt e_i``, so it would push the joint further into saturation: conditional integration);
    ``q_safe = q``. Return ``FAULT_NONE``.
 """
 from __future__ import annotations
@@ -27,11 +28,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import reference
-from .gains import control_torque
+from .gains import control_torque, gain_matrices
 from .model import Robot
 
-__all__ = ["FAULT_NONE", "FAULT_INPUT", "FAULT_RESULT", "model_terms", "reference_law", "saturate",
-           "StepReference"]
+__all__ = ["FAULT_NONE", "FAULT_INPUT", "FAULT_RESULT", "model_terms", "reference_law", "integral_gain",
+           "saturate", "StepReference"]
 
 FAULT_NONE = 0
 FAULT_INPUT = 1
@@ -47,6 +48,18 @@ def reference_law(robot: Robot, design, q, qd, qr, qdr, qddr, ei, terms=None) ->
     """The control law (no state, no saturation); ``terms`` = precomputed :func:`model_terms`."""
     M, C, G = model_terms(robot, q, qd) if terms is None else terms
     return control_torque(design, M, C, G, q, qd, qr, qdr, qddr, ei)
+
+
+def integral_gain(design, M, C) -> np.ndarray:
+    """The diagonal of ``dtau/dei`` of the law at one state (``M = M(q)``, ``C = C(q, qd)``): ``-diag(K_I)``
+    with the section-4 gains of an H-infinity design (``gains.gain_matrices``: ``K_I = C a3 + ku_I``), or
+    ``-diag(M Ka3 + C Kv3 + Ku3)`` from the ei blocks of a design given by its law matrices."""
+    M, C = np.asarray(M, dtype=float), np.asarray(C, dtype=float)
+    if getattr(design, "a3", None) is not None:
+        return -np.diag(gain_matrices(design, M, C)[2])
+    n = M.shape[0]
+    ka, kv, ku = (np.asarray(k, dtype=float)[:, 2 * n:] for k in (design.ka, design.kv, design.ku))
+    return -np.diag(M @ ka + C @ kv + ku)
 
 
 def saturate(tau: np.ndarray, tau_max: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -101,6 +114,7 @@ class StepReference:
             self.fault = FAULT_INPUT
         if self.fault == FAULT_NONE:
             with np.errstate(all="ignore"):
+                terms = model_terms(self.robot, q, qd) if terms is None else terms
                 tau = reference_law(self.robot, self.design, q, qd, qr, qdr, qddr, self.ei, terms)
                 ei_next = self.ei + self.dt * (q - qr)
             if not _finite(tau, ei_next):
@@ -109,7 +123,8 @@ class StepReference:
             return self.fault, self.safe_torque()
         tau, direction = saturate(tau, self.tau_max)
         self.saturated = int(np.count_nonzero(direction))
-        self.held = ((direction > 0) & (q < qr)) | ((direction < 0) & (q > qr))
+        push = integral_gain(self.design, *terms[:2]) * (q - qr) if direction.any() else np.zeros(len(q))
+        self.held = ((direction > 0) & (push > 0)) | ((direction < 0) & (push < 0))
         self.ei = np.where(self.held, self.ei, ei_next)
         self.q_safe = q.copy()
         self.safe_valid = True

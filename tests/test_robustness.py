@@ -155,7 +155,9 @@ def run_checked(robot, ctrl, sequence):
             want, direction = saturate(law, tau_max)
             assert bitwise_equal(tau, want)
             assert ctrl.saturated == np.count_nonzero(direction)
-            held = ((direction > 0) & (q < qr)) | ((direction < 0) & (q > qr))
+            with np.errstate(all="ignore"):
+                push = ctrl.integral_gain(q, qd) * (q - qr)  # how integrating moves tau, per DT
+            held = ((direction > 0) & (push > 0)) | ((direction < 0) & (push < 0))
             assert bitwise_equal(ei, np.where(held, ei_before, ei_next))
             q_safe = q
     ctrl.reset()
