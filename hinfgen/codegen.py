@@ -94,7 +94,8 @@ def build_graphs(spec: ControllerSpec) -> dict[str, tuple[ca.Function, tuple[str
     law_params = ("q", "qd", "qr", "qdr", "qddr", "ei")
     matrices = lawgraph.law_matrices(spec.design)
     return {
-        "control_law": (lawgraph.control_law_function(robot, *matrices), law_params, ("tau",)),
+        "control_law": (lawgraph.control_law_function(robot, *matrices, spec.friction_compensation), law_params,
+                        ("tau",)),
         "integral_gain": (lawgraph.integral_gain_function(robot, *matrices), ("q", "qd"), ("gain",)),
         "mass_matrix": (lawgraph.mass_matrix_function(robot), ("q",), ("M",)),
         "coriolis_matrix": (lawgraph.coriolis_matrix_function(robot), ("q", "qd"), ("C",)),
@@ -185,6 +186,17 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
     }
 
 
+def _compensation_context(compensation) -> dict | None:
+    """The header's table of the feed-forward friction compensation (``compensation.py``)."""
+    if compensation is None:
+        return None
+    return {"fraction": f"{compensation.fraction:g}",
+            "joints": [{"index": i + 1, "viscous": f"{b:g}", "plus": f"{c[0]:g}", "minus": f"{c[1]:g}",
+                        "velocity": f"{v:g}"}
+                       for i, (b, c, v) in enumerate(zip(compensation.viscous, compensation.coulomb,
+                                                          compensation.velocity))]}
+
+
 def _horner(coefficients: list[str]) -> str:
     """c0 + z * (c1 + z * (...)) as C text."""
     text = coefficients[-1]
@@ -242,6 +254,7 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "joint_kinds": ", ".join(kinds),
         "reduction": robot.model_reduction,
         "design_summary": design_summary(spec.design),
+        "compensation": _compensation_context(spec.friction_compensation),
         "precision": spec.precision,
         "dt_literal": literal(spec.dt, lit),
         "ops": {k: str(v) for k, v in ops.items()},

@@ -83,8 +83,29 @@ def law_matrices(design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.hstack([a2, a3, zero]), np.hstack([eye, a2, a3]), np.asarray(design.ku, float)
 
 
-def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.ndarray) -> ca.Function:
-    """(q, qd, qr, qdr, qddr, ei) -> tau, the affine law above."""
+def _friction_compensation(compensation, qdr: list) -> list:
+    """F (B qd_r + Tc(sat(qd_r / v_s))) per joint (``compensation.FrictionCompensation``), branch-free:
+    with u = |x + 1| - |x - 1| (twice x clamped to [-1, 1]) sat = u (3/4 - u^2/16), and
+    Tc(s) = (Tc+ - Tc-)/2 s + (Tc+ + Tc-)/2 |s|."""
+    out = []
+    for w, viscous, (plus, minus), velocity in zip(qdr, compensation.viscous, compensation.coulomb,
+                                                    compensation.velocity):
+        f = compensation.fraction
+        term = kin.mul(f * viscous, w)
+        if plus or minus:
+            x = kin.mul(1.0 / velocity, w)
+            u = kin.sub(ca.fabs(kin.add(x, 1.0)), ca.fabs(kin.sub(x, 1.0)))  # twice the clamped x
+            s = kin.mul(u, kin.sub(0.75, kin.mul(0.0625, kin.mul(u, u))))
+            coulomb = kin.add(kin.mul(f * (plus - minus) / 2, s), kin.mul(f * (plus + minus) / 2, ca.fabs(s)))
+            term = kin.add(term, coulomb)
+        out.append(term)
+    return out
+
+
+def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.ndarray,
+                         compensation=None) -> ca.Function:
+    """(q, qd, qr, qdr, qddr, ei) -> tau, the affine law above, plus the feed-forward friction
+    compensation of the reference velocity when ``compensation`` is given (``compensation.py``)."""
     n = robot.ndof
     symbols = _symbols(n, "q", "qd", "qr", "qdr", "qddr", "ei")
     q, qd, qr, qdr, qddr, ei = (_elements(s) for s in symbols)
@@ -109,6 +130,8 @@ def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.nd
         model_part = [kin.add(kin.add(kin.mul(m, a), kin.mul(c, w)), g)
                       for m, c, a, w, g in zip(mass, coriolis, a_ref, v, grav)]
     tau = [kin.sub(m, f) for m, f in zip(model_part, feedback)]
+    if compensation is not None:
+        tau = [kin.add(t, c) for t, c in zip(tau, _friction_compensation(compensation, qdr))]
     return _function("control_law", symbols, _column(tau))
 
 

@@ -593,15 +593,16 @@ def make_design(law: str, n: int, *, w1: float = 0.5, w2: float = 1.0, w3: float
     raise HinfgenError(f"law must be one of {', '.join(LAWS)}, got {law!r}")
 
 
-def build_controller(robot: Robot, design, dt: float, precision: str = "double"):
-    """Generate the C of ``(robot, design, dt)`` into a temporary directory and load it (cffi).
+def build_controller(robot: Robot, design, dt: float, precision: str = "double", compensation=None):
+    """Generate the C of ``(robot, design, dt)`` into a temporary directory and load it (cffi);
+    ``compensation``: a ``compensation.FrictionCompensation`` for the law (``from_robot``).
 
     Returns ``(controller, spec digest)``. The compiled module is cached by
     ``binding`` under the hash of the sources, so a second build only renders.
     """
     from .binding import load_controller
 
-    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision)
+    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision, friction_compensation=compensation)
     rendered = codegen.render(spec)
     with tempfile.TemporaryDirectory(prefix="hinfgen-sim-") as tmp:
         out = codegen.write(rendered, Path(tmp) / robot.name)

@@ -31,13 +31,14 @@ class ControllerSpec:
     dt: float = 1e-3
     precision: Precision = "double"
     target: Target = "host"
+    friction_compensation: object = None  # compensation.FrictionCompensation, or None for none
 
     @property
     def prefix(self) -> str:
         return self.robot.name
 
     def to_dict(self) -> dict:
-        return {
+        data = {
             "hinfgen_version": __version__,
             "robot": self.robot.to_dict(),
             "design": design_fingerprint(self.design),
@@ -45,6 +46,9 @@ class ControllerSpec:
             "precision": self.precision,
             "target": self.target,
         }
+        if self.friction_compensation is not None:  # absent, not null: F = 0 keeps every hash
+            data["friction_compensation"] = self.friction_compensation.to_dict()
+        return data
 
     def digest(self) -> str:
         """SHA-256 over the sorted JSON of the spec: the same inputs always give the same hash."""

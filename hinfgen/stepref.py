@@ -10,7 +10,8 @@ and classifies a non-finite result by its inputs instead, which gives the same c
 
 1. If no fault is latched and an input (q, qd, qr, qdr, qddr) has a non-finite entry, latch
    ``FAULT_INPUT``.
-2. If no fault is latched: ``tau = law(q, qd, qr, qdr, qddr, ei)`` and, forward Euler,
+2. If no fault is latched: ``tau = law(q, qd, qr, qdr, qddr, ei)`` (+ the friction compensation of
+   the reference velocity, when the spec has one) and, forward Euler,
    ``ei_next = ei + dt (q - qr)``; if ``tau`` (before saturation) or ``ei_next`` has a non-finite
    entry, latch ``FAULT_RESULT``.
 3. If a fault is latched: return it with the safe torque, ``G(q_safe)`` saturated when a step has
@@ -44,10 +45,12 @@ def model_terms(robot: Robot, q, qd) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return (reference.mass_matrix(robot, q), reference.coriolis_matrix(robot, q, qd), reference.gravity(robot, q))
 
 
-def reference_law(robot: Robot, design, q, qd, qr, qdr, qddr, ei, terms=None) -> np.ndarray:
-    """The control law (no state, no saturation); ``terms`` = precomputed :func:`model_terms`."""
+def reference_law(robot: Robot, design, q, qd, qr, qdr, qddr, ei, terms=None, compensation=None) -> np.ndarray:
+    """The control law (no state, no saturation); ``terms`` = precomputed :func:`model_terms`;
+    ``compensation``: a ``compensation.FrictionCompensation`` whose feed-forward is added."""
     M, C, G = model_terms(robot, q, qd) if terms is None else terms
-    return control_torque(design, M, C, G, q, qd, qr, qdr, qddr, ei)
+    tau = control_torque(design, M, C, G, q, qd, qr, qdr, qddr, ei)
+    return tau if compensation is None else tau + compensation.torque(qdr)
 
 
 def integral_gain(design, M, C) -> np.ndarray:
@@ -80,11 +83,13 @@ def _finite(*vectors) -> bool:
 class StepReference:
     """The state and step rule of ``<p>_step`` for ``robot`` and ``design`` at sample time ``dt``.
 
-    ``torque_limits`` defaults to ``robot.torque_limits`` (what the generated C is built with).
+    ``torque_limits`` defaults to ``robot.torque_limits`` (what the generated C is built with);
+    ``compensation`` is the spec's friction compensation (``None``: none).
     """
 
-    def __init__(self, robot: Robot, design, dt: float, torque_limits="robot"):
+    def __init__(self, robot: Robot, design, dt: float, torque_limits="robot", compensation=None):
         self.robot, self.design, self.dt = robot, design, float(dt)
+        self.compensation = compensation
         limits = robot.torque_limits if isinstance(torque_limits, str) and torque_limits == "robot" else torque_limits
         self.tau_max = None if limits is None else np.asarray(limits, dtype=float)
         self.reset()
@@ -115,7 +120,7 @@ class StepReference:
         if self.fault == FAULT_NONE:
             with np.errstate(all="ignore"):
                 terms = model_terms(self.robot, q, qd) if terms is None else terms
-                tau = reference_law(self.robot, self.design, q, qd, qr, qdr, qddr, self.ei, terms)
+                tau = reference_law(self.robot, self.design, q, qd, qr, qdr, qddr, self.ei, terms, self.compensation)
                 ei_next = self.ei + self.dt * (q - qr)
             if not _finite(tau, ei_next):
                 self.fault = FAULT_RESULT

@@ -241,7 +241,7 @@ def _model_terms(robot: Robot, q: np.ndarray, qd: np.ndarray, jobs: int, progres
 
 
 def reference_outputs(robot: Robot, design, vectors: Vectors, *, jobs: int = 1,
-                      progress: Progress = _quiet) -> Outputs:
+                      progress: Progress = _quiet, compensation=None) -> Outputs:
     """The reference on ``vectors``: :mod:`hinfgen.reference`, ``control_torque`` and
     :class:`~hinfgen.stepref.StepReference`, in double; the dynamics in ``jobs`` processes."""
     st, sq = vectors.states, vectors.steps
@@ -250,10 +250,11 @@ def reference_outputs(robot: Robot, design, vectors: Vectors, *, jobs: int = 1,
     M, C, G = _model_terms(robot, np.concatenate([st.q, sq.q[usable]]), np.concatenate([st.qd, sq.qd[usable]]),
                            jobs, progress)
     law = np.array([stepref.reference_law(robot, design, st.q[k], st.qd[k], st.qr[k], st.qdr[k], st.qddr[k],
-                                          st.ei[k], (M[k], C[k], G[k])) for k in range(ns)]).reshape(ns, n)
+                                          st.ei[k], (M[k], C[k], G[k]), compensation)
+                    for k in range(ns)]).reshape(ns, n)
     rows = np.full(nk, -1)
     rows[usable] = ns + np.arange(int(usable.sum()))
-    ref = stepref.StepReference(robot, design, vectors.dt)
+    ref = stepref.StepReference(robot, design, vectors.dt, compensation=compensation)
     code, saturated = np.zeros(nk, dtype=int), np.zeros(nk, dtype=int)
     tau, ei, held = np.zeros((nk, n)), np.zeros((nk, n)), np.zeros((nk, n), dtype=bool)
     for k in range(nk):
@@ -509,8 +510,9 @@ class Report:
 
 # --------------------------------------------------------------------------- the engine
 
-def _generate(robot: Robot, design, dt: float, precision: str, base: Path) -> Path:
-    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision)
+def _generate(robot: Robot, design, dt: float, precision: str, base: Path, compensation=None) -> Path:
+    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision,
+                          friction_compensation=compensation)
     return codegen.write(codegen.render(spec), base / f"{robot.name}_{precision}")
 
 
@@ -518,7 +520,7 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
                       target: str = "host", seed: int = 0, dt: float = 1e-3, out=None, jobs: int = 1,
                       flags: tuple[str, ...] = DEFAULT_FLAGS, sizes: bool = False,
                       vectors: Vectors | None = None, reference: Outputs | None = None,
-                      progress: Progress = _quiet) -> Report:
+                      progress: Progress = _quiet, compensation=None) -> Report:
     """Generate, build and compare (module docstring); never raises on a mismatch, see
     :attr:`Report.passed`.
 
@@ -527,7 +529,8 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
     qemu. ``out``: keep the generated controllers in ``out/<name>_<precision>`` (default: a
     temporary directory). ``flags``: the compile flags of the cffi build. ``sizes``: report the
     object code sizes (always done for ppc750). ``vectors``/``reference``: reuse precomputed ones
-    (they must belong to this robot and design).
+    (they must belong to this robot and design). ``compensation``: the friction compensation
+    of the spec (``compensation.FrictionCompensation``), in the C and in the reference.
     """
     if precision not in ("double", "float"):
         raise HinfgenError(f"precision must be 'double' or 'float', got {precision!r}")
@@ -545,7 +548,8 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
         raise HinfgenError(f"the vectors have {vectors.ndof} joints, the robot {robot.ndof}")
     if reference is None:
         progress(f"reference: {len(vectors.states)} states, {len(vectors.steps)} steps")
-        reference = reference_outputs(robot, design, vectors, jobs=jobs, progress=progress)
+        reference = reference_outputs(robot, design, vectors, jobs=jobs, progress=progress,
+                                      compensation=compensation)
     builds = ["float", "double"] if precision == "float" else ["double"]
     host = cross.HOST.name
     rows: list[Row] = []
@@ -558,7 +562,7 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
         directories: dict[str, Path] = {}
         for prec in builds:
             progress(f"generating and compiling the {prec} controller")
-            directory = _generate(robot, design, vectors.dt, prec, base)
+            directory = _generate(robot, design, vectors.dt, prec, base, compensation)
             directories[prec] = directory
             if out is not None:
                 report.directories[prec] = str(directory)

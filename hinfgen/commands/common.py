@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..compensation import DEFAULT_VELOCITY, FrictionCompensation
 from ..model import Robot
 from ..robotfile import builtin_names, load_robot
 
@@ -27,3 +28,20 @@ def robot_from_args(args: argparse.Namespace, *, show_warnings: bool = True) -> 
         for warning in robot.warnings:
             print(f"warning: {warning}", file=sys.stderr)
     return robot
+
+
+def add_compensation_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--friction-compensation", type=float, default=0.0, metavar="F",
+                        help="add F (0 <= F <= 1) times the robot file's viscous and Coulomb friction at the "
+                             "reference velocity to tau, a feed-forward (default 0: none)")
+    parser.add_argument("--friction-velocity", type=float, default=None, metavar="VS",
+                        help="v_s of the smooth Coulomb saturation for joints without stribeck_velocity "
+                             f"(default {DEFAULT_VELOCITY:g} rad/s or m/s)")
+
+
+def compensation_from_args(args: argparse.Namespace, robot: Robot) -> FrictionCompensation | None:
+    compensation = FrictionCompensation.from_robot(robot, args.friction_compensation, args.friction_velocity)
+    if compensation is None and args.friction_compensation > 0:
+        print(f"warning: {robot.name} has no viscous or Coulomb friction in its robot file: "
+              "--friction-compensation adds nothing", file=sys.stderr)
+    return compensation

@@ -22,6 +22,7 @@ def register(subparsers) -> None:
     parser.add_argument("--precision", choices=["double", "float"], default="double")
     parser.add_argument("--target", choices=["host", "ds1103"], default="host",
                         help="ds1103 adds the real-time main and its board adapter")
+    common.add_compensation_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -30,7 +31,8 @@ def spec_from_args(args: argparse.Namespace) -> ControllerSpec:
     if not (args.dt > 0 and args.dt < 1.0):
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {args.dt}")
     design = design_from_args(args, robot.ndof)
-    return ControllerSpec(robot=robot, design=design, dt=args.dt, precision=args.precision, target=args.target)
+    return ControllerSpec(robot=robot, design=design, dt=args.dt, precision=args.precision, target=args.target,
+                          friction_compensation=common.compensation_from_args(args, robot))
 
 
 def run(args: argparse.Namespace) -> int:

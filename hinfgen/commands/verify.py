@@ -57,6 +57,7 @@ def register(subparsers) -> None:
     parser.add_argument("--sizes", action="store_true",
                         help="report the object code sizes (always done with --target ppc750)")
     parser.add_argument("--json", action="store_true", help="machine-readable report on stdout")
+    common.add_compensation_arguments(parser)
     parser.set_defaults(func=run)
 
 
@@ -86,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
     report = verify.verify_controller(robot, design, states=args.states, steps=args.steps,
                                       precision=args.precision, target=args.target, seed=args.seed, dt=args.dt,
                                       out=args.out, jobs=max(1, jobs), sizes=args.sizes,
-                                      progress=_progress_printer())
+                                      progress=_progress_printer(),
+                                      compensation=common.compensation_from_args(args, robot))
     if args.json:
         sys.stdout.write(json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n")
     else:

@@ -1,0 +1,100 @@
+"""Feed-forward friction compensation from the reference velocity (hinfgen.compensation, issue 14).
+
+tau_c = F (B qd_r + Tc(sat(qd_r / v_s))) is added to the law by the C (lawgraph's branch-free
+graph) and by the reference (NumPy), which must agree; F = 0 or a robot without friction changes
+no byte; a bad F or v_s is refused with exit code 2.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hinfgen import codegen, gains, stepref, verify
+from hinfgen.binding import load_controller
+from hinfgen.cli import main
+from hinfgen.compensation import DEFAULT_VELOCITY, FrictionCompensation, smooth_sign
+from hinfgen.errors import HinfgenError
+from hinfgen.model import Friction
+from hinfgen.robotfile import load_robot
+from hinfgen.spec import ControllerSpec
+
+FRICTIONS = (Friction(viscous=0.8, coulomb=(1.2, -1.5), static=1.8, stribeck_velocity=0.02),
+             Friction(viscous=0.3, coulomb=(0.4, -0.4)))
+
+
+def planar2_with_friction():
+    robot = load_robot("planar2")
+    joints = tuple(dataclasses.replace(j, friction=f) for j, f in zip(robot.joints, FRICTIONS))
+    return dataclasses.replace(robot, joints=joints)
+
+
+def design(n):
+    return gains.particular_design(n, **gains.TABLE2)
+
+
+def test_torque_by_hand():
+    robot = planar2_with_friction()
+    comp = FrictionCompensation.from_robot(robot, 0.8)
+    assert comp.velocity == (0.02, DEFAULT_VELOCITY)  # the file's stribeck_velocity, else the default
+    # beyond v_s the saturation is exactly ±1: F (B qd_r + Tc+) moving up, F (B qd_r + Tc-) moving down
+    np.testing.assert_allclose(comp.torque([0.5, -0.2]), [0.8 * (0.8 * 0.5 + 1.2), 0.8 * (0.3 * -0.2 - 0.4)],
+                               rtol=1e-15)
+    np.testing.assert_allclose(comp.torque([-0.5, 0.2]), [0.8 * (0.8 * -0.5 - 1.5), 0.8 * (0.3 * 0.2 + 0.4)],
+                               rtol=1e-15)
+    # inside: the cubic y (3 - y^2)/2 at y = qd_r / v_s, odd, slope 3/2 at rest, 0 at |y| = 1
+    np.testing.assert_allclose(comp.torque([0.01, -0.005]),
+                               [0.8 * (0.8 * 0.01 + 1.2 * 0.6875), 0.8 * (0.3 * -0.005 - 0.4 * 0.6875)], rtol=1e-14)
+    assert comp.torque([0.0, 0.0]).tolist() == [0.0, 0.0]
+    x = np.linspace(-2, 2, 401)
+    assert np.all(np.diff(smooth_sign(x)) >= 0) and np.array_equal(smooth_sign(-x), -smooth_sign(x))
+    assert FrictionCompensation.from_robot(robot, 0.5, velocity=0.1).velocity == (0.02, 0.1)
+
+
+@pytest.mark.parametrize("fraction", [-0.1, 1.01, float("nan"), float("inf")])
+def test_bad_fraction_refused(fraction):
+    with pytest.raises(HinfgenError, match="0 <= F <= 1"):
+        FrictionCompensation.from_robot(planar2_with_friction(), fraction)
+
+
+def test_cli_refuses_bad_values_with_exit_2(tmp_path, capsys):
+    out = tmp_path / "ctrl"
+    assert main(["generate", "planar2", "--out", str(out), "--friction-compensation", "1.5"]) == 2
+    assert "0 <= F <= 1" in capsys.readouterr().err and not out.exists()
+    assert main(["generate", "planar2", "--out", str(out), "--friction-compensation", "0.5",
+                 "--friction-velocity", "0"]) == 2
+    assert "positive velocity" in capsys.readouterr().err and not out.exists()
+    assert main(["generate", "planar2", "--out", str(out), "--friction-compensation", "0.5"]) == 0
+    assert "adds nothing" in capsys.readouterr().err  # the built-in planar2 has no friction
+
+
+def test_zero_fraction_changes_no_byte():
+    robot = planar2_with_friction()
+    assert FrictionCompensation.from_robot(robot, 0.0) is None
+    assert FrictionCompensation.from_robot(load_robot("planar2"), 1.0) is None  # nothing to compensate
+    plain = codegen.render(ControllerSpec(robot, design(2))).files
+    comp = FrictionCompensation.from_robot(robot, 0.8)
+    with_comp = codegen.render(ControllerSpec(robot, design(2), friction_compensation=comp)).files
+    assert plain.keys() == with_comp.keys()
+    differ = {name for name in plain if plain[name] != with_comp[name]}
+    assert {"planar2_hinf.c", "planar2_hinf.h"} <= differ
+    assert "fabs" not in plain["planar2_hinf.c"].split("void planar2_control_law")[1].split("void ")[0].lower()
+    assert "Friction compensation" in with_comp["planar2_hinf.h"] and "Friction compensation" not in plain["planar2_hinf.h"]
+
+
+def test_c_equals_reference_with_compensation(tmp_path):
+    """The generated law and step with F = 0.8 against the reference with the same compensation;
+    the law differs from the uncompensated one by exactly tau_c."""
+    robot = planar2_with_friction()
+    comp = FrictionCompensation.from_robot(robot, 0.8)
+    report = verify.verify_controller(robot, design(2), states=200, steps=300, out=tmp_path, compensation=comp)
+    assert report.passed, report.table()
+    ctrl = load_controller(tmp_path / "planar2_double")
+    rng = np.random.default_rng(3)
+    for qdr in ([0.5, -0.2], [0.013, -0.004], [0.0, 0.0], [-3.0, 1e-6]):
+        q, qd, qr, qddr, ei = (rng.normal(size=2) for _ in range(5))
+        qdr = np.array(qdr)
+        got = ctrl.control_law(q, qd, qr, qdr, qddr, ei)
+        plain = stepref.reference_law(robot, design(2), q, qd, qr, qdr, qddr, ei)
+        np.testing.assert_allclose(got - plain, comp.torque(qdr), rtol=1e-12, atol=1e-12)
