@@ -625,6 +625,19 @@ def _rho_inflated(Q1, A, B1, D1) -> float:
     return rho
 
 
+def _block11(Q, R, Cbar, gamma):
+    """``(Q1, A, B1, D1)`` of the (1,1) block, ``Q1'(ρ) = ρ²A + ρB1 + D1`` (notes §2, step 1)."""
+    n = R.shape[0]
+    Ri = np.linalg.inv(R)
+    C1 = Cbar[:n]
+    return Q[:n, :n], _sym(Ri - np.eye(n) / gamma**2), _sym(C1 @ Ri + Ri @ C1.T), _sym(C1 @ Ri @ C1.T)
+
+
+def rho_min(Q, R, Cbar, gamma: float) -> float:
+    """ρ of the inflation rule at γ (the smallest with ``Q1'(ρ) ≥ Q1``, notes §2(c)); needs γ² > λmax(R)."""
+    return _rho_inflated(*_block11(Q, R, Cbar, gamma))
+
+
 class _PidSolver:
     """Blocks of eq. (15) for fixed ``Q``, ``R``, ``C̄``, γ, ρ (notes §2 steps 1-5)."""
 
@@ -834,12 +847,7 @@ def _general_core(Q, R, Cbar, gamma, *, inflate: bool, starts: int, exhaustive: 
     """Solve eq. (15) at one γ; returns (design kwargs, root) or raises HinfgenError."""
     n = R.shape[0]
     _gamma_vs_R(gamma, R)
-    Ri = np.linalg.inv(R)
-    A = _sym(Ri - np.eye(n) / gamma**2)
-    C1 = Cbar[:n]
-    Q1 = Q[:n, :n]
-    B1 = _sym(C1 @ Ri + Ri @ C1.T)
-    D1 = _sym(C1 @ Ri @ C1.T)
+    Q1, A, B1, D1 = _block11(Q, R, Cbar, gamma)
     rho = _rho_inflated(Q1, A, B1, D1)
     Q1p = _sym(rho**2 * A + rho * B1 + D1)
     dQ1 = Q1p - Q1

@@ -112,7 +112,14 @@ def format_design(design: Design, robot_name: str) -> str:
                    f"(15) solved for Q' = Q + diag(Q1' − Q1, 0, 0), max|Q1' − Q1| = {_g(np.max(np.abs(dq)))}")
     elif design.rho_rule == "exact":
         out.append("          ρ from the (1,1) block of eq. (15), which the weights satisfy exactly (notes §2)")
-    if design.gamma_search:
+    if design.gamma_search and design.gamma_search.get("objective") == "gamma_rho":
+        gs = design.gamma_search
+        out.append(f"γ search  the γ minimising γ·ρ_min(γ) (the bound from d_τ to z; ρ by the inflation rule): "
+                   f"golden section on a grid over (√λmax(R), …) = ({_g(gs['bound'])}, …)")
+        out.append(f"          γ ∈ [{_g(gs['lower'])}, {_g(gs['upper'])}] (γ·ρ = {_g(gs['gamma_rho_lower'])}, "
+                   f"{_g(gs['gamma_rho_upper'])} at the ends), tolerance {_g(gs['tol'])}, "
+                   f"{gs['grid_points']} grid points, {gs['iterations']} steps")
+    elif design.gamma_search:
         gs = design.gamma_search
         out.append(f"γ search  smallest certified γ by bisection on (√λmax(R), γ_hi] = "
                    f"({_g(gs['bound'])}, …]: γ ∈ ({_g(gs['lower'])}, {_g(gs['upper'])}], tolerance "

@@ -7,6 +7,7 @@ import sys
 import time
 
 from .. import gains
+from ..gamma_search import min_gamma_rho_design
 from ..errors import HinfgenError
 from ..gains_report import format_design
 from ..weights import GeneralWeights, ParticularWeights, load_weights, table2
@@ -27,6 +28,7 @@ examples:
   hinfgen gains rm10 --w1 0.5 --w2 1 --w3 3 --wu 0.4   # particular case (section 4)
   hinfgen gains rm10 --weights design.yaml --gamma 0.6 # general case: full Q, R, Cbar
   hinfgen gains rm10 --weights design.yaml --min-gamma # smallest certified gamma
+  hinfgen gains rm10 --weights design.yaml --min-gamma-rho # the gamma minimising gamma*rho
   hinfgen gains rm10 --law pd                          # no integral term (Feng-Postlethwaite)
 """
 
@@ -55,12 +57,16 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
                    help="attenuation level (default: the file's gamma; particular case sqrt(2)*wu)")
     g.add_argument("--min-gamma", action="store_true",
                    help="smallest certified gamma by bisection (general algorithm, inflation rule)")
+    g.add_argument("--min-gamma-rho", action="store_true",
+                   help="the gamma minimising gamma*rho, the bound from d_tau to z (golden section, inflation rule)")
     parser.add_argument("--inflate", action="store_true",
                         help="general case at a fixed gamma: raise Q1 to the smallest admissible Q1'(rho) "
                              "and certify the HJ inequality (notes section 2(c))")
-    parser.add_argument("--tol", type=float, default=1e-4, help="--min-gamma: tolerance on gamma (default 1e-4)")
+    parser.add_argument("--tol", type=float, default=1e-4,
+                        help="--min-gamma, --min-gamma-rho: tolerance on gamma (default 1e-4)")
     parser.add_argument("--gamma-hi", type=float, default=None,
-                        help="--min-gamma: upper end of the bisection (default: found by doubling)")
+                        help="--min-gamma, --min-gamma-rho: upper end of the search (default: found by doubling, "
+                             "or where gamma*rho has risen again)")
     parser.add_argument("--law", choices=["pid", "pd"], default=None,
                         help="pid (default) or pd, the predecessor without integral term")
 
@@ -97,16 +103,17 @@ def design_from_args(args, n: int) -> gains.Design:
     if args.inflate and not isinstance(weights, GeneralWeights):
         raise HinfgenError("--inflate applies to a general weights file (Q, R, Cbar); the particular case "
                            "satisfies the (1,1) block exactly for every gamma > wu")
-    if args.min_gamma:
+    if args.min_gamma or args.min_gamma_rho:
+        option = "--min-gamma" if args.min_gamma else "--min-gamma-rho"
         if weights.law == "pd":
-            raise HinfgenError("--min-gamma uses the general PID algorithm; the PD law is certified for every "
+            raise HinfgenError(f"{option} uses the general PID algorithm; the PD law is certified for every "
                                "gamma > wu")
         if isinstance(weights, ParticularWeights):
             Q, R, Cbar = gains.particular_matrices(n, weights.w1, weights.w2, weights.w3, weights.wu)
         else:
             Q, R, Cbar = weights.Q, weights.R, weights.Cbar
-        return gains.min_gamma_design(Q, R, Cbar, tol=args.tol, gamma_hi=args.gamma_hi,
-                                      progress=_progress_printer())
+        search = gains.min_gamma_design if args.min_gamma else min_gamma_rho_design
+        return search(Q, R, Cbar, tol=args.tol, gamma_hi=args.gamma_hi, progress=_progress_printer())
     gamma = args.gamma if args.gamma is not None else weights.gamma
     if isinstance(weights, ParticularWeights):
         if weights.law == "pd":
