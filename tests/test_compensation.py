@@ -20,6 +20,8 @@ from hinfgen.model import Friction
 from hinfgen.robotfile import load_robot
 from hinfgen.spec import ControllerSpec
 
+from test_codegen import compile_c
+
 FRICTIONS = (Friction(viscous=0.8, coulomb=(1.2, -1.5), static=1.8, stribeck_velocity=0.02),
              Friction(viscous=0.3, coulomb=(0.4, -0.4)))
 
@@ -98,3 +100,14 @@ def test_c_equals_reference_with_compensation(tmp_path):
         got = ctrl.control_law(q, qd, qr, qdr, qddr, ei)
         plain = stepref.reference_law(robot, design(2), q, qd, qr, qdr, qddr, ei)
         np.testing.assert_allclose(got - plain, comp.torque(qdr), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("compiler,std,precision", [("gcc", "c89", "float"), ("clang", "c99", "double"),
+                                                    ("gcc", "c99", "double"), ("clang", "c89", "float")])
+def test_compensated_c_is_strict_clean(tmp_path, compiler, std, precision):
+    robot = planar2_with_friction()
+    spec = ControllerSpec(robot, design(2), precision=precision,
+                          friction_compensation=FrictionCompensation.from_robot(robot, 0.8))
+    directory = codegen.write(codegen.render(spec), tmp_path / "ctrl")
+    assert "PLANAR2_FABS(" in (directory / "planar2_hinf.c").read_text().split("void planar2_control_law")[1]
+    compile_c(directory, compiler, std, "-O2", precision, tmp_path)
