@@ -11,14 +11,19 @@
  *   ed = qd - qd_r, e = q - q_r, ei = integral of e (eq. 7); C = Mdot/2 + N (eqs. 9, 10).
  *   This equals tau = M qdd_r + C qd + G - (KD ed + KP e + KI ei) with the paper's gains.
  * Integral: forward Euler after tau, ei += DT e, per joint held while that joint's torque is
- *   saturated and integrating would push it further into saturation (conditional integration).
+ *   saturated and integrating would push it further into saturation (conditional integration):
+ *   tau_i moves by g_i DT e_i with g_i = dtau_i/dei_i = -(M Ka3 + C(q,qd) Kv3 + Ku3)_ii at the
+ *   current state (puma560_integral_gain; -b (C_ii + r) in the particular case, positive where
+ *   C_ii < -r), so the test is the sign of g_i e_i, not of e_i.
  * Operation count per puma560_control_law: 532 (237 add/sub, 290 mul, 0 div, 5 calls)
  * Operation count per puma560_step (law + saturation, integral, checks): 562 (261 add/sub, 296 mul, 0 div, 5 calls)
+ *   a step with a saturated joint adds one puma560_integral_gain, 472 (181 add/sub, 287 mul, 0 div, 4 calls),
+ *   and one multiply per saturated joint
  *   (a call is one puma560_sincos of a joint angle: table lookup and two short polynomials, about
  *   20 flops, inlined by gcc and clang)
  * Object size on the DS1103's PowerPC 750 (measured: powerpc-linux-gnu-gcc 12.2.0,
- *   -mcpu=750 -O2 -std=c89): puma560_step with everything it calls 8024 bytes of code
- *   (puma560_control_law 5408, puma560_step 1084), plus 4968 bytes of constants (sin/cos table,
+ *   -mcpu=750 -O2 -std=c89): puma560_step with everything it calls 12028 bytes of code
+ *   (puma560_control_law 5408, puma560_step 1236), plus 4988 bytes of constants (sin/cos table,
  *   limits, literals). README: "Share of the sample period".
  *
  * Faults: a non-finite input or result sets state->fault (PUMA560_FAULT_INPUT or
@@ -68,6 +73,9 @@ int puma560_step(puma560_state *s, const puma560_real q[], const puma560_real qd
 void puma560_control_law(const puma560_real q[], const puma560_real qd[], const puma560_real qr[],
                       const puma560_real qdr[], const puma560_real qddr[], const puma560_real ei[],
                       puma560_real tau[]);
+
+/* The diagonal of dtau/dei at (q, qd): the integral column the conditional integration tests. */
+void puma560_integral_gain(const puma560_real q[], const puma560_real qd[], puma560_real gain[]);
 
 /* The model (row-major n x n matrices): M(q), C(q, qd) = Mdot/2 + N, G(q). */
 void puma560_mass_matrix(const puma560_real q[], puma560_real M[]);

@@ -11,14 +11,19 @@
  *   ed = qd - qd_r, e = q - q_r, ei = integral of e (eq. 7); C = Mdot/2 + N (eqs. 9, 10).
  *   This equals tau = M qdd_r + C qd + G - (KD ed + KP e + KI ei) with the paper's gains.
  * Integral: forward Euler after tau, ei += DT e, per joint held while that joint's torque is
- *   saturated and integrating would push it further into saturation (conditional integration).
+ *   saturated and integrating would push it further into saturation (conditional integration):
+ *   tau_i moves by g_i DT e_i with g_i = dtau_i/dei_i = -(M Ka3 + C(q,qd) Kv3 + Ku3)_ii at the
+ *   current state (rm10_integral_gain; -b (C_ii + r) in the particular case, positive where
+ *   C_ii < -r), so the test is the sign of g_i e_i, not of e_i.
  * Operation count per rm10_control_law: 503 (222 add/sub, 276 mul, 0 div, 5 calls)
  * Operation count per rm10_step (law + saturation, integral, checks): 533 (246 add/sub, 282 mul, 0 div, 5 calls)
+ *   a step with a saturated joint adds one rm10_integral_gain, 386 (147 add/sub, 235 mul, 0 div, 4 calls),
+ *   and one multiply per saturated joint
  *   (a call is one rm10_sincos of a joint angle: table lookup and two short polynomials, about
  *   20 flops, inlined by gcc and clang)
  * Object size on the DS1103's PowerPC 750 (measured: powerpc-linux-gnu-gcc 12.2.0,
- *   -mcpu=750 -O2 -std=c89): rm10_step with everything it calls 7776 bytes of code
- *   (rm10_control_law 5168, rm10_step 1084), plus 4908 bytes of constants (sin/cos table,
+ *   -mcpu=750 -O2 -std=c89): rm10_step with everything it calls 11484 bytes of code
+ *   (rm10_control_law 5168, rm10_step 1236), plus 4920 bytes of constants (sin/cos table,
  *   limits, literals). README: "Share of the sample period".
  *
  * Faults: a non-finite input or result sets state->fault (RM10_FAULT_INPUT or
@@ -68,6 +73,9 @@ int rm10_step(rm10_state *s, const rm10_real q[], const rm10_real qd[], const rm
 void rm10_control_law(const rm10_real q[], const rm10_real qd[], const rm10_real qr[],
                       const rm10_real qdr[], const rm10_real qddr[], const rm10_real ei[],
                       rm10_real tau[]);
+
+/* The diagonal of dtau/dei at (q, qd): the integral column the conditional integration tests. */
+void rm10_integral_gain(const rm10_real q[], const rm10_real qd[], rm10_real gain[]);
 
 /* The model (row-major n x n matrices): M(q), C(q, qd) = Mdot/2 + N, G(q). */
 void rm10_mass_matrix(const rm10_real q[], rm10_real M[]);
