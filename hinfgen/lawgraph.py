@@ -25,7 +25,7 @@ The conditional integration of the step needs the sign of the law's integral col
 (the ei blocks of Ka, Kv, Ku; tau is affine in ei). For the factored law Ka3 = 0, so with a
 diagonal A3 = Kv3 (the particular case: A3 = b I, Ku3 = r b I) g_i = -(C_ii(q, qd) A3_ii + Ku3_ii)
 = -b (C_ii + r): no longer negative once C_ii < -r. The diagonal of the Christoffel C is
-C_ii = Mdot_ii / 2 (the two N terms of eq. 10 cancel for j = i), the same expression as the
+C_ii = Mdot_ii / 2 (N_ii = 0: N of eq. 10 is skew), the same expression as the
 diagonal reduction's, so diagonal ei blocks need only M_ii and its directional derivative; full
 blocks need row i of C against column i of Kv3: entry i of one Newton–Euler pass with the
 polarised velocity Kv3 e_i and the acceleration Ka3 e_i per joint.

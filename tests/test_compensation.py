@@ -71,7 +71,11 @@ def test_cli_refuses_bad_values_with_exit_2(tmp_path, capsys):
     assert "adds nothing" in capsys.readouterr().err  # the built-in planar2 has no friction
 
 
-def test_zero_fraction_changes_no_byte():
+def test_zero_fraction_changes_no_byte(tmp_path):
+    assert main(["generate", "planar2", "--out", str(tmp_path / "a")]) == 0
+    assert main(["generate", "planar2", "--out", str(tmp_path / "b"), "--friction-compensation", "0"]) == 0
+    for path in sorted((tmp_path / "a").iterdir()):
+        assert path.read_bytes() == (tmp_path / "b" / path.name).read_bytes(), path.name
     robot = planar2_with_friction()
     assert FrictionCompensation.from_robot(robot, 0.0) is None
     assert FrictionCompensation.from_robot(load_robot("planar2"), 1.0) is None  # nothing to compensate
@@ -82,7 +86,8 @@ def test_zero_fraction_changes_no_byte():
     differ = {name for name in plain if plain[name] != with_comp[name]}
     assert {"planar2_hinf.c", "planar2_hinf.h"} <= differ
     assert "fabs" not in plain["planar2_hinf.c"].split("void planar2_control_law")[1].split("void ")[0].lower()
-    assert "Friction compensation" in with_comp["planar2_hinf.h"] and "Friction compensation" not in plain["planar2_hinf.h"]
+    assert "Friction compensation" in with_comp["planar2_hinf.h"]
+    assert "Friction compensation" not in plain["planar2_hinf.h"]
 
 
 def test_c_equals_reference_with_compensation(tmp_path):

@@ -68,7 +68,7 @@ def test_cli_text_and_json(capsys, tmp_path):
     gs = data["gamma_search"]
     assert gs["objective"] == "gamma_rho" and gs["tol"] == 1e-3 and gs["upper"] - gs["lower"] <= 1e-3
     assert abs(data["gamma"] - (gs["lower"] + gs["upper"]) / 2) <= 1e-3
-    assert gs["gamma_rho_lower"] >= data["gamma_rho"] * (1 - 1e-6) and gs["gamma_rho_upper"] >= data["gamma_rho"] * (1 - 1e-6)
+    assert min(gs["gamma_rho_lower"], gs["gamma_rho_upper"]) >= data["gamma_rho"] * (1 - 1e-6)
     assert main(["gains", "planar2", "--weights", str(path), "--min-gamma-rho", "--tol", "1e-3"]) == 0
     out = capsys.readouterr().out
     assert "the γ minimising γ·ρ_min(γ)" in out and "tolerance 0.001" in out and "result: CERTIFIED" in out
