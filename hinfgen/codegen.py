@@ -92,9 +92,11 @@ def build_graphs(spec: ControllerSpec) -> dict[str, tuple[ca.Function, tuple[str
     """Symbolic graphs of the exported functions with their C parameter names."""
     robot = spec.robot
     law_params = ("q", "qd", "qr", "qdr", "qddr", "ei")
+    matrices = lawgraph.law_matrices(spec.design)
     return {
-        "control_law": (lawgraph.control_law_function(robot, *lawgraph.law_matrices(spec.design)), law_params,
+        "control_law": (lawgraph.control_law_function(robot, *matrices, spec.friction_compensation), law_params,
                         ("tau",)),
+        "integral_gain": (lawgraph.integral_gain_function(robot, *matrices), ("q", "qd"), ("gain",)),
         "mass_matrix": (lawgraph.mass_matrix_function(robot), ("q",), ("M",)),
         "coriolis_matrix": (lawgraph.coriolis_matrix_function(robot), ("q", "qd"), ("C",)),
         "gravity": (lawgraph.gravity_function(robot), ("q",), ("G",)),
@@ -184,6 +186,17 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
     }
 
 
+def _compensation_context(compensation) -> dict | None:
+    """The header's table of the feed-forward friction compensation (``compensation.py``)."""
+    if compensation is None:
+        return None
+    return {"fraction": f"{compensation.fraction:g}",
+            "joints": [{"index": i + 1, "viscous": f"{b:g}", "plus": f"{c[0]:g}", "minus": f"{c[1]:g}",
+                        "velocity": f"{v:g}"}
+                       for i, (b, c, v) in enumerate(zip(compensation.viscous, compensation.coulomb,
+                                                          compensation.velocity))]}
+
+
 def _horner(coefficients: list[str]) -> str:
     """c0 + z * (c1 + z * (...)) as C text."""
     text = coefficients[-1]
@@ -226,6 +239,8 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
     functions = build_functions(spec, graphs)
     n = robot.ndof
     ops = {"law": functions["control_law"].ops, "step": functions["control_law"].ops + step_overhead(n)}
+    if robot.torque_limits is not None:  # called by a step only when a joint saturates
+        ops["integral_gain"] = functions["integral_gain"].ops
     limits = robot.torque_limits
     paper_qf = [PAPER_QF[i] if i < len(PAPER_QF) else 0.0 for i in range(n)]
     kinds = sorted({j.kind for j in robot.joints})
@@ -239,6 +254,7 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "joint_kinds": ", ".join(kinds),
         "reduction": robot.model_reduction,
         "design_summary": design_summary(spec.design),
+        "compensation": _compensation_context(spec.friction_compensation),
         "precision": spec.precision,
         "dt_literal": literal(spec.dt, lit),
         "ops": {k: str(v) for k, v in ops.items()},
