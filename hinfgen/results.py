@@ -112,7 +112,9 @@ def _scenario_lines(sim: Simulation) -> list[str]:
         f"- reference: quintic from {np.round(q0, 4).tolist()} to {np.round(qf, 4).tolist()} in "
         f"{s.transition:g} s, then held; {s.duration:g} s in all",
         f"- controller: generated C (`{sim.robot.name}_step`, {s.precision}) on the {sim.robot.model_reduction} "
-        f"model, zero-order hold at dt = {s.dt:g} s" + (", one-sample computation delay" if s.delay else ""),
+        f"model, zero-order hold at dt = {s.dt:g} s" + (", one-sample computation delay" if s.delay else "")
+        + ("" if s.compensation is None else f", friction compensation F = {s.compensation.fraction:g} "
+           "(feed-forward from the reference velocity)"),
         f"- plant: true dynamics ({s.plant} back end), RK4 with "
         f"{next(iter(sim.runs.values())).substeps if sim.runs else s.substeps} sub-steps per sample",
     ]

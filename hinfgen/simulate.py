@@ -47,6 +47,7 @@ import numpy as np
 from . import __version__, codegen, gains, reference
 from .baseline import ComputedTorqueDesign, computed_torque_design
 from .errors import HinfgenError
+from .compensation import FrictionCompensation
 from .friction import Friction, friction_model
 from .model import Robot
 from .robotfile import combine_bodies
@@ -113,6 +114,8 @@ class Scenario:
     ``friction`` also carries the actuators' dead zones (applied to the
     controller's torque). ``paper`` marks the paper's section 5 run
     (``hinfgen simulate --paper``): the summary measures its claims (``section5``).
+    ``compensation`` is the generated law's feed-forward friction compensation
+    (``compensation.FrictionCompensation``, ``--friction-compensation F``).
     """
 
     duration: float = 6.0
@@ -135,6 +138,7 @@ class Scenario:
     precision: str = "double"
     external: Callable[[float], np.ndarray] | None = None
     paper: bool = False
+    compensation: FrictionCompensation | None = None
 
     def __post_init__(self):
         def positive(name, value, upper=None):
@@ -175,7 +179,7 @@ class Scenario:
         out = {}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name == "friction":
+            if f.name in ("friction", "compensation"):
                 value = None if value is None else value.to_dict()
             elif f.name == "external":
                 value = None if value is None else getattr(value, "__name__", "callable")
@@ -646,7 +650,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     law = law or design.law
     digest = ""
     if controller is None:
-        controller, digest = build_controller(robot, design, scenario.dt, scenario.precision)
+        controller, digest = build_controller(robot, design, scenario.dt, scenario.precision, scenario.compensation)
     if plant is None:
         plant = Plant(plant_robot(robot, scenario.payload, scenario.payload_offset, scenario.mismatch),
                       scenario.plant)

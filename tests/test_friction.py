@@ -93,3 +93,36 @@ def test_from_robot_and_presets():
         fr.friction_model(load_robot("planar2"), "robot")
     with pytest.raises(HinfgenError, match="none, viscous, coulomb, robot"):
         fr.friction_model(rm10, "sticky")
+
+
+# =========================================================================== feed-forward compensation
+
+VISCOUS_TURNTABLE = TURNTABLE.replace(
+    "friction: {viscous: 0.2, coulomb: [1.0, -1.5], static: 2.0, dead_zone: 0.5}", "friction: {viscous: 0.8}")
+
+
+def steady_error(fraction: float, velocity: float = 0.5, duration: float = 8.0) -> float:
+    """Tracking error at the end of a constant-velocity reference q_r = v t: generated H∞ PD controller
+    (no integral action, so a constant d_τ leaves a constant error), viscous plant friction."""
+    from hinfgen import gains
+    from hinfgen.compensation import FrictionCompensation
+
+    robot = parse_robot(VISCOUS_TURNTABLE, "<turntable>")
+    compensation = FrictionCompensation.from_robot(robot, fraction) if fraction else None
+    controller, _ = sim.build_controller(robot, gains.pd_design(1, 0.5, 1.0, 0.4), DT, compensation=compensation)
+    integ = sim.Integrator(sim.Plant(robot), fr.from_robot(robot), DT, SUBSTEPS)
+    q, qd = np.zeros(1), np.array([velocity])
+    for k in range(int(round(duration / DT))):
+        t = k * DT
+        _, tau = controller.step(q, qd, np.array([velocity * t]), np.array([velocity]), np.zeros(1))
+        q, qd = integ.advance(q, qd, np.tile(tau, (SUBSTEPS, 1)))
+    return float(q[0] - velocity * duration)
+
+
+def test_viscous_compensation_removes_the_viscous_share_of_the_steady_error():
+    """The plant's viscous torque B v is a constant d_τ on q_r = v t; the feed-forward F B q̇_r takes F of it out,
+    so the steady error scales by exactly 1 - F."""
+    uncompensated = steady_error(0.0)
+    assert uncompensated < -1e-3  # the friction drags the joint behind the reference
+    assert steady_error(0.8) / uncompensated == pytest.approx(0.2, rel=1e-3)
+    assert abs(steady_error(1.0)) < 1e-6 * abs(uncompensated)

@@ -522,3 +522,17 @@ def test_paper_run_claims(tmp_path):
     data = read_csv(out / "data.csv")["pid"]
     k = int(np.searchsorted(data["time"], first["last_breakaway"]))
     assert abs(data["tau1"][k - 1]) == pytest.approx(4.0 + 6.0, rel=0.01)  # dead zone + static friction of joint 1
+
+
+@pytest.mark.slow
+def test_paper_run_with_friction_compensation(tmp_path):
+    """The README's F = 0.8 figures: the feed-forward from q̇_r cuts the largest error during the motion
+    (0.078 -> 0.050 rad) but not the final one (7.5e-3 -> 1.4e-2 rad): it vanishes when the reference stops."""
+    out = tmp_path / "paper"
+    assert main(["simulate", "rm10", "--paper", "--friction-compensation", "0.8", "--no-plots", "--quiet",
+                 "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"]["compensation"]["fraction"] == 0.8
+    claims = summary["section5"]
+    assert claims["a_max_abs_e"] == pytest.approx(0.050, rel=0.02)
+    assert claims["b_final_abs_e"] == pytest.approx(0.0142, rel=0.02) and claims["b_worst_joint"] == 2

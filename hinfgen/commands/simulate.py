@@ -23,6 +23,7 @@ examples:
   hinfgen simulate planar2 --time 3 --delay --encoder --out results/planar2-delay
   hinfgen simulate rm10 --paper              # section 5 as run: diagonal-model controller, plant with the
                                              #   drives' friction and dead zones; the summary checks its claims
+  hinfgen simulate rm10 --paper --friction-compensation 0.8   # the same with 80 % feed-forward compensation
 
 writes results/<robot>/ (or --out): position_errors.png, speed_errors.png, torques.png (the paper's
 figures 2-4), summary.md, summary.json and data.csv.
@@ -52,6 +53,7 @@ def register(subparsers) -> None:
                              "(--reduction diagonal), the plant the full model with the robot file's friction and "
                              "actuator dead zones (--friction robot), Table 2, the paper's reference, 1 ms, "
                              f"{PAPER_TIME:g} s; summary.md checks the section's three claims")
+    common.add_compensation_arguments(laws)
     run = parser.add_argument_group("experiment")
     run.add_argument("--dt", type=float, default=1e-3, help="controller sample time, s (default 1e-3)")
     run.add_argument("--time", type=float, default=None, help=f"simulated time, s (default 6; --paper {PAPER_TIME:g})")
@@ -136,7 +138,8 @@ def _without_torque_limits(robot):
 def scenario_from_args(args, robot) -> Scenario:
     friction = friction_model(robot, args.friction or ("robot" if args.paper else "none"), args.friction_scale)
     duration = args.time if args.time is not None else (PAPER_TIME if args.paper else 6.0)
-    return Scenario(duration=duration, dt=args.dt, paper=args.paper, substeps=args.substeps, plant=args.plant, qf=args.qf,
+    return Scenario(duration=duration, dt=args.dt, paper=args.paper,
+                    compensation=common.compensation_from_args(args, robot), substeps=args.substeps, plant=args.plant, qf=args.qf,
                     transition=args.transition, initial_error=args.initial_error, payload=args.payload,
                     payload_offset=tuple(args.payload_offset), mismatch=args.mismatch, friction=friction,
                     noise=args.noise, velocity_noise=args.velocity_noise, quantize=args.encoder, delay=args.delay,
