@@ -893,7 +893,7 @@ void puma560_integral_gain(const puma560_real q[], const puma560_real qd[], puma
     w2 = cos_q4 * w2;
     w1 = w1 + w2;
     w1 = PUMA560_LIT(3.0) * w1;
-    w1 = (-PUMA560_LIT(0.06000000000000001)) + w1;
+    w1 = (-PUMA560_LIT(37.5)) + w1;
     gain[3] = w1;
     puma560_sincos(q[3], &sin_q3, &cos_q3);
     w1 = cos_q3 * qd[3];
@@ -975,7 +975,7 @@ void puma560_integral_gain(const puma560_real q[], const puma560_real qd[], puma
     w12 = w15 + w12;
     w12 = w5 - w12;
     w12 = PUMA560_LIT(3.0) * w12;
-    w12 = (-PUMA560_LIT(0.06000000000000001)) - w12;
+    w12 = (-PUMA560_LIT(37.5)) - w12;
     gain[2] = w12;
     puma560_sincos(q[2], &sin_q2, &cos_q2);
     w12 = cos_q2 * qd[2];
@@ -1046,7 +1046,7 @@ void puma560_integral_gain(const puma560_real q[], const puma560_real qd[], puma
     w2 = PUMA560_LIT(0.4318) * w2;
     w2 = w5 + w2;
     w2 = PUMA560_LIT(3.0) * w2;
-    w2 = (-PUMA560_LIT(0.06000000000000001)) - w2;
+    w2 = (-PUMA560_LIT(37.5)) - w2;
     gain[1] = w2;
     puma560_sincos(q[1], &sin_q1, &cos_q1);
     w2 = cos_q1 * w23;
@@ -1355,10 +1355,10 @@ void puma560_integral_gain(const puma560_real q[], const puma560_real qd[], puma
     w0 = w0 - w1;
     w0 = w4 + w0;
     w0 = PUMA560_LIT(3.0) * w0;
-    w0 = (-PUMA560_LIT(0.06000000000000001)) - w0;
+    w0 = (-PUMA560_LIT(37.5)) - w0;
     gain[0] = w0;
-    gain[4] = (-PUMA560_LIT(0.06000000000000001));
-    gain[5] = (-PUMA560_LIT(0.06000000000000001));
+    gain[4] = (-PUMA560_LIT(37.5));
+    gain[5] = (-PUMA560_LIT(37.5));
 
 }
 
