@@ -105,6 +105,11 @@ def _fmt(v) -> str:
     return f"{v:.3g}"
 
 
+#: How the summary names each plant back end.
+PLANT_NAMES = {"casadi": "CasADi back end", "reference": "NumPy reference back end",
+               "mujoco": "MuJoCo back end, an independent engine"}
+
+
 def _scenario_lines(sim: Simulation) -> list[str]:
     s = sim.scenario
     q0, qf = s.reference_postures(sim.robot.ndof)
@@ -115,7 +120,7 @@ def _scenario_lines(sim: Simulation) -> list[str]:
         f"model, zero-order hold at dt = {s.dt:g} s" + (", one-sample computation delay" if s.delay else "")
         + ("" if s.compensation is None else f", friction compensation F = {s.compensation.fraction:g} "
            "(feed-forward from the reference velocity)"),
-        f"- plant: true dynamics ({s.plant} back end), RK4 with "
+        f"- plant: true dynamics ({PLANT_NAMES.get(s.plant, s.plant)}), RK4 with "
         f"{next(iter(sim.runs.values())).substeps if sim.runs else s.substeps} sub-steps per sample",
     ]
     extras = []
@@ -124,7 +129,7 @@ def _scenario_lines(sim: Simulation) -> list[str]:
     if s.mismatch:
         extras.append(f"plant link masses and inertias x {1 + s.mismatch:g}")
     if s.friction is not None:
-        extras.append(s.friction.describe())
+        extras.append(s.friction.describe() + ("; in MuJoCo: damping and frictionloss" if s.plant == "mujoco" else ""))
     if s.noise or s.velocity_noise:
         extras.append(f"measurement noise σq = {s.noise:g} rad, σq̇ = {s.velocity_noise:g} rad/s (seed {s.seed})")
     if s.quantize:

@@ -49,7 +49,7 @@ def states(n: int, count: int = 5, seed: int = 7):
 
 
 def test_armature_is_on_the_diagonal_of_the_reference(arm):
-    assert arm.armatures == (0.9, 3.5, 2.0e-5 * 100.0**2)
+    assert arm.armatures == (0.9, 3.5, 0.2)  # the third: rotor_inertia 2e-5 * G^2 = 100^2
     bare = without_armature(arm)
     for q, qd in states(arm.ndof):
         np.testing.assert_allclose(reference.mass_matrix(arm, q) - reference.mass_matrix(bare, q),

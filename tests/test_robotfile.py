@@ -82,7 +82,7 @@ def test_drive_armature_and_friction_parse():
         friction: {viscous: 5.8, coulomb: [2.9, -3.2], static: 3.5, stribeck_velocity: 0.01, dead_zone: 1.5}
         """), "robot.yaml")
     joint = robot.joints[0]
-    assert joint.armature == 200.0e-6 * 62.5**2  # rotor_inertia * G^2, link side
+    assert joint.armature == 0.78125  # rotor_inertia * G^2, link side (exact, rounded once)
     assert joint.drive.rotor_inertia == 200.0e-6 and joint.drive.torque_full_scale == 60
     f = joint.friction
     assert (f.viscous, f.coulomb, f.static, f.stribeck_velocity, f.dead_zone) == (5.8, (2.9, -3.2), 3.5, 0.01, 1.5)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .. import gains
 from ..friction import FRICTION_KINDS, friction_model
-from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, Scenario, make_design, simulate
+from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario, make_design, simulate
 from . import common
 
 #: Simulated time of --paper (s): the 4.3-s reference, then long enough to see the dead zones.
@@ -65,8 +65,9 @@ def register(subparsers) -> None:
                      help="plant starts at q0 + E (rad)")
     run.add_argument("--substeps", type=int, default=None,
                      help="RK4 sub-steps per sample (default: 0.25 ms sub-steps, more with stiff viscous friction)")
-    run.add_argument("--plant", choices=["casadi", "reference"], default="casadi",
-                     help="plant evaluation: compiled CasADi graphs (default) or the NumPy reference (slow)")
+    run.add_argument("--plant", choices=PLANTS, default="casadi",
+                     help="plant evaluation: compiled CasADi graphs (default), the NumPy reference (slow) or MuJoCo "
+                          "(an independent engine, RK4 at the same sub-step; pip install 'hinfgen[mujoco]')")
     run.add_argument("--precision", choices=["double", "float"], default="double")
     dist = parser.add_argument_group("disturbances and faults (plant only; the controller keeps the nominal model)")
     dist.add_argument("--payload", type=float, default=0.0, metavar="KG", help="point mass at the tool flange")
@@ -139,8 +140,8 @@ def scenario_from_args(args, robot) -> Scenario:
     friction = friction_model(robot, args.friction or ("robot" if args.paper else "none"), args.friction_scale)
     duration = args.time if args.time is not None else (PAPER_TIME if args.paper else 6.0)
     return Scenario(duration=duration, dt=args.dt, paper=args.paper,
-                    compensation=common.compensation_from_args(args, robot), substeps=args.substeps, plant=args.plant, qf=args.qf,
-                    transition=args.transition, initial_error=args.initial_error, payload=args.payload,
+                    compensation=common.compensation_from_args(args, robot), substeps=args.substeps,
+                    plant=args.plant, qf=args.qf, transition=args.transition, initial_error=args.initial_error, payload=args.payload,
                     payload_offset=tuple(args.payload_offset), mismatch=args.mismatch, friction=friction,
                     noise=args.noise, velocity_noise=args.velocity_noise, quantize=args.encoder, delay=args.delay,
                     seed=args.seed, precision=args.precision)
