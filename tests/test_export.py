@@ -71,7 +71,11 @@ def test_mjcf_file_loads_in_mujoco_with_the_same_m_c_g(name, tmp_path, capsys):
     assert not np.any(model.geom_contype) and not np.any(model.geom_conaffinity)
 
 
-@pytest.mark.parametrize("name", builtin_names())
+#: URDF has no armature: the PUMA 560 (its drives' J_m G^2) cannot be written (test_urdf_refuses_what_it_cannot_hold).
+URDF_BUILTINS = [name for name in builtin_names() if not any(load_robot(name).armatures)]
+
+
+@pytest.mark.parametrize("name", URDF_BUILTINS)
 def test_urdf_file_loads_back_with_the_same_m_c_g_and_yourdfpy_agrees(name, tmp_path):
     path = tmp_path / f"{name}.urdf"
     assert main(["export", name, "--urdf", str(path)]) == 0
@@ -100,7 +104,10 @@ def test_random_dh_robots_round_trip_through_urdf(tmp_path, robot):
     assert_same_mcg(robot, load_urdf(path))
 
 
-def test_urdf_refuses_what_it_cannot_hold():
+def test_urdf_refuses_what_it_cannot_hold(tmp_path, capsys):
+    assert URDF_BUILTINS == ["planar2", "rm10", "rm10_diagonal"]
+    assert main(["export", "puma560", "--urdf", str(tmp_path / "puma560.urdf")]) == 2
+    assert "URDF has no field for the drives' armature" in capsys.readouterr().err
     robot = load_robot("rm10")
     heavy = dataclasses.replace(robot, gravity=np.array([0.0, 0.0, -3.7]))
     with pytest.raises(Exception, match="URDF has no gravity field"):

@@ -28,15 +28,6 @@ def with_armature(robot, rng):
     return dataclasses.replace(robot, joints=joints)
 
 
-def reference_mass_with_armature(robot, q):
-    """The reference's M plus the armature on the diagonal.
-
-    Added here by hand only while ``reference.mass_matrix`` does not add the
-    armature itself (the drives branch makes it do so); then this goes away.
-    """
-    return reference.mass_matrix(robot, q, full=True) + np.diag(robot.armatures)
-
-
 def assert_mujoco_equals_reference(robot, samples=3, seed=RNG_SEED):
     model = load_model(write_mjcf(robot).text)
     data = mujoco.MjData(model)
@@ -48,7 +39,7 @@ def assert_mujoco_equals_reference(robot, samples=3, seed=RNG_SEED):
         mujoco.mj_forward(model, data)
         M = np.zeros((n, n))
         mujoco.mj_fullM(model, data, M)
-        M_ref = reference_mass_with_armature(robot, q)
+        M_ref = reference.mass_matrix(robot, q, full=True)
         bias_ref = reference.rnea(robot, q, qd, np.zeros(n))
         np.testing.assert_allclose(M, M_ref, rtol=0, atol=TOL * np.max(np.abs(M_ref)))
         np.testing.assert_allclose(data.qfrc_bias, bias_ref, rtol=0, atol=TOL * max(np.max(np.abs(bias_ref)), 1.0))
@@ -89,6 +80,8 @@ def test_random_robots_with_prismatic_joints_equal_the_reference_in_mujoco(robot
 def test_offsets_below_mujoco_resolution_are_named():
     """MuJoCo takes a COM within 1e-6 m of its body origin as the origin: the writer notes it, and it is real."""
     robot = load_robot("rm10")
+    robot = dataclasses.replace(robot, joints=tuple(dataclasses.replace(j, friction=ModelFriction())
+                                                    for j in robot.joints))  # only the offset to note
     last = dataclasses.replace(robot.joints[-1], com=np.array([4e-7, 0.0, 0.0]), inertia=np.diag([0.03, 0.02, 0.01]))
     robot = dataclasses.replace(robot, joints=robot.joints[:-1] + (last,))
     notes = write_mjcf(robot).notes
@@ -124,7 +117,7 @@ def test_the_plant_reports_mujoco_terms():
     robot = with_armature(load_robot("rm10"), np.random.default_rng(3))
     q, qd = np.full(6, 0.3), np.linspace(-1, 1, 6)
     M, bias = MujocoPlant(robot).terms(q, qd)
-    np.testing.assert_allclose(M, reference_mass_with_armature(robot, q), rtol=0, atol=1e-12 * np.max(M))
+    np.testing.assert_allclose(M, reference.mass_matrix(robot, q, full=True), rtol=0, atol=1e-12 * np.max(M))
     np.testing.assert_allclose(bias, reference.rnea(robot, q, qd, np.zeros(6)), rtol=0, atol=1e-11)
 
 
