@@ -1,12 +1,14 @@
 """Generated C vs the independent NumPy reference (hinfgen.verify, hinfgen.stepref, ``hinfgen verify``).
 
 Every comparison is ``‖got − ref‖₂ / max(1, ‖ref‖₂)`` per sample, worst sample against
-1e-10 (double) or 1e-4 (float); step return codes and saturated counts must agree exactly.
+``verify.TOLERANCE`` (1e-13 double, 1e-5 float, a few times the README's figures); step return
+codes and saturated counts must agree exactly.
 """
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import tempfile
 
 import numpy as np
@@ -148,12 +150,13 @@ def planar2_report():
 def test_planar2_double_and_float(planar2_report):
     report = planar2_report
     assert_passed(report)
-    assert report.worst("M", "double x86-64") <= 1e-10 and report.worst("step tau", "double x86-64") <= 1e-10
-    assert report.worst("control_law", "float x86-64") <= 1e-4
+    for quantity in QUANTITIES[:-1]:
+        assert report.worst(quantity, "double x86-64") <= 1e-13, quantity
+        assert report.worst(quantity, "float x86-64") <= 1e-5, quantity
     loss = [r for r in report.rows if r.against == "double build"]
     assert {r.quantity for r in loss} == set(QUANTITIES) and all(r.build == "float x86-64" for r in loss)
     # float really loses something, and double really is near machine precision
-    assert 1e-9 < report.worst("control_law", "float x86-64", "double build") < 1e-4
+    assert 1e-9 < report.worst("control_law", "float x86-64", "double build") < 1e-5
     assert report.worst("control_law", "double x86-64") < 1e-13
     # the sequence exercised saturation, the conditional integration and the latched fault
     seq = report.sequence
@@ -166,6 +169,21 @@ def test_rm10_double():
     report = verify.verify_controller(robot, table2(robot), states=30, steps=150, jobs=2)
     assert_passed(report)
     assert report.sequence["saturated_steps"] > 0 and report.sequence["held_joint_steps"] > 0
+
+
+def test_constants_with_12_digits_fail(monkeypatch):
+    """The double tolerance notices constants printed with 12 significant digits instead of 17."""
+    from hinfgen import cprinter
+
+    robot = load_robot("rm10")
+    monkeypatch.setattr(cprinter, "repr", lambda value: format(value, ".12g"), raising=False)
+    with tempfile.TemporaryDirectory() as cache, pytest.MonkeyPatch.context() as mp:
+        mp.setenv("HINFGEN_CACHE", cache)
+        report = verify.verify_controller(robot, table2(robot), states=30, steps=150, jobs=1, flags=FAST_FLAGS)
+    assert not report.passed
+    failed = {r.quantity for r in report.failures()}
+    assert {"M", "G", "control_law"} <= failed, report.table()
+    assert max(report.worst(q, "double x86-64") for q in ("M", "G", "control_law")) < 1e-10  # 1e-10 passed them
 
 
 @pytest.mark.slow
@@ -210,6 +228,21 @@ def test_prismatic_joint():
 
 limits_strategy = st.one_of(st.none(), st.lists(st.floats(1.0, 200.0), min_size=7, max_size=7))
 
+#: Random robots (links up to 1 m, prismatic joints, up to 7 joints, any DH angles, masses and
+#: inertias over decades) round more than the built-in models whose figures the README states:
+#: up to 2.7e-12 was measured in double (C of a 6-joint, mostly prismatic arm at -O2), so they are
+#: held at 1e-10 in double (a bound for arms no one has looked at, not a measured figure); float
+#: stays at 1e-5.
+RANDOM_TOLERANCE = {"double": 1e-10, "float": 1e-5}
+
+
+def assert_within(report: verify.Report, tolerance: dict[str, float]) -> None:
+    """Every row within ``tolerance`` of its build's precision; step codes exactly equal."""
+    for r in report.rows:
+        limit = 0.0 if r.quantity == "step code" else tolerance[r.build.split()[0]]
+        assert r.worst <= limit, report.table()
+    assert {r.quantity for r in report.rows if r.against == "reference"} == set(QUANTITIES)
+
 
 def _check_random(robot, limits, precision, states, steps, flags):
     if limits is not None:
@@ -218,7 +251,7 @@ def _check_random(robot, limits, precision, states, steps, flags):
         mp.setenv("HINFGEN_CACHE", cache)  # one-off robots: do not fill the user's build cache
         report = verify.verify_controller(robot, table2(robot), states=states, steps=steps, precision=precision,
                                           flags=flags, jobs=1)
-    assert_passed(report)
+    assert_within(report, RANDOM_TOLERANCE)
 
 
 # Every example compiles a controller (1-10 s), so these do not shrink: the failing robot and the
@@ -270,6 +303,57 @@ def test_cli_exits_nonzero_on_a_failed_check(capsys, monkeypatch):
     assert "FAIL" in capsys.readouterr().out
 
 
-def test_cli_bad_arguments(capsys):
-    assert main(["verify", "planar2", "--states", "-1"]) == 2
-    assert "error" in capsys.readouterr().err
+@pytest.mark.parametrize("option,value", [("--states", "0"), ("--states", "-1"), ("--steps", "0"),
+                                          ("--jobs", "0")])
+def test_cli_refuses_counts_below_one(capsys, option, value):
+    """A count < 1 would compare nothing (``--states 0`` used to print "3 of 3 checks passed")."""
+    assert main(["verify", "planar2", option, value]) == 2
+    captured = capsys.readouterr()
+    assert f"error: {option} must be a count >= 1" in captured.err and f"got {value}" in captured.err
+    assert "checks passed" not in captured.out
+
+
+# --------------------------------------------------------------------------- general designs reach the C
+
+def general_weights_text(n: int, seed: int) -> str:
+    """Table 2's WᵀW plus random cross terms everywhere (C̄ ≠ 0, full Q), as a weights file."""
+    rng = np.random.default_rng(seed)
+    Q, R, _ = gains.particular_matrices(n, 0.5, 1.0, 3.0, 0.4)
+    WtW = np.block([[Q, np.zeros((3 * n, n))], [np.zeros((n, 3 * n)), R]])
+    X = rng.normal(scale=0.02, size=(4 * n, 4 * n))
+    WtW = WtW + (X + X.T) / 2
+    assert np.linalg.eigvalsh(WtW).min() > 0.02
+    rows = lambda M: "\n".join(f"  - [{', '.join(repr(float(v)) for v in row)}]" for row in M)  # noqa: E731
+    gamma = 1.5 * math.sqrt(np.linalg.eigvalsh(WtW[3 * n:, 3 * n:]).max())
+    return (f"Q:\n{rows(WtW[:3 * n, :3 * n])}\nR:\n{rows(WtW[3 * n:, 3 * n:])}\n"
+            f"Cbar:\n{rows(WtW[:3 * n, 3 * n:])}\ngamma: {gamma!r}\n")
+
+
+@pytest.mark.parametrize("name", ["planar2", "rm10"])
+def test_general_design_with_cross_terms_generated_and_verified(name, tmp_path, capsys):
+    """``generate --weights`` with a general-algorithm design (C̄ ≠ 0, off-diagonal a2): the law's
+    full constant feedback Ku x (``lawgraph._const_matvec`` on all of x) is compiled and verified."""
+    from hinfgen import lawgraph
+    from hinfgen.weights import load_weights
+
+    robot = load_robot(name)
+    path = tmp_path / "design.yaml"
+    path.write_text(general_weights_text(robot.ndof, seed=4))
+    w = load_weights(path, robot.ndof)
+    design = gains.general_design(w.Q, w.R, w.Cbar, w.gamma, inflate=True)
+    n = robot.ndof
+    assert np.abs(design.Cbar).max() > 0.01 and np.abs(design.a2 - np.diag(np.diag(design.a2))).max() > 1e-3
+    ka, kv, ku = lawgraph.law_matrices(design)
+    assert not np.allclose(ku, ku[:, :n] @ kv, rtol=1e-15, atol=0.0)  # not r s: the general branch
+    out = tmp_path / "gen"
+    assert main(["generate", name, "--weights", str(path), "--inflate", "--out", str(out)]) == 0
+    assert f"wrote {out}/" in capsys.readouterr().out
+    kept = tmp_path / "verify"
+    assert main(["verify", name, "--weights", str(path), "--inflate", "--states", "30", "--steps", "150",
+                 "--jobs", "1", "--json", "--out", str(kept)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["passed"] and {r["quantity"] for r in data["rows"]} == set(QUANTITIES)
+    assert all(r["worst"] <= verify.TOLERANCE["double"] for r in data["rows"] if r["quantity"] != "step code")
+    # what verify compiled is byte for byte what generate wrote
+    verified = kept / f"{name}_double" / f"{name}_hinf.c"
+    assert verified.read_text() == (out / f"{name}_hinf.c").read_text()

@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+from .. import outdir
 from ..dynamics import BACKENDS, derive
 from .common import add_robot_argument, robot_from_args
 
@@ -62,7 +63,9 @@ def run(args) -> int:
             print(line)
     if args.latex:
         tex = dyn.latex()
-        Path(args.latex).write_text("".join(f"% {k}\n\\[ {k} = {v} \\]\n" for k, v in tex.items()))
+        latex = Path(args.latex)
+        text = "".join(f"% {k}\n\\[ {k} = {v} \\]\n" for k, v in tex.items())
+        outdir.write_files(latex.parent, {latex.name: text})
         print(f"  LaTeX written to {args.latex}", file=sys.stderr)
     return 0
 
