@@ -43,7 +43,7 @@ import numpy as np
 
 from ..util import exact
 from ..util.errors import InputFileError, Problem
-from .model import Joint, Limits, Robot
+from .model import Friction, Joint, Limits, Robot
 from .bodies import C_IDENTIFIER, combine_bodies, move_inertia, snap
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -573,6 +573,29 @@ class _Extraction:
                 values[key] = float(value)
         return Limits(position=position, **values)
 
+    def _friction(self, joint) -> Friction:
+        """``<dynamics damping friction>``: viscous (N m s/rad or N s/m) and symmetric Coulomb friction."""
+        dynamics = joint.dynamics
+        if dynamics is None:
+            return Friction()
+        values = {}
+        for attribute, unit in (("damping", "N s/m" if joint.type == "prismatic" else "N m s/rad"),
+                                ("friction", "N" if joint.type == "prismatic" else "N m")):
+            text = getattr(dynamics, attribute, None)
+            if text is None:
+                continue
+            try:
+                value = float(text)
+            except ValueError:
+                value = float("nan")
+            if not math.isfinite(value) or value < 0:
+                self.error("joint", joint.name, ("dynamics",),
+                           f"{attribute} must be a finite number >= 0 ({unit}), got {text!r}")
+            else:
+                values[attribute] = float(value)
+        coulomb = values.get("friction", 0.0)
+        return Friction(viscous=values.get("damping", 0.0), coulomb=(coulomb, -coulomb))
+
     def _gravity(self) -> np.ndarray:
         """Gravity, -z of the root link, in the base frame (at q = 0 above the base)."""
         transform, link, moving = exact.identity(4), self.base, []
@@ -606,7 +629,8 @@ class _Extraction:
                                 origin=exact.to_array(snap(entry["origin"])), axis=axis,
                                 mass=exact.to_float(body.mass), com=exact.to_array(body.com),
                                 inertia=exact.to_array(exact.scale(Fraction(1, 2), exact.add(
-                                    body.inertia, exact.transpose(body.inertia)))), limits=limits))
+                                    body.inertia, exact.transpose(body.inertia)))), limits=limits,
+                                friction=self._friction(joint)))
         gravity = self._gravity()
         if self.problems:
             raise InputFileError(self.problems)

@@ -29,12 +29,16 @@ DPI = 110
 def _subtitle(sim: Simulation) -> str:
     s = sim.scenario
     parts = [f"dt = {s.dt * 1e3:g} ms"]
+    if sim.robot.model_reduction != "full":
+        parts.append(f"{sim.robot.model_reduction}-model controller")
     if s.payload:
         parts.append(f"payload {s.payload:g} kg")
     if s.mismatch:
         parts.append(f"mass mismatch {s.mismatch:+g}")
     if s.friction is not None:
-        parts.append("friction" if np.any(s.friction.coulomb) else "viscous friction")
+        parts.append("friction" if np.any(s.friction.dry) else "viscous friction")
+        if s.friction.has_dead_zone:
+            parts.append("actuator dead zones")
     if s.noise or s.velocity_noise:
         parts.append(f"noise σ = {s.noise:g} rad")
     if s.quantize:

@@ -14,7 +14,8 @@ from hinfgen.export.mjcf import load_model, mujoco_robot, write_mjcf
 from hinfgen.robot.model import Friction as ModelFriction
 from hinfgen.sim.plant_mujoco import MujocoPlant
 from hinfgen.robot.robotfile import builtin_names, load_robot
-from hinfgen.sim.simulate import Friction, Scenario, friction_model, make_design, simulate
+from hinfgen.sim.friction import Friction, friction_model
+from hinfgen.sim.simulate import Scenario, make_design, simulate
 from hinfgen.robot.urdf import load_urdf
 from support.robot_strategies import robots
 from support.urdf_data import PANDA, UR5, robot_data
@@ -28,15 +29,6 @@ def with_armature(robot, rng):
     return dataclasses.replace(robot, joints=joints)
 
 
-def reference_mass_with_armature(robot, q):
-    """The reference's M plus the armature on the diagonal.
-
-    Added here by hand only while ``reference.mass_matrix`` does not add the
-    armature itself (the drives branch makes it do so); then this goes away.
-    """
-    return reference.mass_matrix(robot, q, full=True) + np.diag(robot.armatures)
-
-
 def assert_mujoco_equals_reference(robot, samples=3, seed=RNG_SEED):
     model = load_model(write_mjcf(robot).text)
     data = mujoco.MjData(model)
@@ -48,7 +40,7 @@ def assert_mujoco_equals_reference(robot, samples=3, seed=RNG_SEED):
         mujoco.mj_forward(model, data)
         M = np.zeros((n, n))
         mujoco.mj_fullM(model, data, M)
-        M_ref = reference_mass_with_armature(robot, q)
+        M_ref = reference.mass_matrix(robot, q, full=True)
         bias_ref = reference.rnea(robot, q, qd, np.zeros(n))
         np.testing.assert_allclose(M, M_ref, rtol=0, atol=TOL * np.max(np.abs(M_ref)))
         np.testing.assert_allclose(data.qfrc_bias, bias_ref, rtol=0, atol=TOL * max(np.max(np.abs(bias_ref)), 1.0))
@@ -89,6 +81,8 @@ def test_random_robots_with_prismatic_joints_equal_the_reference_in_mujoco(robot
 def test_offsets_below_mujoco_resolution_are_named():
     """MuJoCo takes a COM within 1e-6 m of its body origin as the origin: the writer notes it, and it is real."""
     robot = load_robot("rm10")
+    robot = dataclasses.replace(robot, joints=tuple(dataclasses.replace(j, friction=ModelFriction())
+                                                    for j in robot.joints))  # only the offset to note
     last = dataclasses.replace(robot.joints[-1], com=np.array([4e-7, 0.0, 0.0]), inertia=np.diag([0.03, 0.02, 0.01]))
     robot = dataclasses.replace(robot, joints=robot.joints[:-1] + (last,))
     notes = write_mjcf(robot).notes
@@ -124,7 +118,7 @@ def test_the_plant_reports_mujoco_terms():
     robot = with_armature(load_robot("rm10"), np.random.default_rng(3))
     q, qd = np.full(6, 0.3), np.linspace(-1, 1, 6)
     M, bias = MujocoPlant(robot).terms(q, qd)
-    np.testing.assert_allclose(M, reference_mass_with_armature(robot, q), rtol=0, atol=1e-12 * np.max(M))
+    np.testing.assert_allclose(M, reference.mass_matrix(robot, q, full=True), rtol=0, atol=1e-12 * np.max(M))
     np.testing.assert_allclose(bias, reference.rnea(robot, q, qd, np.zeros(6)), rtol=0, atol=1e-11)
 
 
@@ -176,13 +170,15 @@ def test_robot_file_friction_is_mujoco_damping_and_frictionloss():
     second = dataclasses.replace(robot.joints[1], friction=ModelFriction(viscous=0.5, coulomb=(2.0, -2.0)))
     robot = dataclasses.replace(robot, joints=(first, second), gravity=np.zeros(3))
     plant = MujocoPlant(robot)
-    integrator = plant.integrator(None, 1e-3, 4)
+    friction = friction_model(robot, "robot")  # --friction robot: the file's friction is the scenario's
+    integrator = plant.integrator(friction, 1e-3, 4)
     np.testing.assert_array_equal(integrator.model.dof_damping, [0.5, 0.5])
     np.testing.assert_array_equal(integrator.model.dof_frictionloss, [2.0, 2.0])
+    assert not np.any(plant.integrator(None, 1e-3, 4).model.dof_frictionloss)  # no scenario friction: none
     moved = {}
     for push in (1.0, 4.0):
         q, qd = np.zeros(2), np.zeros(2)
-        integrator = plant.integrator(None, 1e-3, 4)
+        integrator = plant.integrator(friction, 1e-3, 4)
         for _ in range(200):
             q, qd = integrator.advance(q, qd, np.tile([push, 0.0], (4, 1)))
         moved[push] = abs(q[0])
@@ -195,7 +191,12 @@ def test_what_the_mujoco_plant_cannot_express_is_refused():
     robot = load_robot("planar2")
     for friction, message in ((ModelFriction(coulomb=(2.0, -1.0)), "asymmetric Coulomb"),
                               (ModelFriction(coulomb=(1.0, -1.0), static=1.5), "Karnopp stiction"),
-                              (ModelFriction(dead_zone=0.5), "dead zone")):
+                              (ModelFriction(coulomb=(1.0, -1.0), static=1.5, stribeck_velocity=0.01),
+                               "Karnopp stiction")):
         joints = (dataclasses.replace(robot.joints[0], friction=friction), robot.joints[1])
+        with_friction = dataclasses.replace(robot, joints=joints)
         with pytest.raises(HinfgenError, match=message):
-            MujocoPlant(dataclasses.replace(robot, joints=joints)).integrator(None, 1e-3, 4)
+            MujocoPlant(with_friction).integrator(friction_model(with_friction, "robot"), 1e-3, 4)
+    stribeck = Friction([1.0, 0.0], [1.0, 0.0], [0.0, 0.0], stribeck_velocity=[0.01, 0.0])
+    with pytest.raises(HinfgenError, match="no Stribeck friction"):
+        MujocoPlant(robot).integrator(stribeck, 1e-3, 4)
