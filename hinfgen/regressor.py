@@ -139,26 +139,32 @@ class Regressor:
         out = np.asarray(self._batch[count](q.T, qd.T, qdd.T))  # n x (10n N)
         return out.reshape(n, count, 10 * n).transpose(1, 0, 2)
 
-    def evaluate(self, q, qd, qdd) -> np.ndarray:
-        """(N, n, 14n) rows of Y at N states: link columns, then the drive columns."""
+    def evaluate(self, q, qd, qdd, coulomb=None) -> np.ndarray:
+        """(N, n, 14n) rows of Y at N states: link columns, then the drive columns
+        (``coulomb``, (N, n, 2), replaces [qd > 0], [qd < 0], e.g. by their filtered values)."""
         q, qd, qdd = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, qdd))
         links = self.link_block(q, qd, qdd)
-        return np.concatenate([links, drive_columns(qd, qdd)], axis=2)
+        return np.concatenate([links, drive_columns(qd, qdd, coulomb)], axis=2)
 
-    def stacked(self, q, qd, qdd) -> np.ndarray:
+    def stacked(self, q, qd, qdd, coulomb=None) -> np.ndarray:
         """(N n, 14n): the rows of all states, state by state."""
-        y = self.evaluate(q, qd, qdd)
+        y = self.evaluate(q, qd, qdd, coulomb)
         return y.reshape(-1, y.shape[2])
 
 
-def drive_columns(qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+def coulomb_columns(qd: np.ndarray) -> np.ndarray:
+    """(N, n, 2): [qd_i > 0] and [qd_i < 0]."""
+    return np.stack([qd > 0, qd < 0], axis=2).astype(float)
+
+
+def drive_columns(qd: np.ndarray, qdd: np.ndarray, coulomb=None) -> np.ndarray:
     """(N, n, 4n) armature and friction columns (block diagonal: joint i's own four)."""
     qd, qdd = np.atleast_2d(qd), np.atleast_2d(qdd)
     count, n = qd.shape
+    coulomb = coulomb_columns(qd) if coulomb is None else coulomb
     out = np.zeros((count, n, 4 * n))
     for i in range(n):
-        out[:, i, 4 * i:4 * i + 4] = np.stack(
-            [qdd[:, i], qd[:, i], (qd[:, i] > 0).astype(float), (qd[:, i] < 0).astype(float)], axis=1)
+        out[:, i, 4 * i:4 * i + 4] = np.stack([qdd[:, i], qd[:, i], coulomb[:, i, 0], coulomb[:, i, 1]], axis=1)
     return out
 
 
