@@ -34,6 +34,7 @@ class BaseParameters:
     names: list[str]  # of the standard parameters
     independent: np.ndarray  # r indices into phi
     K: np.ndarray  # r x p
+    scale: np.ndarray  # (r,) RMS of each base column at the random states: its typical size
 
     @property
     def rank(self) -> int:
@@ -74,7 +75,8 @@ def from_matrix(w: np.ndarray, names: list[str]) -> BaseParameters:
     k[:, pivot[:rank]] = np.eye(rank)
     k[:, pivot[rank:]] = scipy.linalg.solve_triangular(r[:rank, :rank], r[:rank, rank:])
     order = np.argsort(pivot[:rank])  # base parameters in the order of phi
-    return BaseParameters(names, pivot[:rank][order], k[order])
+    independent = pivot[:rank][order]
+    return BaseParameters(names, independent, k[order], np.sqrt(np.mean(w[:, independent] ** 2, axis=0)))
 
 
 def numeric(regressor: Regressor, seed: int = 0) -> BaseParameters:

@@ -10,9 +10,10 @@
 * ``consistent``: standard parameters phi that a physical body realises -- per link the
   pseudo-inertia ``[[tr(J_O)/2 I - J_O, h], [h^T, m]] >= 0`` (Wensing, Kim & Slotine 2017;
   it implies m >= 0, J_O >= 0 and the triangle inequality), armature, viscous friction and
-  Tc+ >= 0 >= Tc- -- that minimise the weighted residual ``|W (K phi) - y|^2`` plus a small
-  pull towards the prior (the input file's values) *only* in the directions the data do not
-  determine. An SDP, solved by Clarabel through cvxpy.
+  Tc+ >= 0 >= Tc- -- that minimise the weighted residual ``|W (K phi) - y|``, and among
+  those (within ``FIT_SLACK``) the one closest to the prior (the input file's values) in the
+  directions the data do not determine: two SDPs (fit first, so the prior never biases what the
+  data see), solved by Clarabel through cvxpy.
 """
 from __future__ import annotations
 
@@ -21,10 +22,13 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 
-from .baseparams import RANK_TOLERANCE, BaseParameters
+from .baseparams import BaseParameters
 
-REGULARISATION = 1e-6  # weight of the prior in the unexcited directions, relative to the data's largest
+EXCITATION_TOLERANCE = 1e-6  # a base column below this (relative, in typical units) is not excited
+NOISE_FLOOR = 1e-6  # relative to a joint's RMS torque: the smallest residual a WLS weight believes
+FIT_SLACK = 1e-3  # the second SDP may give up this much (relative) of the best consistent fit
 NULL_TOLERANCE = 1e-9  # singular values below this times the largest span the unexcited directions
+SOLVER_OPTIONS = {}
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -32,6 +36,7 @@ class LeastSquares:
     theta: np.ndarray  # (r,) base parameters (nan where not excited)
     std: np.ndarray  # (r,) standard deviations (nan where not excited)
     sigma: np.ndarray  # (n,) per-joint residual RMS of the OLS fit
+    joint_weight: np.ndarray  # (n,) the weight of each joint's rows (1 for OLS)
     excited: np.ndarray  # (r,) bool
     condition_number: float  # of the excited columns of W_b, scaled to unit norm
     method: str
@@ -42,16 +47,16 @@ class LeastSquares:
             return 100.0 * self.std / np.abs(self.theta)
 
 
-def excited_columns(w_b: np.ndarray) -> np.ndarray:
-    """Which base columns the data excite: a pivoted QR of the unit-norm columns."""
-    norms = np.linalg.norm(w_b, axis=0)
-    scaled = w_b / np.where(norms > 0, norms, 1.0)
+def excited_columns(w_b: np.ndarray, typical: np.ndarray) -> np.ndarray:
+    """Which base columns the data excite: a pivoted QR of the columns in units of their typical
+    RMS size (``BaseParameters.scale``), so that a column the motion leaves at round-off (a joint
+    that does not move) counts as zero however it is scaled."""
+    scaled = w_b / (typical * np.sqrt(w_b.shape[0]))
     _, r, pivot = scipy.linalg.qr(scaled, mode="economic", pivoting=True)
     diagonal = np.abs(np.diag(r))
-    rank = int(np.sum(diagonal > 1e3 * RANK_TOLERANCE * max(diagonal[0], 1e-300))) if diagonal.size else 0
+    rank = int(np.sum(diagonal > EXCITATION_TOLERANCE * max(diagonal[0], 1e-300))) if diagonal.size else 0
     out = np.zeros(w_b.shape[1], bool)
     out[pivot[:rank]] = True
-    out &= norms > 0
     return out
 
 
@@ -60,18 +65,19 @@ def _solve(w: np.ndarray, y: np.ndarray):
     return theta, y - w @ theta
 
 
-def least_squares(w_b: np.ndarray, y: np.ndarray, joint_of_row: np.ndarray, ndof: int,
+def least_squares(w_b: np.ndarray, y: np.ndarray, joint_of_row: np.ndarray, ndof: int, typical: np.ndarray,
                   weighted: bool = True) -> LeastSquares:
-    """OLS, then (``weighted``) WLS of ``y = W_b theta``; rows belong to joints ``joint_of_row``."""
-    excited = excited_columns(w_b)
+    """OLS, then (``weighted``) WLS of ``y = W_b theta``; rows belong to joints ``joint_of_row``,
+    ``typical`` the base columns' typical sizes (``excited_columns``)."""
+    excited = excited_columns(w_b, typical)
     w = w_b[:, excited]
     rows, cols = w.shape
     theta, residual = _solve(w, y)
     sigma = np.array([np.sqrt(np.mean(residual[joint_of_row == i] ** 2)) if np.any(joint_of_row == i)
                       else 0.0 for i in range(ndof)])
+    joint_weight = joint_weights(sigma, y, joint_of_row, ndof) if weighted else np.ones(ndof)
     if weighted:
-        floor = 1e-12 * max(float(np.sqrt(np.mean(y ** 2))), 1e-300)
-        weight = 1.0 / np.maximum(sigma, floor)[joint_of_row]
+        weight = joint_weight[joint_of_row]
         w, y = w * weight[:, None], y * weight
         theta, residual = _solve(w, y)
     variance = float(residual @ residual) / max(rows - cols, 1)
@@ -83,7 +89,15 @@ def least_squares(w_b: np.ndarray, y: np.ndarray, joint_of_row: np.ndarray, ndof
     full_theta[excited], full_std[excited] = theta, std
     norms = np.linalg.norm(w_b[:, excited], axis=0)
     condition = float(np.linalg.cond(w_b[:, excited] / norms)) if cols else float("inf")
-    return LeastSquares(full_theta, full_std, sigma, excited, condition, "WLS" if weighted else "OLS")
+    return LeastSquares(full_theta, full_std, sigma, joint_weight, excited, condition, "WLS" if weighted else "OLS")
+
+
+def joint_weights(sigma: np.ndarray, y: np.ndarray, joint_of_row: np.ndarray, ndof: int) -> np.ndarray:
+    """1 / sigma_i, with sigma_i at least ``NOISE_FLOOR`` times the RMS torque of joint i (a residual
+    below that is round-off, and weighting by it would only make W ill-conditioned)."""
+    rms = np.array([np.sqrt(np.mean(y[joint_of_row == i] ** 2)) if np.any(joint_of_row == i) else 1.0
+                    for i in range(ndof)])
+    return 1.0 / np.maximum(sigma, NOISE_FLOOR * np.maximum(rms, 1e-300))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -101,29 +115,73 @@ def _pseudo_inertia(cp, phi, j: int):
                     [-jxz, -jyz, half - jzz, hz], [hx, hy, hz, m]])
 
 
+def physical(phi: np.ndarray, ndof: int, tolerance: float = 1e-9) -> bool:
+    """Every pseudo-inertia >= 0 and the drive signs hold, to ``tolerance`` (relative)."""
+    for j in range(ndof):
+        v = phi[10 * j:10 * j + 10]
+        jxx, jyy, jzz, jxy, jxz, jyz = v[4:]
+        j_o = np.array([[jxx, jxy, jxz], [jxy, jyy, jyz], [jxz, jyz, jzz]])
+        pseudo = np.block([[np.trace(j_o) / 2 * np.eye(3) - j_o, v[1:4, None]], [v[None, 1:4], v[None, :1]]])
+        if np.linalg.eigvalsh(pseudo)[0] < -tolerance * max(1.0, float(np.abs(pseudo).max())):
+            return False
+    drive = phi[10 * ndof:].reshape(ndof, 4) * [1, 1, 1, -1]
+    return bool(np.all(drive >= -tolerance * max(1.0, float(np.abs(drive).max()))))
+
+
+def _drive_and_body_constraints(cp, phi, ndof: int) -> list:
+    constraints = [_pseudo_inertia(cp, phi, j) >> 0 for j in range(ndof)]
+    drive = 10 * ndof + 4 * np.arange(ndof)
+    return constraints + [phi[drive] >= 0, phi[drive + 1] >= 0, phi[drive + 2] >= 0, phi[drive + 3] <= 0]
+
+
 def consistent(w_weighted: np.ndarray, y_weighted: np.ndarray, base: BaseParameters, ndof: int,
                prior: np.ndarray) -> Consistent:
-    """The SDP above for the weighted base regressor (rows x r) and torques (rows)."""
+    """The SDPs above for the weighted base regressor (rows x r) and torques (rows).
+
+    With ``a = R K`` (W_b = Q R) and its SVD, ``start`` is the least-squares fit closest to the
+    prior. First try to *realise* the least-squares base parameters exactly: phi = start + V_0 nu,
+    nu moving only in what the data do not see, closest to the prior (noise-free data from a
+    physical robot always can). When no physical body realises them (noise), minimise the misfit
+    over consistent phi = start + D delta (D: Jacobi scaling of a's columns), then, within
+    ``FIT_SLACK`` of the best misfit, the distance to the prior in what the data do not see.
+    """
     import cvxpy as cp
 
     q, r = np.linalg.qr(w_weighted)
     a = r @ base.K  # |W_b K phi - y|^2 = |a phi - q^T y|^2 + const
     target = q.T @ y_weighted
-    _, singular, vt = np.linalg.svd(a)
-    scale = float(singular[0]) if singular.size else 1.0
-    keep = np.zeros(vt.shape[0], bool)
-    keep[:singular.size] = singular > NULL_TOLERANCE * scale
-    null = vt[~keep]  # rows: the directions of phi the data do not see
+    u, singular, vt = np.linalg.svd(a)
+    rank = int(np.sum(singular > NULL_TOLERANCE * singular[0])) if singular.size else 0
+    seen, null = vt[:rank], vt[rank:]  # rows: directions of phi the data see / do not see
     from_prior = [k for k in range(len(prior)) if np.linalg.norm(null[:, k]) > 1e-6] if null.size else []
-    phi = cp.Variable(len(prior))
-    objective = cp.norm(a @ phi - target) / scale
+    start = prior + seen.T @ ((u[:, :rank].T @ (target - a @ prior)) / singular[:rank])
     if null.size:
-        objective = objective + REGULARISATION * cp.norm(null @ (phi - prior))
-    constraints = [_pseudo_inertia(cp, phi, j) >> 0 for j in range(ndof)]
-    drive = 10 * ndof + 4 * np.arange(ndof)
-    constraints += [phi[drive] >= 0, phi[drive + 1] >= 0, phi[drive + 2] >= 0, phi[drive + 3] <= 0]
-    problem = cp.Problem(cp.Minimize(objective), constraints)
-    problem.solve(solver=cp.CLARABEL)
-    if phi.value is None:
-        raise RuntimeError(f"the consistency SDP failed: {problem.status}")
-    return Consistent(np.array(phi.value, dtype=float), from_prior, str(problem.status))
+        nu = cp.Variable(len(null))
+        phi = start + null.T @ nu
+        exact = cp.Problem(cp.Minimize(cp.norm(nu + null @ (start - prior))),
+                           _drive_and_body_constraints(cp, phi, ndof))
+        exact.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
+        # any nu within the constraints fits exactly (phi - start lies in what the data do not see);
+        # an 'inaccurate' optimum is checked here rather than trusted
+        if nu.value is not None and physical(np.array(phi.value, dtype=float), ndof):
+            return Consistent(np.array(phi.value, dtype=float), from_prior,
+                              "least-squares base parameters realised exactly")
+    norms = np.linalg.norm(a, axis=0)
+    column = np.where(norms > NULL_TOLERANCE * norms.max(), 1.0 / np.where(norms > 0, norms, 1.0), 1.0 / norms.max())
+    unit = cp.Variable(len(prior))  # phi - start in units of each column of a (Jacobi scaling)
+    phi = start + cp.multiply(column, unit)
+    constraints = _drive_and_body_constraints(cp, phi, ndof)
+    misfit = cp.norm(a @ cp.multiply(column, unit) - (target - a @ start)) / singular[0]
+    fit = cp.Problem(cp.Minimize(misfit), constraints)
+    fit.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
+    if unit.value is None:
+        raise RuntimeError(f"the consistency SDP failed: {fit.status}")
+    status = f"closest consistent fit ({fit.status})"
+    if null.size:
+        bound = float(fit.value) * (1 + FIT_SLACK)
+        closest = cp.Problem(cp.Minimize(cp.norm(null @ (phi - prior))), constraints + [misfit / bound <= 1])
+        closest.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
+        if unit.value is None:
+            raise RuntimeError(f"the consistency SDP failed: {closest.status}")
+        status += f", then the closest to the prior ({closest.status})"
+    return Consistent(np.array(phi.value, dtype=float), from_prior, status)

@@ -58,6 +58,8 @@ class Identification:
     data: list  # (file, sha256)
     rows: int
     residual_rms: np.ndarray  # (n,) of the consistent model on the identification data
+    measured: np.ndarray  # (N, n) filtered torques of the identification data
+    predicted: np.ndarray  # (N, n) the consistent model's torques there
     validations: list
     notes: tuple
     seconds: float
@@ -102,13 +104,14 @@ def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: lis
                            f"{base.rank} base parameters of {robot.name} (at least {2 * base.rank} rows are "
                            "needed; record a longer experiment)")
     progress(f"least squares: {w_b.shape[0]} rows, {base.rank} base parameters")
-    ls = estimation.least_squares(w_b, y, joint, n)
-    weight = 1.0 / np.maximum(ls.sigma, 1e-12 * max(float(np.sqrt(np.mean(y ** 2))), 1e-300))[joint]
+    ls = estimation.least_squares(w_b, y, joint, n, base.scale)
+    weight = ls.joint_weight[joint]
     progress("physically consistent parameters (SDP, Clarabel)")
     prior = standard_parameters(robot)
     sdp = estimation.consistent(w_b * weight[:, None], y * weight, base, n, prior)
     identified = robot_with_parameters(robot, sdp.phi)
-    residual = _predict(reg, samples, sdp.phi) - samples.tau
+    fitted = _predict(reg, samples, sdp.phi)
+    residual = fitted - samples.tau
     theta_ls = np.where(ls.excited, ls.theta, base.K @ prior)
     validations = []
     for m, s in checks:
@@ -116,6 +119,6 @@ def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: lis
         predicted_ls = _rows_of(reg, s)[:, :, base.independent] @ theta_ls
         validations.append(Validation(m.file, m.sha256, measured, _predict(reg, s, sdp.phi), predicted_ls))
     return Identification(identified, robot, base, ls, sdp, [(m.file, m.sha256) for m in data], w_b.shape[0],
-                          np.sqrt(np.mean(residual ** 2, axis=0)), validations,
+                          np.sqrt(np.mean(residual ** 2, axis=0)), samples.tau, fitted, validations,
                           samples.notes + tuple(n for _, s in checks for n in s.notes),
                           time.perf_counter() - start)

@@ -29,7 +29,7 @@ from .yamlsource import LocatedYaml
 BUILTIN_ALIASES = {"rm10_diagonal": ("rm10", "diagonal")}
 C_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 TOP_KEYS = {"name", "description", "source", "convention", "gravity", "links", "payload",
-            "model_reduction", "assumed"}
+            "model_reduction", "assumed", "identification"}  # identification: written by hinfgen identify
 LINK_KEYS = {"joint", "alpha", "a", "d", "theta", "mass", "com", "inertia", "limits", "drive", "armature",
              "friction", "name"}
 LIMIT_KEYS = {"position", "velocity", "torque"}
@@ -213,6 +213,8 @@ def parse_robot(text: str, filename: str) -> Robot:
     if reduction not in ("full", "diagonal"):
         check.error("model_reduction", f"must be 'full' or 'diagonal', got {reduction!r}")
     gravity = check.vector(data["gravity"], "gravity", 3) if "gravity" in data else None
+    if "identification" in data and not isinstance(data["identification"], dict):
+        check.error("identification", "must be a mapping (the record hinfgen identify writes)")
     for key in ("description", "source"):
         if key in data and not isinstance(data[key], str):
             check.error(key, "must be text")

@@ -1,0 +1,101 @@
+"""``hinfgen identify``: a robot's dynamic parameters from measured motion, as a new robot file."""
+from __future__ import annotations
+
+import argparse
+import importlib.resources
+import os
+import sys
+from pathlib import Path
+
+from ..errors import HinfgenError
+from ..identfile import identified_yaml
+from ..identify import identify
+from ..identreport import FIGURE, figure, table
+from ..measurements import read_measurement
+from ..robotfile import BUILTIN_ALIASES, parse_robot
+from . import common
+
+DESCRIPTION = """\
+Identify the link masses, centres of mass and inertias and the joints' armature and friction
+(viscous, asymmetric Coulomb) from measurement CSV files (columns time, q1..qn, tau1..taun,
+optional qd1..qdn, qdd1..qddn): zero-phase filtering and differentiation with parallel filtering
+of the torques, OLS and WLS of the base parameters with relative standard deviations, then the
+physically consistent robot (an SDP). Writes the identified robot file (YAML) and, beside it,
+identify_report.png. URDF robots are refused (URDF output is not implemented).
+"""
+
+EPILOG = """\
+examples:
+  hinfgen identify rm10 build/excite.csv --out rm10_identified.yaml --validate other.csv
+  hinfgen identify my_robot.yaml run1.csv run2.csv --out my_robot_identified.yaml --cutoff 5
+"""
+METHOD = ("zero-phase Butterworth (order 4) at {cutoff:g} Hz, 4th-order central differences, parallel "
+          "filtering of tau and the Coulomb columns; base parameters by Gautier's QR; WLS; physically "
+          "consistent standard parameters by SDP (pseudo-inertia >= 0, armature and friction >= 0, Clarabel)")
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("identify", help="identify the dynamic parameters from measured motion",
+                                   description=DESCRIPTION, epilog=EPILOG,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+    common.add_robot_argument(parser)
+    parser.add_argument("data", nargs="+", metavar="CSV", help="measurement file(s), one per experiment")
+    parser.add_argument("--out", required=True, metavar="FILE.yaml", help="the identified robot file")
+    parser.add_argument("--validate", nargs="+", default=[], metavar="CSV",
+                        help="other measurement file(s) whose torques the identified robot predicts")
+    parser.add_argument("--cutoff", type=float, default=10.0, metavar="HZ",
+                        help="cut-off of the zero-phase low-pass filter (default 10 Hz; 5-10 x the excitation's "
+                             "highest frequency)")
+    parser.set_defaults(func=run)
+
+
+def _source_text(spec: str) -> tuple[str, str]:
+    path = Path(spec)
+    if path.suffix.lower() == ".urdf":
+        raise HinfgenError(f"{spec}: identify writes YAML robot files only; URDF in, URDF out is not "
+                           "implemented (convert the robot to a YAML robot file first)")
+    if path.is_file():
+        return path.read_text(), spec
+    name = BUILTIN_ALIASES.get(spec, (spec,))[0]
+    return (importlib.resources.files("hinfgen.robots") / f"{name}.yaml").read_text(), f"<built-in {name}>"
+
+
+def run(args) -> int:
+    out = Path(args.out)
+    if out.suffix.lower() not in (".yaml", ".yml"):
+        raise HinfgenError(f"--out {out}: the identified robot file must be .yaml or .yml")
+    robot = common.robot_from_args(args)
+    text, source = _source_text(args.robot)
+    data = [read_measurement(f, robot.ndof) for f in args.data]
+    checks = [read_measurement(f, robot.ndof) for f in args.validate]
+
+    def progress(message):
+        print(f"identify: {message}", file=sys.stderr, flush=True)
+
+    result = identify(robot, data, args.cutoff, checks, progress)
+    for note in result.notes:
+        progress(note)
+    yaml_text = identified_yaml(text, source, result, METHOD.format(cutoff=args.cutoff))
+    parse_robot(yaml_text, str(out))  # it must be a normal robot file
+    shown = result.validations[0] if result.validations else None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staged_yaml, staged_png = out.with_name(f".{out.name}.tmp"), out.with_name(f".{FIGURE}.tmp.png")
+    try:
+        figure(result, shown.measured if shown else result.measured, shown.predicted if shown else result.predicted,
+               f"validation on {shown.file}" if shown else "fit on the identification data (no --validate)",
+               staged_png)
+        staged_yaml.write_text(yaml_text)
+        os.replace(staged_png, out.with_name(FIGURE))
+        os.replace(staged_yaml, out)
+    finally:
+        for staged in (staged_yaml, staged_png):
+            staged.unlink(missing_ok=True)
+    print(table(result))
+    unexcited = result.unexcited()
+    if unexcited:
+        print(f"NOT EXCITED by the data (left out of the fit; the consistent estimate takes them from the input "
+              f"file): {'; '.join(unexcited)}")
+    print(f"{len(result.consistent.from_prior)} standard parameters are (partly) set by the input file's values, "
+          "the data do not determine them: " + ", ".join(result.base.names[k] for k in result.consistent.from_prior))
+    print(f"identified in {result.seconds:.2f} s; wrote {out} and {out.with_name(FIGURE)}")
+    return 0

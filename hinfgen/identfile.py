@@ -1,0 +1,95 @@
+"""The identified robot file: the input YAML with every link's identified parameters (issue 16).
+
+Every link's ``mass``, ``com`` and ``inertia`` (back in the file's DH link frame) and every
+joint's ``armature`` and ``friction`` (viscous, Coulomb) are replaced by the physically
+consistent estimate; the rest of the file is kept (comments are not: the file is re-written
+from its data). A payload is already part of the identified last link, so it is removed.
+Static friction, Stribeck velocity and dead zone are not identified: they are kept, and a
+static friction below the new Coulomb friction is raised to it (the header says which).
+An ``identification:`` block records, date-free, the data files' hashes, the method, the base
+parameters with their relative standard deviations and the residual and validation RMS.
+"""
+from __future__ import annotations
+
+import numpy as np
+import yaml
+
+from .errors import HinfgenError
+from .identify import Identification
+from .robotfile import rot_x, snap, trans
+
+
+def _dh_post(link: dict, convention: str) -> np.ndarray:
+    """The model-frame <- DH-frame transform of a link (robotfile's ``post``)."""
+    if convention == "standard_dh":
+        return snap(trans(float(link["a"]), 0, 0) @ rot_x(float(link["alpha"])))
+    return np.eye(4)
+
+
+def _cone(matrix: np.ndarray) -> np.ndarray:
+    """Symmetric, with eigenvalues at least 0 (the SDP's round-off, ~1e-10, removed)."""
+    values, vectors = np.linalg.eigh((matrix + matrix.T) / 2)
+    out = vectors @ np.diag(np.maximum(values, 0.0)) @ vectors.T
+    return (out + out.T) / 2
+
+
+def _numbers(values) -> list:
+    return [float(v) for v in values]
+
+
+def identified_yaml(source_text: str, source_name: str, result: Identification, method: str) -> str:
+    data = yaml.safe_load(source_text)
+    if not isinstance(data, dict) or not isinstance(data.get("links"), list):
+        raise HinfgenError(f"{source_name}: not a YAML robot file with links; cannot write the identified file")
+    notes = []
+    if data.pop("payload", None) is not None:
+        notes.append("the payload of the input file is part of the identified last link")
+    for i, (link, joint) in enumerate(zip(data["links"], result.robot.joints)):
+        post = _dh_post(link, data.get("convention"))
+        rotation, offset = post[:3, :3], post[:3, 3]
+        link["mass"] = max(float(joint.mass), 0.0)
+        link["com"] = _numbers(rotation.T @ (joint.com - offset))
+        link["inertia"] = [_numbers(row) for row in _cone(rotation.T @ joint.inertia @ rotation)]
+        link["armature"] = max(float(joint.armature), 0.0)
+        if isinstance(link.get("drive"), dict):
+            link["drive"].pop("rotor_inertia", None)  # the identified armature replaces it
+        friction = dict(link.get("friction") or {})
+        friction["viscous"] = max(float(joint.friction.viscous), 0.0)
+        coulomb = [max(float(joint.friction.coulomb[0]), 0.0), min(float(joint.friction.coulomb[1]), 0.0)]
+        friction["coulomb"] = coulomb
+        if "static" in friction and friction["static"] < max(coulomb[0], -coulomb[1]):
+            friction["static"] = max(coulomb[0], -coulomb[1])
+            notes.append(f"links[{i}].friction.static raised to the identified Coulomb friction")
+        link["friction"] = friction
+    if isinstance(data.get("assumed"), list):
+        data["assumed"] = [k for k in data["assumed"] if k not in ("com", "inertia", "friction")]
+    data["source"] = f"{data.get('source', source_name)} Inertial parameters, armature and friction: identified."
+    data["identification"] = record(result, method)
+    header = ["# Identified by hinfgen identify from the robot file " + source_name + ":",
+              "# every link's mass, com, inertia, armature and friction are the physically consistent",
+              "# estimate from the measurements listed under identification (sha256 of each file)."]
+    header += [f"# Note: {note}." for note in notes]
+    return "\n".join(header) + "\n" + yaml.safe_dump(data, sort_keys=False, width=110)
+
+
+def record(result: Identification, method: str) -> dict:
+    """The ``identification:`` block (date-free)."""
+    ls = result.least_squares
+    theta_c = result.theta_consistent
+    labels = result.base.labels()
+    base = [{"parameter": label, "least_squares": None if np.isnan(t) else float(t),
+             "relative_std_percent": None if np.isnan(r) else float(r), "consistent": float(c)}
+            for label, t, r, c in zip(labels, ls.theta, ls.relative_std, theta_c)]
+    out = {
+        "method": method,
+        "data": [{"file": f, "sha256": h} for f, h in result.data],
+        "rows": int(result.rows),
+        "condition_number": float(ls.condition_number),
+        "base_parameters": base,
+        "not_excited": result.unexcited(),
+        "from_input_file": [result.base.names[k] for k in result.consistent.from_prior],
+        "residual_rms": _numbers(result.residual_rms),
+        "validation": [{"file": v.file, "sha256": v.sha256, "rms": _numbers(v.rms),
+                        "relative_rms": _numbers(v.relative_rms)} for v in result.validations],
+    }
+    return out

@@ -1,0 +1,95 @@
+"""Identification on simulated data from known robots (issue 16): noise-free, noisy, unexcited."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hinfgen.identify import identify
+from hinfgen.measurements import Measurement
+from hinfgen.regressor import robot_with_parameters, standard_parameters
+from hinfgen.robotfile import load_robot
+from ident_data import experiment, plant_torque, random_fourier
+from test_regressor import generic_robot, named_robot, with_drives
+
+RATE = 200.0
+
+
+def measurement(robot, fourier, name, noise=0.0, seed=0, periods=2):
+    t, q, qd, qdd, tau = experiment(robot, fourier, rate=RATE, periods=periods)
+    if noise:
+        rng = np.random.default_rng(seed)
+        tau = tau + noise * np.sqrt(np.mean(tau ** 2, axis=0)) * rng.normal(size=tau.shape)
+        step = 2 * np.pi / (4 * 4096 * 100)  # 4096-line encoder (x4) behind a 100:1 gear
+        q = np.round(q / step) * step
+    return Measurement(name, "0" * 64, t, q, tau)
+
+
+def wrong_prior(robot, spread=0.3, seed=11):
+    """The nominal model a user starts from: every parameter off by up to +-30 %."""
+    phi = standard_parameters(robot)
+    return robot_with_parameters(robot, phi * np.random.default_rng(seed).uniform(1 - spread, 1 + spread, phi.size))
+
+
+def relative(a, b):
+    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
+
+
+def run(true, harmonics=3, noise=0.0):
+    data = measurement(true, random_fourier(true, 1, harmonics), "fit.csv", noise, seed=1)
+    check_fourier = random_fourier(true, 2, harmonics)
+    check = measurement(true, check_fourier, "check.csv", noise, seed=2)
+    result = identify(wrong_prior(true), [data], cutoff=10.0, validate=[check])
+    return result, check_fourier
+
+
+def check_noise_free(true, harmonics=3):
+    result, check_fourier = run(true, harmonics)
+    theta_true = result.base.K @ standard_parameters(true)
+    assert result.least_squares.excited.all()
+    assert relative(result.least_squares.theta, theta_true) < 1e-6
+    # the consistent robot, through the independent reference, predicts another trajectory
+    t, q, qd, qdd, tau = experiment(true, check_fourier, rate=50.0, periods=1)
+    assert relative(plant_torque(result.robot, q, qd, qdd), tau) < 1e-6
+
+
+@pytest.mark.parametrize("name", ["planar2", "rm10", "ur5"])
+def test_noise_free_known_robots(name):
+    robot = named_robot(name)
+    check_noise_free(with_drives(robot))
+
+
+@pytest.mark.parametrize("kinds", [("revolute", "revolute"), ("revolute", "prismatic", "revolute")])
+def test_noise_free_random_robots(kinds):
+    check_noise_free(with_drives(generic_robot(kinds, seed=3)))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["panda", "generic7"])
+def test_noise_free_seven_joints(name):
+    robot = generic_robot(("revolute",) * 7, seed=7) if name == "generic7" else named_robot(name)
+    check_noise_free(with_drives(robot), harmonics=4)
+
+
+def test_noise_on_q_and_tau():
+    true = load_robot("rm10")
+    result, _ = run(true, noise=0.01)
+    validation = result.validations[0]
+    assert validation.total_relative < 0.03
+    ls = result.least_squares
+    theta_true = result.base.K @ standard_parameters(true)
+    within = np.abs(ls.theta - theta_true) <= 3 * ls.std
+    assert within.mean() >= 0.9, within.mean()
+    assert ls.std.max() > 0
+
+
+def test_a_joint_that_does_not_move_is_reported_not_identified():
+    true = with_drives(load_robot("planar2"))
+    fourier = random_fourier(true, 1)
+    still = dataclasses.replace(fourier, a=fourier.a * [[1], [0]], b=fourier.b * [[1], [0]])
+    result = identify(true, [measurement(true, still, "still.csv")], cutoff=10.0)
+    unexcited = result.unexcited()
+    assert unexcited and all(np.isnan(result.least_squares.theta[~result.least_squares.excited]))
+    assert any("Fv_2" in label for label in unexcited)
+    assert "Fv_2" in [result.base.names[k] for k in result.consistent.from_prior]
