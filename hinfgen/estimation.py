@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 
 import numpy as np
 import scipy.linalg
@@ -147,6 +148,12 @@ def consistent(w_weighted: np.ndarray, y_weighted: np.ndarray, base: BaseParamet
     """
     import cvxpy as cp
 
+    with warnings.catch_warnings():  # 'may be inaccurate': every result is checked or bounded below
+        warnings.simplefilter("ignore", UserWarning)
+        return _consistent(cp, w_weighted, y_weighted, base, ndof, prior)
+
+
+def _consistent(cp, w_weighted, y_weighted, base, ndof, prior) -> Consistent:
     q, r = np.linalg.qr(w_weighted)
     a = r @ base.K  # |W_b K phi - y|^2 = |a phi - q^T y|^2 + const
     target = q.T @ y_weighted

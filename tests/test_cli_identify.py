@@ -1,0 +1,130 @@
+"""The ``excite`` and ``identify`` commands: files in, files out, and every bad input (exit 2)."""
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from hinfgen.cli import main
+from hinfgen.excitation import read_excitation
+from hinfgen.excite import limits_of, margins_of
+from hinfgen.measurements import write_measurement
+from hinfgen.regressor import standard_parameters
+from hinfgen.robotfile import load_robot
+from ident_data import experiment, plant_torque, random_fourier
+from test_regressor import with_drives
+
+
+def log(path, robot, seed, periods=2, rate=200.0):
+    t, q, qd, qdd, tau = experiment(robot, random_fourier(robot, seed), rate=rate, periods=periods)
+    write_measurement(path, t, q, tau)
+    return t, q, tau
+
+
+def test_identify_writes_a_normal_robot_file_that_predicts_the_torques(tmp_path, capsys):
+    true = with_drives(load_robot("planar2"))
+    log(tmp_path / "fit.csv", true, 1)
+    log(tmp_path / "check.csv", true, 2)
+    out = tmp_path / "out" / "planar2_identified.yaml"
+    assert main(["identify", "planar2", str(tmp_path / "fit.csv"), "--out", str(out),
+                 "--validate", str(tmp_path / "check.csv")]) == 0
+    printed = capsys.readouterr().out
+    assert "validation" in printed and "cond(W_b)" in printed
+    identified = load_robot(out)
+    assert (out.parent / "identify_report.png").stat().st_size > 10_000
+    block = yaml.safe_load(out.read_text())["identification"]
+    assert [d["file"] for d in block["data"]] == [str(tmp_path / "fit.csv")]
+    assert len(block["data"][0]["sha256"]) == 64 and block["not_excited"] == []
+    assert max(block["validation"][0]["relative_rms"]) < 1e-6
+    assert len(block["base_parameters"]) == 13
+    assert out.read_text().startswith("# Identified by hinfgen identify")
+    t, q, qd, qdd, tau = experiment(true, random_fourier(true, 3), rate=50.0, periods=1)
+    assert np.linalg.norm(plant_torque(identified, q, qd, qdd) - tau) < 1e-6 * np.linalg.norm(tau)
+    phi = standard_parameters(identified)
+    assert np.all(phi[20::4] >= 0) and np.all(phi[23::4] <= 0)
+
+
+def bad_csv(tmp_path, kind):
+    robot = with_drives(load_robot("planar2"))
+    path = tmp_path / f"{kind}.csv"
+    t, q, tau = log(path, robot, 1)
+    lines = path.read_text().splitlines()
+    if kind == "missing":  # drop the tau2 column
+        drop = lines[0].split(",").index("tau2")
+        lines = [",".join(c for k, c in enumerate(line.split(",")) if k != drop) for line in lines]
+    elif kind == "backwards":
+        lines[10], lines[11] = lines[11], lines[10]
+    elif kind == "nan":
+        cells = lines[5].split(",")
+        cells[2] = "nan"
+        lines[5] = ",".join(cells)
+    elif kind == "wrong_n":
+        three = with_drives(load_robot("puma560"))
+        log(path, three, 1, periods=1)
+        return path, "6 joints", "has 2"
+    elif kind == "few":
+        rm10 = with_drives(load_robot("rm10"))
+        t, q, qd, qdd, tau = experiment(rm10, random_fourier(rm10, 1, period=2.2), rate=200.0, periods=1)
+        write_measurement(path, t, q, tau)
+        return path, "too few", "base parameters"
+    path.write_text("\n".join(lines) + "\n")
+    return path, {"missing": ":1: missing column(s) tau2", "backwards": ":12: column 'time'",
+                  "nan": ":6: column 'q2'"}[kind], {"missing": "q1..q2, tau1..tau2"}.get(kind, "must be")
+
+
+@pytest.mark.parametrize("kind", ["missing", "backwards", "nan", "wrong_n", "few"])
+def test_identify_bad_inputs(tmp_path, capsys, kind):
+    path, first, second = bad_csv(tmp_path, kind)
+    robot = "rm10" if kind == "few" else "planar2"
+    out = tmp_path / "out.yaml"
+    assert main(["identify", robot, str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    if kind == "wrong_n":
+        assert "robot with 6 joints" in err and "this robot has 2" in err
+    else:
+        assert first in err and second in err
+        assert kind == "few" or str(path) in err
+    assert not out.exists() and not (tmp_path / "identify_report.png").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_identify_refuses_urdf_and_other_outputs(tmp_path, capsys):
+    assert main(["identify", "planar2", "x.csv", "--out", str(tmp_path / "x.urdf")]) == 2
+    assert "must be .yaml" in capsys.readouterr().err
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text((Path(__file__).parent / "fixtures" / "planar2.urdf").read_text())
+    assert main(["identify", str(urdf), "--base", "base_link", "x.csv", "--out", str(tmp_path / "o.yaml")]) == 2
+    assert "URDF in, URDF out is not implemented" in capsys.readouterr().err
+
+
+def test_excite_writes_a_trajectory_within_the_limits_starting_at_rest(tmp_path, capsys):
+    out = tmp_path / "excite.yaml"
+    assert main(["excite", "planar2", "--out", str(out), "--period", "4", "--harmonics", "3", "--seeds", "2"]) == 0
+    printed = capsys.readouterr()
+    assert "cond(W_b)" in printed.out and "seed 1" in printed.err
+    robot = load_robot("planar2")
+    fourier = read_excitation(out, robot.ndof)
+    data = yaml.safe_load(out.read_text())
+    assert data["robot"] == "planar2" and data["harmonics"] == 3 and data["period"] == pytest.approx(4.0)
+    _, qd, qdd = fourier.evaluate(np.array([0.0]))
+    assert np.abs(qd).max() < 1e-9 and np.abs(qdd).max() < 1e-9
+    margins = margins_of(robot, fourier, limits_of(robot))
+    assert all(min(v) >= 0 for v in margins.values())
+    assert data["margins"].keys() == margins.keys()
+    for kind, values in margins.items():
+        assert data["margins"][kind] == pytest.approx(values, rel=1e-12)
+    assert 1 < data["condition_number"] < 1e3
+
+
+def test_excite_refuses_a_robot_without_limits(tmp_path, capsys):
+    data = yaml.safe_load((files("hinfgen.robots") / "planar2.yaml").read_text())
+    for link in data["links"]:
+        del link["limits"]
+    path = tmp_path / "nolimits.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["excite", str(path), "--out", str(tmp_path / "e.yaml")]) == 2
+    assert "no position limits" in capsys.readouterr().err
+    assert not (tmp_path / "e.yaml").exists()
