@@ -27,6 +27,7 @@ from .baseparams import BaseParameters
 
 EXCITATION_TOLERANCE = 1e-6  # a base column below this (relative, in typical units) is not excited
 NOISE_FLOOR = 1e-6  # relative to a joint's RMS torque: the smallest residual a WLS weight believes
+REFINEMENTS = 2  # fits of the consistent estimate, each centred on the previous one
 FIT_SLACK = 1e-3  # the second SDP may give up this much (relative) of the best consistent fit
 NULL_TOLERANCE = 1e-9  # singular values below this times the largest span the unexcited directions
 SOLVER_OPTIONS = {}
@@ -174,21 +175,32 @@ def _consistent(cp, w_weighted, y_weighted, base, ndof, prior) -> Consistent:
             return Consistent(np.array(phi.value, dtype=float), from_prior,
                               "least-squares base parameters realised exactly")
     norms = np.linalg.norm(a, axis=0)
-    column = np.where(norms > NULL_TOLERANCE * norms.max(), 1.0 / np.where(norms > 0, norms, 1.0), 1.0 / norms.max())
-    unit = cp.Variable(len(prior))  # phi - start in units of each column of a (Jacobi scaling)
-    phi = start + cp.multiply(column, unit)
-    constraints = _drive_and_body_constraints(cp, phi, ndof)
-    misfit = cp.norm(a @ cp.multiply(column, unit) - (target - a @ start)) / singular[0]
-    fit = cp.Problem(cp.Minimize(misfit), constraints)
-    fit.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
-    if unit.value is None:
-        raise RuntimeError(f"the consistency SDP failed: {fit.status}")
-    status = f"closest consistent fit ({fit.status})"
-    if null.size:
-        bound = float(fit.value) * (1 + FIT_SLACK)
-        closest = cp.Problem(cp.Minimize(cp.norm(null @ (phi - prior))), constraints + [misfit / bound <= 1])
-        closest.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
+    # a column the data do not see keeps its own units (scaling it like the others would blow its variable up)
+    column = np.where(norms > NULL_TOLERANCE * norms.max(), 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
+
+    def misfit_of(value):
+        return float(np.linalg.norm(a @ value - target))
+
+    def around(centre, objective_of):
+        """phi = centre + D unit (D: Jacobi scaling of a's columns), the problem's solution."""
+        unit = cp.Variable(len(prior))
+        phi = centre + cp.multiply(column, unit)
+        misfit = cp.norm(a @ cp.multiply(column, unit) - (target - a @ centre))  # a D: unit columns
+        objective, extra = objective_of(phi, misfit)
+        problem = cp.Problem(cp.Minimize(objective), _drive_and_body_constraints(cp, phi, ndof) + extra)
+        problem.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
         if unit.value is None:
-            raise RuntimeError(f"the consistency SDP failed: {closest.status}")
-        status += f", then the closest to the prior ({closest.status})"
-    return Consistent(np.array(phi.value, dtype=float), from_prior, status)
+            raise RuntimeError(f"the consistency SDP failed: {problem.status}")
+        return np.array(phi.value, dtype=float), str(problem.status)
+
+    best = start
+    for _ in range(REFINEMENTS):  # re-centred: the solver's relative accuracy applies to ever smaller moves
+        best, solved = around(best, lambda phi, misfit: (misfit, []))
+    status = f"closest consistent fit ({solved}, {REFINEMENTS} refinements)"
+    if null.size:
+        bound = misfit_of(best) * (1 + FIT_SLACK)
+        closer, solved = around(best, lambda phi, misfit: (cp.norm(null @ (phi - prior)), [misfit <= bound]))
+        if misfit_of(closer) <= bound * (1 + FIT_SLACK) and physical(closer, ndof):
+            best = closer
+            status += f", then the closest to the prior ({solved})"
+    return Consistent(best, from_prior, status)

@@ -162,18 +162,17 @@ def optimise(robot: Robot, limits: ExcitationLimits, period: float = 10.0, harmo
 
     keep = 1.0 - MARGIN
     lo, hi = limits.position[:, 0], limits.position[:, 1]
-    tiled = {name: np.tile(value, POINTS) for name, value in
-             (("lo", lo), ("hi", hi), ("v", keep * limits.velocity), ("a", keep * limits.acceleration))}
     span = keep * (hi - lo) / 2
     centre = (hi + lo) / 2
+    velocity, acceleration = np.tile(keep * limits.velocity, POINTS), np.tile(keep * limits.acceleration, POINTS)
     lin_a = np.vstack([bq, -bq, bqd, -bqd, bqdd, -bqdd])
     lin_b = np.concatenate([-(np.tile(centre - span, POINTS)), np.tile(centre + span, POINTS),
-                            tiled["v"], tiled["v"], tiled["a"], tiled["a"]])
+                            velocity, velocity, acceleration, acceleration])
     constraints = [{"type": "ineq", "fun": lambda x: lin_a @ x + lin_b, "jac": lambda x: lin_a}]
     if limits.torque is not None:
         t_max = np.tile(keep * limits.torque, POINTS)
-        drive_rows = np.zeros((POINTS * n, nx))
-        drive_rows += (bqdd * np.tile(drive_phi[:, 0], POINTS)[:, None]) + (bqd * np.tile(drive_phi[:, 1], POINTS)[:, None])
+        drive_rows = (bqdd * np.tile(drive_phi[:, 0], POINTS)[:, None]
+                      + bqd * np.tile(drive_phi[:, 1], POINTS)[:, None])  # armature and viscous torques
         coulomb = np.tile(np.maximum(drive_phi[:, 2], -drive_phi[:, 3]), POINTS)
 
         cache = {}
@@ -192,7 +191,8 @@ def optimise(robot: Robot, limits: ExcitationLimits, period: float = 10.0, harmo
     rest = np.zeros((2 * n, nx))
     for i in range(n):
         rest[i, n + i * harmonics:n + (i + 1) * harmonics] = 1.0
-        rest[n + i, n + n * harmonics + i * harmonics:n + n * harmonics + (i + 1) * harmonics] = np.arange(1, harmonics + 1)
+        first_b = n + n * harmonics + i * harmonics
+        rest[n + i, first_b:first_b + harmonics] = np.arange(1, harmonics + 1)
     constraints.append({"type": "eq", "fun": lambda x: rest @ x, "jac": lambda x: rest})
 
     def feasible(x):
@@ -204,7 +204,7 @@ def optimise(robot: Robot, limits: ExcitationLimits, period: float = 10.0, harmo
         x0 = np.concatenate([centre, 0.2 * rng.normal(size=2 * n * harmonics) * np.repeat(
             np.tile(limits.velocity, 2), harmonics) / harmonics])
         x0 -= np.linalg.pinv(rest) @ (rest @ x0)  # at rest at t = 0
-        shrink = max(1.0, float(np.max(np.abs(bqd @ x0) / np.tile(keep * limits.velocity, POINTS))),
+        shrink = max(1.0, float(np.max(np.abs(bqd @ x0) / velocity)),
                      float(np.max(np.abs(bq @ x0 - np.tile(centre, POINTS)) / np.tile(span, POINTS))))
         x0[n:] /= 1.5 * shrink
         result = scipy.optimize.minimize(objective, x0, jac=True, method="SLSQP", constraints=constraints,

@@ -49,6 +49,7 @@ def figure(result: Identification, measured: np.ndarray, predicted: np.ndarray, 
         ax.plot(predicted[:, i], color="#d2691e", lw=0.8, ls="--", label="predicted")
         ax.set_title(f"joint {i + 1}", fontsize=9)
         ax.set_ylabel("torque (N m or N)", fontsize=8)
+        ax.set_xlabel("sample (filtered, decimated)", fontsize=8)
         ax.tick_params(labelsize=7)
         if i == 0:
             ax.legend(fontsize=7)

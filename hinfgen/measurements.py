@@ -110,7 +110,8 @@ def uniform(measurement: Measurement) -> Measurement:
     step = float(np.median(steps))
     if np.ptp(steps) <= JITTER_TOLERANCE * step:
         return measurement
-    grid = measurement.time[0] + step * np.arange(int(np.floor((measurement.time[-1] - measurement.time[0]) / step)) + 1)
+    count = int(np.floor((measurement.time[-1] - measurement.time[0]) / step)) + 1
+    grid = measurement.time[0] + step * np.arange(count)
 
     def resample(values):
         if values is None:

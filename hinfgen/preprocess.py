@@ -23,7 +23,8 @@ from .measurements import Measurement, uniform
 from .regressor import coulomb_columns
 
 ORDER = 4
-SAMPLES_PER_CUTOFF = 5  # after decimation: samples per period of the cut-off frequency
+SAMPLES_PER_CUTOFF = 2  # after decimation: samples per period of the cut-off frequency (Nyquist = cut-off,
+#                        so the filtered noise of successive samples is nearly uncorrelated: honest sigmas)
 TRIM_PERIODS = 10.0  # cut-off periods dropped at each end (the filter's transients decay below 1e-10)
 
 

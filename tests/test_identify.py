@@ -79,9 +79,11 @@ def test_noise_on_q_and_tau():
     assert validation.total_relative < 0.03
     ls = result.least_squares
     theta_true = result.base.K @ standard_parameters(true)
-    within = np.abs(ls.theta - theta_true) <= 3 * ls.std
-    assert within.mean() >= 0.9, within.mean()
-    assert ls.std.max() > 0
+    error = np.abs(ls.theta - theta_true)
+    print(f"noise: validation {validation.total_relative:.3%}, within 1 sigma {np.mean(error <= ls.std):.0%}, "
+          f"within 3 sigma {np.mean(error <= 3 * ls.std):.0%}")
+    assert np.mean(error <= 3 * ls.std) >= 0.9  # Gaussian: 99.7 %
+    assert np.mean(error <= ls.std) >= 0.5  # Gaussian: 68 %
 
 
 def test_a_joint_that_does_not_move_is_reported_not_identified():
@@ -93,3 +95,22 @@ def test_a_joint_that_does_not_move_is_reported_not_identified():
     assert unexcited and all(np.isnan(result.least_squares.theta[~result.least_squares.excited]))
     assert any("Fv_2" in label for label in unexcited)
     assert "Fv_2" in [result.base.names[k] for k in result.consistent.from_prior]
+
+
+def test_a_real_robots_log_jittery_100_hz_measured_velocity_current_noise():
+    """As a user brings it: ~100 Hz with 2-16 ms steps, measured q̇, quantised q, noisy torque."""
+    true = with_drives(load_robot("rm10"))
+    rng = np.random.default_rng(5)
+    fourier = random_fourier(true, 1)
+    t = np.cumsum(rng.uniform(0.002, 0.016, 1400))
+    q, qd, qdd = fourier.evaluate(t)
+    tau = plant_torque(true, q, qd, qdd)
+    tau_noisy = tau + 0.01 * np.sqrt(np.mean(tau ** 2, axis=0)) * rng.normal(size=tau.shape)
+    step = 2 * np.pi / (4 * 4096 * 100)
+    data = Measurement("ur_log.csv", "0" * 64, t, np.round(q / step) * step, tau_noisy, qd=qd)
+    check = measurement(true, random_fourier(true, 2), "check.csv")
+    result = identify(wrong_prior(true), [data], cutoff=5.0, validate=[check])
+    assert any("resampled onto a uniform" in note for note in result.notes), result.notes
+    validation = result.validations[0]
+    assert validation.total_relative < 0.03
+    assert result.least_squares.excited.all()
