@@ -24,6 +24,7 @@ import numpy as np
 import scipy.linalg
 
 from .baseparams import BaseParameters
+from .errors import HinfgenError
 
 EXCITATION_TOLERANCE = 1e-6  # a base column below this (relative, in typical units) is not excited
 NOISE_FLOOR = 1e-6  # relative to a joint's RMS torque: the smallest residual a WLS weight believes
@@ -130,6 +131,15 @@ def physical(phi: np.ndarray, ndof: int, tolerance: float = 1e-9) -> bool:
     return bool(np.all(drive >= -tolerance * max(1.0, float(np.abs(drive).max()))))
 
 
+def _solve_sdp(cp, problem) -> None:
+    """Clarabel; a numerical failure leaves the variables empty (the callers check them)."""
+    try:
+        problem.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
+    except cp.error.SolverError:
+        for variable in problem.variables():
+            variable.value = None
+
+
 def _drive_and_body_constraints(cp, phi, ndof: int) -> list:
     constraints = [_pseudo_inertia(cp, phi, j) >> 0 for j in range(ndof)]
     drive = 10 * ndof + 4 * np.arange(ndof)
@@ -168,7 +178,7 @@ def _consistent(cp, w_weighted, y_weighted, base, ndof, prior) -> Consistent:
         phi = start + null.T @ nu
         exact = cp.Problem(cp.Minimize(cp.norm(nu + null @ (start - prior))),
                            _drive_and_body_constraints(cp, phi, ndof))
-        exact.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
+        _solve_sdp(cp, exact)
         # any nu within the constraints fits exactly (phi - start lies in what the data do not see);
         # an 'inaccurate' optimum is checked here rather than trusted
         if nu.value is not None and physical(np.array(phi.value, dtype=float), ndof):
@@ -188,9 +198,10 @@ def _consistent(cp, w_weighted, y_weighted, base, ndof, prior) -> Consistent:
         misfit = cp.norm(a @ cp.multiply(column, unit) - (target - a @ centre))  # a D: unit columns
         objective, extra = objective_of(phi, misfit)
         problem = cp.Problem(cp.Minimize(objective), _drive_and_body_constraints(cp, phi, ndof) + extra)
-        problem.solve(solver=cp.CLARABEL, **SOLVER_OPTIONS)
+        _solve_sdp(cp, problem)
         if unit.value is None:
-            raise RuntimeError(f"the consistency SDP failed: {problem.status}")
+            raise HinfgenError(f"the consistency SDP failed ({problem.status}); the data may not excite the "
+                               "robot enough (see the relative standard deviations)")
         return np.array(phi.value, dtype=float), str(problem.status)
 
     best = start

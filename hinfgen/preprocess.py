@@ -9,7 +9,10 @@ regressor's Coulomb columns [q̇ > 0], [q̇ < 0], the only ones with steps that 
 the filtered torque step and the filtered columns match. Measured q̇ and
 q̈ columns are filtered and used instead of differences. The filter's start and end
 transients are cut off and the result decimated to about ``SAMPLES_PER_CUTOFF`` samples per
-cut-off period: the filter has removed everything above the cut-off anyway.
+cut-off period: the filter has removed everything above the cut-off anyway. The smooth
+regressor columns are computed from the filtered states, not filtered themselves: the torque's
+harmonics (a nonlinear arm's reach several times the excitation's highest frequency) must lie
+well below the cut-off, or the filter's gain there (1 - (f/fc)^8 for this filter) biases the fit.
 """
 from __future__ import annotations
 

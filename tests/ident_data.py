@@ -35,6 +35,9 @@ def random_fourier(robot, seed, harmonics=3, period=4.0, amplitude=0.6):
 
 
 def experiment(robot, fourier, rate=500.0, periods=2):
-    t = np.arange(int(round(periods * fourier.period * rate))) / rate
+    """Samples a quarter step off the period boundaries, where an excitation is at rest: there
+    q̇ = 0 exactly, the plant's Coulomb friction is 0 and any estimate of q̇ has a sign (a real
+    log never samples an exact zero; stiction at rest is not in the identified model)."""
+    t = (np.arange(int(round(periods * fourier.period * rate))) + 0.25) / rate
     q, qd, qdd = fourier.evaluate(t)
     return t, q, qd, qdd, plant_torque(robot, q, qd, qdd)

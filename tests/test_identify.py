@@ -6,8 +6,10 @@ import dataclasses
 import numpy as np
 import pytest
 
+from hinfgen.excite import limits_of, optimise
 from hinfgen.identify import identify
 from hinfgen.measurements import Measurement
+from hinfgen.model import Limits
 from hinfgen.regressor import robot_with_parameters, standard_parameters
 from hinfgen.robotfile import load_robot
 from ident_data import experiment, plant_torque, random_fourier
@@ -16,8 +18,8 @@ from test_regressor import generic_robot, named_robot, with_drives
 RATE = 200.0
 
 
-def measurement(robot, fourier, name, noise=0.0, seed=0, periods=2):
-    t, q, qd, qdd, tau = experiment(robot, fourier, rate=RATE, periods=periods)
+def measurement(robot, fourier, name, noise=0.0, seed=0, periods=2, rate=RATE):
+    t, q, qd, qdd, tau = experiment(robot, fourier, rate=rate, periods=periods)
     if noise:
         rng = np.random.default_rng(seed)
         tau = tau + noise * np.sqrt(np.mean(tau ** 2, axis=0)) * rng.normal(size=tau.shape)
@@ -36,16 +38,19 @@ def relative(a, b):
     return float(np.linalg.norm(a - b) / np.linalg.norm(b))
 
 
-def run(true, harmonics=3, noise=0.0):
-    data = measurement(true, random_fourier(true, 1, harmonics), "fit.csv", noise, seed=1)
+def run(true, harmonics=3, noise=0.0, fourier=None, rate=RATE, cutoff=10.0):
+    fourier = fourier or random_fourier(true, 1, harmonics)
+    data = measurement(true, fourier, "fit.csv", noise, seed=1, rate=rate)
     check_fourier = random_fourier(true, 2, harmonics)
     check = measurement(true, check_fourier, "check.csv", noise, seed=2)
-    result = identify(wrong_prior(true), [data], cutoff=10.0, validate=[check])
+    result = identify(wrong_prior(true), [data], cutoff=cutoff, validate=[check])
     return result, check_fourier
 
 
-def check_noise_free(true, harmonics=3):
-    result, check_fourier = run(true, harmonics)
+def check_noise_free(true, harmonics=3, fourier=None, rate=RATE):
+    # noise-free: a high cut-off, so that even the torque's harmonics far above the excitation's
+    # (a nonlinear robot's, which the regressor columns carry unfiltered) pass the filter untouched
+    result, check_fourier = run(true, harmonics, fourier=fourier, rate=rate, cutoff=40.0)
     theta_true = result.base.K @ standard_parameters(true)
     assert result.least_squares.excited.all()
     assert relative(result.least_squares.theta, theta_true) < 1e-6
@@ -67,9 +72,15 @@ def test_noise_free_random_robots(kinds):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["panda", "generic7"])
-def test_noise_free_seven_joints(name):
+def test_noise_free_seven_joints_along_an_optimised_excitation(name):
+    """A random trajectory leaves a 7-joint arm's regressor ill-conditioned; ``excite``'s is not."""
     robot = generic_robot(("revolute",) * 7, seed=7) if name == "generic7" else named_robot(name)
-    check_noise_free(with_drives(robot), harmonics=4)
+    robot = dataclasses.replace(robot, joints=tuple(
+        dataclasses.replace(j, limits=Limits(position=j.limits.position or (-2.5, 2.5), velocity=j.limits.velocity,
+                                             torque=None)) for j in robot.joints))
+    optimised = optimise(robot, limits_of(robot, max_velocity=1.5, max_acceleration=3.0), period=4.0, harmonics=4,
+                         seeds=1)
+    check_noise_free(with_drives(robot), fourier=optimised.fourier, rate=500.0)
 
 
 def test_noise_on_q_and_tau():
