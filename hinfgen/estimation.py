@@ -110,21 +110,19 @@ class Consistent:
     status: str
 
 
-def _pseudo_inertia(cp, phi, j: int):
-    """The 4x4 pseudo-inertia of link j as an affine cvxpy expression of phi."""
+def pseudo_inertia(phi, j: int, bmat=np.array):
+    """The 4x4 pseudo-inertia ``[[tr(J_O)/2 I - J_O, h], [h^T, m]]`` of link j, as a NumPy array
+    (``bmat=np.array``) or an affine cvxpy expression (``bmat=cvxpy.bmat``)."""
     m, hx, hy, hz, jxx, jyy, jzz, jxy, jxz, jyz = (phi[10 * j + k] for k in range(10))
     half = (jxx + jyy + jzz) / 2
-    return cp.bmat([[half - jxx, -jxy, -jxz, hx], [-jxy, half - jyy, -jyz, hy],
-                    [-jxz, -jyz, half - jzz, hz], [hx, hy, hz, m]])
+    return bmat([[half - jxx, -jxy, -jxz, hx], [-jxy, half - jyy, -jyz, hy],
+                 [-jxz, -jyz, half - jzz, hz], [hx, hy, hz, m]])
 
 
 def physical(phi: np.ndarray, ndof: int, tolerance: float = 1e-9) -> bool:
     """Every pseudo-inertia >= 0 and the drive signs hold, to ``tolerance`` (relative)."""
     for j in range(ndof):
-        v = phi[10 * j:10 * j + 10]
-        jxx, jyy, jzz, jxy, jxz, jyz = v[4:]
-        j_o = np.array([[jxx, jxy, jxz], [jxy, jyy, jyz], [jxz, jyz, jzz]])
-        pseudo = np.block([[np.trace(j_o) / 2 * np.eye(3) - j_o, v[1:4, None]], [v[None, 1:4], v[None, :1]]])
+        pseudo = pseudo_inertia(phi, j)
         if np.linalg.eigvalsh(pseudo)[0] < -tolerance * max(1.0, float(np.abs(pseudo).max())):
             return False
     drive = phi[10 * ndof:].reshape(ndof, 4) * [1, 1, 1, -1]
@@ -141,7 +139,7 @@ def _solve_sdp(cp, problem) -> None:
 
 
 def _drive_and_body_constraints(cp, phi, ndof: int) -> list:
-    constraints = [_pseudo_inertia(cp, phi, j) >> 0 for j in range(ndof)]
+    constraints = [pseudo_inertia(phi, j, cp.bmat) >> 0 for j in range(ndof)]
     drive = 10 * ndof + 4 * np.arange(ndof)
     return constraints + [phi[drive] >= 0, phi[drive + 1] >= 0, phi[drive + 2] >= 0, phi[drive + 3] <= 0]
 

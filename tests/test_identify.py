@@ -6,6 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from hinfgen.estimation import physical
 from hinfgen.excite import limits_of, optimise
 from hinfgen.identify import identify
 from hinfgen.measurements import Measurement
@@ -88,6 +89,8 @@ def test_noise_on_q_and_tau():
     result, _ = run(true, noise=0.01)
     validation = result.validations[0]
     assert validation.total_relative < 0.03
+    assert validation.total_relative < 3 * validation.total_relative_ls  # consistency costs little
+    assert physical(standard_parameters(result.robot), true.ndof)
     ls = result.least_squares
     theta_true = result.base.K @ standard_parameters(true)
     error = np.abs(ls.theta - theta_true)
