@@ -217,7 +217,8 @@ def optimise(robot: Robot, limits: ExcitationLimits, period: float = 10.0, harmo
         ok = feasible(x)
         tried.append((seed, cond, int(result.nit), ok))
         note = f", amplitude x {SHRINK ** shrunk:.3g} to stay within the limits" if shrunk and ok else ""
-        progress(f"seed {seed}: cond(W_b) = {cond:.4g} after {result.nit} SLSQP iterations{note}"
+        progress(f"seed {seed}: cond(W_b) = {cond:.4g} after {result.nit} SLSQP iterations "
+                 f"({result.message.rstrip('.')}){note}"
                  f"{'' if ok else ' (outside the limits, discarded)'} ({time.perf_counter() - start:.1f} s)")
         if ok and (best is None or cond < best[1]):
             best = (x, cond)

@@ -11,6 +11,10 @@ parameters with their relative standard deviations and the residual and validati
 """
 from __future__ import annotations
 
+import os
+from pathlib import Path
+from typing import Callable
+
 import numpy as np
 import yaml
 
@@ -93,3 +97,18 @@ def record(result: Identification, method: str) -> dict:
                         "relative_rms": _numbers(v.relative_rms)} for v in result.validations],
     }
     return out
+
+
+def write_together(files: dict[Path, Callable[[Path], None]]) -> None:
+    """Write every file to a staging name beside it, then rename them all: on any error nothing
+    is written (a rename never fails half-way on one file system)."""
+    staged = {path: path.with_name(f".{path.stem}.tmp{path.suffix}") for path in files}
+    try:
+        for path, write in files.items():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write(staged[path])
+        for path, staging in staged.items():
+            os.replace(staging, path)
+    finally:
+        for staging in staged.values():
+            staging.unlink(missing_ok=True)

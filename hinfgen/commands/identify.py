@@ -3,12 +3,11 @@ from __future__ import annotations
 
 import argparse
 import importlib.resources
-import os
 import sys
 from pathlib import Path
 
 from ..errors import HinfgenError
-from ..identfile import identified_yaml
+from ..identfile import identified_yaml, write_together
 from ..identify import identify
 from ..identreport import FIGURE, figure, table
 from ..measurements import read_measurement
@@ -78,18 +77,10 @@ def run(args) -> int:
     yaml_text = identified_yaml(text, source, result, METHOD.format(cutoff=args.cutoff))
     parse_robot(yaml_text, str(out))  # it must be a normal robot file
     shown = result.validations[0] if result.validations else None
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staged_yaml, staged_png = out.with_name(f".{out.name}.tmp"), out.with_name(f".{FIGURE}.tmp.png")
-    try:
-        figure(result, shown.measured if shown else result.measured, shown.predicted if shown else result.predicted,
-               f"validation on {shown.file}" if shown else "fit on the identification data (no --validate)",
-               staged_png)
-        staged_yaml.write_text(yaml_text)
-        os.replace(staged_png, out.with_name(FIGURE))
-        os.replace(staged_yaml, out)
-    finally:
-        for staged in (staged_yaml, staged_png):
-            staged.unlink(missing_ok=True)
+    measured, predicted = (shown.measured, shown.predicted) if shown else (result.measured, result.predicted)
+    title = f"validation on {shown.file}" if shown else "fit on the identification data (no --validate)"
+    write_together({out.with_name(FIGURE): lambda path: figure(result, measured, predicted, title, path),
+                    out: lambda path: path.write_text(yaml_text)})
     print(table(result))
     unexcited = result.unexcited()
     if unexcited:
