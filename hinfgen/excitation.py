@@ -44,6 +44,10 @@ class Fourier:
         phase = np.outer(np.asarray(t, float), wl)
         return np.sin(phase), np.cos(phase), wl
 
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, qd, qdd at one time t, each (n,): a reference for ``simulate.Scenario``."""
+        return tuple(v[0] for v in self.evaluate(np.array([t])))
+
     def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, qd, qdd at the times t, each (N, n)."""
         s, c, wl = self.basis(t)

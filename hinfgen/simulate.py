@@ -135,6 +135,7 @@ class Scenario:
     precision: str = "double"
     external: Callable[[float], np.ndarray] | None = None
     paper: bool = False
+    reference: Callable[[float], tuple] | None = None  # (q_r, q̇_r, q̈_r)(t) in place of the C quintic
 
     def __post_init__(self):
         def positive(name, value, upper=None):
@@ -177,7 +178,7 @@ class Scenario:
             value = getattr(self, f.name)
             if f.name == "friction":
                 value = None if value is None else value.to_dict()
-            elif f.name == "external":
+            elif f.name in ("external", "reference"):
                 value = None if value is None else getattr(value, "__name__", "callable")
             elif isinstance(value, tuple):
                 value = [float(v) for v in value]
@@ -653,7 +654,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     integrator = Integrator(plant, scenario.friction, scenario.dt, substeps)
     dtype = controller.dtype
     q0, qf = scenario.reference_postures(n)
-    traj = controller.trajectory(q0.astype(dtype), qf.astype(dtype), scenario.transition)
+    traj = scenario.reference or controller.trajectory(q0.astype(dtype), qf.astype(dtype), scenario.transition)
     rng = np.random.default_rng(scenario.seed)
     resolution = encoder_resolution(robot) if scenario.quantize else None
     controller.reset()

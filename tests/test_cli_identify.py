@@ -128,3 +128,27 @@ def test_excite_refuses_a_robot_without_limits(tmp_path, capsys):
     assert main(["excite", str(path), "--out", str(tmp_path / "e.yaml")]) == 2
     assert "no position limits" in capsys.readouterr().err
     assert not (tmp_path / "e.yaml").exists()
+
+
+def test_sil_excitation_run_logs_what_identify_reads(tmp_path, capsys):
+    """excite -> simulate --reference --log (the generated C in the loop, 1 ms ZOH) -> identify."""
+    run = ["--out", str(tmp_path / "res"), "--no-plots", "--quiet"]
+    assert main(["excite", "planar2", "--out", str(tmp_path / "e.yaml"), "--period", "4", "--harmonics", "3",
+                 "--seeds", "1"]) == 0
+    other = yaml.safe_load((tmp_path / "e.yaml").read_text())
+    other["a"], other["b"] = [row[::-1] for row in other["a"]], [[0.5 * v for v in row] for row in other["b"]]
+    (tmp_path / "other.yaml").write_text(yaml.safe_dump(other))
+    assert main(["simulate", "planar2", "--reference", str(tmp_path / "e.yaml"), "--time", "8",
+                 "--log", str(tmp_path / "run.csv")] + run) == 0
+    assert main(["simulate", "planar2", "--reference", str(tmp_path / "other.yaml"), "--time", "4",
+                 "--log", str(tmp_path / "check.csv")] + run) == 0
+    fourier = read_excitation(tmp_path / "e.yaml", 2)
+    logged = np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(logged[0, 1:3], fourier.at(0.0)[0], atol=1e-12)  # starts where the excitation does
+    np.testing.assert_allclose(logged[:, 1:3], fourier.evaluate(logged[:, 0])[0], atol=2e-3)  # and follows it
+    out = tmp_path / "p.yaml"
+    capsys.readouterr()
+    assert main(["identify", "planar2", str(tmp_path / "run.csv"), "--out", str(out),
+                 "--validate", str(tmp_path / "check.csv")]) == 0
+    validation = yaml.safe_load(out.read_text())["identification"]["validation"][0]
+    assert max(validation["relative_rms"]) < 0.005

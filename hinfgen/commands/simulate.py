@@ -8,7 +8,9 @@ import time
 from pathlib import Path
 
 from .. import gains
+from ..excitation import read_excitation
 from ..friction import FRICTION_KINDS, friction_model
+from ..measurements import write_measurement
 from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, Scenario, make_design, simulate
 from . import common
 
@@ -87,6 +89,12 @@ def register(subparsers) -> None:
     dist.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     dist.add_argument("--no-torque-limits", action="store_true",
                       help="generate the controller without the robot file's torque limits (no saturation)")
+    ident = parser.add_argument_group("identification experiments")
+    ident.add_argument("--reference", type=Path, default=None, metavar="EXCITE.yaml",
+                       help="follow this excitation (hinfgen excite) from its start posture instead of the quintic")
+    ident.add_argument("--log", type=Path, default=None, metavar="FILE.csv",
+                       help="write the first law's run as a measurement file for hinfgen identify "
+                            "(time, true q, applied link-side tau, qd)")
     out = parser.add_argument_group("output")
     out.add_argument("--out", type=Path, default=None, help="output directory (default results/<robot>)")
     out.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -150,6 +158,9 @@ def run_command(args: argparse.Namespace) -> int:
     if args.no_torque_limits:
         robot = _without_torque_limits(robot)
     scenario = scenario_from_args(args, robot)
+    if args.reference is not None:
+        fourier = read_excitation(args.reference, robot.ndof)
+        scenario = dataclasses.replace(scenario, reference=fourier.at, q0=tuple(fourier.at(0.0)[0]))
     laws = list(dict.fromkeys(args.law or ["pid"]))
     designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
                                 gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
@@ -161,6 +172,9 @@ def run_command(args: argparse.Namespace) -> int:
     sim = simulate(robot, designs, scenario, progress=progress,
                    warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True))
     write_results(sim, out, plots=not args.no_plots)
+    if args.log is not None:
+        run = sim.runs[laws[0]]
+        write_measurement(args.log, run.t, run.q, run.tau, qd=run.qd)
     if not args.quiet:
         metrics = sim.metrics()
         print(f"wrote {out}/ ({robot.name}, {', '.join(laws)}; {scenario.duration:g} s at dt = {scenario.dt:g} s, "
