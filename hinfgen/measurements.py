@@ -124,6 +124,15 @@ def uniform(measurement: Measurement) -> Measurement:
                                qd=resample(measurement.qd), qdd=resample(measurement.qdd), note=note)
 
 
+def held_torque_at_samples(tau: np.ndarray) -> np.ndarray:
+    """The torque 'at' sample k of a zero-order hold, (N, n): the mean of the values held before
+    and after it -- what a central estimate of q̈ at the sample sees; logging the held value instead
+    biases an identification by O(dt)."""
+    out = np.array(tau, dtype=float)
+    out[1:] = 0.5 * (out[1:] + out[:-1])
+    return out
+
+
 def write_measurement(path: str | Path, time, q, tau, qd=None, qdd=None) -> None:
     """Write a measurement file of the contract above (full double precision)."""
     n = np.shape(q)[1]

@@ -10,7 +10,7 @@ from pathlib import Path
 from .. import gains
 from ..excitation import read_excitation
 from ..friction import FRICTION_KINDS, friction_model
-from ..measurements import write_measurement
+from ..measurements import held_torque_at_samples, write_measurement
 from ..simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, Scenario, make_design, simulate
 from . import common
 
@@ -94,7 +94,8 @@ def register(subparsers) -> None:
                        help="follow this excitation (hinfgen excite) from its start posture instead of the quintic")
     ident.add_argument("--log", type=Path, default=None, metavar="FILE.csv",
                        help="write the first law's run as a measurement file for hinfgen identify "
-                            "(time, true q, applied link-side tau, qd)")
+                            "(time, true q, qd; tau: the mean of the link-side torques held before and after "
+                            "each sample)")
     out = parser.add_argument_group("output")
     out.add_argument("--out", type=Path, default=None, help="output directory (default results/<robot>)")
     out.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -174,7 +175,7 @@ def run_command(args: argparse.Namespace) -> int:
     write_results(sim, out, plots=not args.no_plots)
     if args.log is not None:
         run = sim.runs[laws[0]]
-        write_measurement(args.log, run.t, run.q, run.tau, qd=run.qd)
+        write_measurement(args.log, run.t, run.q, held_torque_at_samples(run.tau), qd=run.qd)
     if not args.quiet:
         metrics = sim.metrics()
         print(f"wrote {out}/ ({robot.name}, {', '.join(laws)}; {scenario.duration:g} s at dt = {scenario.dt:g} s, "
