@@ -152,3 +152,10 @@ def test_sil_excitation_run_logs_what_identify_reads(tmp_path, capsys):
                  "--validate", str(tmp_path / "check.csv")]) == 0
     validation = yaml.safe_load(out.read_text())["identification"]["validation"][0]
     assert max(validation["relative_rms"]) < 0.005
+
+
+def test_an_identification_block_must_be_a_mapping(tmp_path, capsys):
+    text = (files("hinfgen.robots") / "planar2.yaml").read_text() + "identification: 3\n"
+    (tmp_path / "r.yaml").write_text(text)
+    assert main(["model", str(tmp_path / "r.yaml"), "--check"]) == 2
+    assert "identification: must be a mapping" in capsys.readouterr().err

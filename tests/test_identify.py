@@ -128,3 +128,14 @@ def test_a_real_robots_log_jittery_100_hz_measured_velocity_current_noise():
     validation = result.validations[0]
     assert validation.total_relative < 0.03
     assert result.least_squares.excited.all()
+
+
+def test_several_experiments_are_stacked():
+    true = with_drives(load_robot("planar2"))
+    parts = [measurement(true, random_fourier(true, seed, harmonics=2), f"part{seed}.csv") for seed in (1, 4)]
+    result = identify(wrong_prior(true), parts, cutoff=40.0)
+    single = identify(wrong_prior(true), parts[:1], cutoff=40.0)
+    assert result.rows == 2 * single.rows
+    assert [f for f, _ in result.data] == ["part1.csv", "part4.csv"]
+    theta_true = result.base.K @ standard_parameters(true)
+    assert relative(result.least_squares.theta, theta_true) < 1e-6
