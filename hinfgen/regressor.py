@@ -43,10 +43,6 @@ def parameter_names(robot: Robot) -> list[str]:
             + [f"{p}_{i + 1}" for i in range(n) for p in DRIVE_PARAMETERS])
 
 
-def parameter_count(ndof: int) -> int:
-    return (len(LINK_PARAMETERS) + len(DRIVE_PARAMETERS)) * ndof
-
-
 def _link_vector(mass: float, first_moment, inertia) -> list[float]:
     return [float(mass), *[float(v) for v in first_moment], *[float(inertia[a][b]) for a, b in _INERTIA_ENTRIES]]
 
@@ -166,12 +162,6 @@ def drive_columns(qd: np.ndarray, qdd: np.ndarray, coulomb=None) -> np.ndarray:
     for i in range(n):
         out[:, i, 4 * i:4 * i + 4] = np.stack([qdd[:, i], qd[:, i], coulomb[:, i, 0], coulomb[:, i, 1]], axis=1)
     return out
-
-
-def drive_torque(robot: Robot, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    """Armature and friction torques (N, n) of the model above, straight from ``robot``."""
-    phi = standard_parameters(robot)[10 * robot.ndof:]
-    return np.einsum("tij,j->ti", drive_columns(qd, qdd), phi)
 
 
 def build_regressor(robot: Robot) -> Regressor:
