@@ -1,0 +1,1 @@
+"""Identification: the regressor, excitation trajectories, and the parameters estimated from measured motion."""
