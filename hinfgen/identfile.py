@@ -18,21 +18,31 @@ from typing import Callable
 import numpy as np
 import yaml
 
+from . import exact
 from .errors import HinfgenError
 from .identify import Identification
 from .robotfile import rot_x, snap, trans
 
 
-def _dh_post(link: dict, convention: str) -> np.ndarray:
-    """The model-frame <- DH-frame transform of a link (robotfile's ``post``)."""
-    if convention == "standard_dh":
-        return snap(trans(float(link["a"]), 0, 0) @ rot_x(float(link["alpha"])))
-    return np.eye(4)
+def _to_dh_frame(link: dict, convention: str, com, inertia) -> tuple[np.ndarray, np.ndarray]:
+    """A link's COM and inertia moved from the model's link frame back into the file's DH frame
+    through robotfile's ``post`` = Tx(a) Rx(alpha) (exact, rounded once)."""
+    if convention != "standard_dh":
+        return np.array(com, dtype=float), np.array(inertia, dtype=float)
+    post = snap(exact.matmul(trans(float(link["a"]), 0, 0), rot_x(float(link["alpha"]))))
+    rotation_t = exact.transpose([row[:3] for row in post[:3]])
+    offset = [row[3] for row in post[:3]]
+    dh_com = exact.matvec(rotation_t, exact.sub(exact.vector(com), offset))
+    dh_inertia = exact.matmul(exact.matmul(rotation_t, exact.matrix(inertia)), exact.transpose(rotation_t))
+    return exact.to_array(dh_com), exact.to_array(dh_inertia)
 
 
 def _cone(matrix: np.ndarray) -> np.ndarray:
     """Symmetric, with eigenvalues at least 0 (the SDP's round-off, ~1e-10, removed)."""
-    values, vectors = np.linalg.eigh((matrix + matrix.T) / 2)
+    matrix = (matrix + matrix.T) / 2
+    if np.linalg.eigvalsh(matrix)[0] >= 0.0:
+        return matrix
+    values, vectors = np.linalg.eigh(matrix)
     out = vectors @ np.diag(np.maximum(values, 0.0)) @ vectors.T
     return (out + out.T) / 2
 
@@ -49,11 +59,10 @@ def identified_yaml(source_text: str, source_name: str, result: Identification, 
     if data.pop("payload", None) is not None:
         notes.append("the payload of the input file is part of the identified last link")
     for i, (link, joint) in enumerate(zip(data["links"], result.robot.joints)):
-        post = _dh_post(link, data.get("convention"))
-        rotation, offset = post[:3, :3], post[:3, 3]
+        com, inertia = _to_dh_frame(link, data.get("convention"), joint.com, joint.inertia)
         link["mass"] = max(float(joint.mass), 0.0)
-        link["com"] = _numbers(rotation.T @ (joint.com - offset))
-        link["inertia"] = [_numbers(row) for row in _cone(rotation.T @ joint.inertia @ rotation)]
+        link["com"] = _numbers(com)
+        link["inertia"] = [_numbers(row) for row in _cone(inertia)]
         link["armature"] = max(float(joint.armature), 0.0)
         if isinstance(link.get("drive"), dict):
             link["drive"].pop("rotor_inertia", None)  # the identified armature replaces it
