@@ -11,7 +11,9 @@ from ..design import gains
 from ..ident.excitation import read_excitation
 from ..sim.friction import FRICTION_KINDS, friction_model
 from ..ident.measurements import held_torque_at_samples, write_measurement
-from ..sim.simulate import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario, make_design, simulate
+from ..sim.scenario import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario
+from ..sim.loop import make_design
+from ..sim.experiment import simulate
 from . import common
 
 #: Simulated time of --paper (s): the 4.3-s reference, then long enough to see the dead zones.

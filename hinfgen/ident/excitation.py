@@ -45,7 +45,7 @@ class Fourier:
         return np.sin(phase), np.cos(phase), wl
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """q, qd, qdd at one time t, each (n,): a reference for ``simulate.Scenario``."""
+        """q, qd, qdd at one time t, each (n,): a reference for ``scenario.Scenario``."""
         return tuple(v[0] for v in self.evaluate(np.array([t])))
 
     def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

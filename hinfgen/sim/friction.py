@@ -20,7 +20,7 @@ per joint (link side, N m or N):
 
 :class:`Friction` holds the per-joint values; :func:`friction_model` builds it from
 the robot file's ``friction:`` data (``'robot'``) or from the assumed presets
-(fractions of the torque limits). ``simulate.Integrator`` does the stick-slip logic.
+(fractions of the torque limits). ``plant.Integrator`` does the stick-slip logic.
 """
 from __future__ import annotations
 

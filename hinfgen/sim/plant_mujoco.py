@@ -1,9 +1,9 @@
 """MuJoCo as the plant of the closed loop: an independent rigid-body engine and its own dry friction.
 
-``simulate.run_law`` runs the same sampled loop (zero-order hold, the generated
+``loop.run_law`` runs the same sampled loop (zero-order hold, the generated
 C ``<p>_step`` through cffi, noise, quantisation, delay, ``d_τ(t)``); only the
 plant between two samples is MuJoCo's. The true robot (payload and mass
-mismatch already merged by ``simulate.plant_robot``) is written with
+mismatch already merged by ``scenario.plant_robot``) is written with
 ``export_mjcf.write_mjcf`` and compiled once per run; each sub-step sets
 ``qfrc_applied`` to the held torque and calls ``mj_step``.
 
@@ -11,7 +11,7 @@ Integrator and step: MuJoCo's classical ``RK4`` at the loop's sub-step
 ``h = dt / substeps`` (0.25 ms at dt = 1 ms, as the CasADi plant), so that
 without friction both plants integrate eq. (6) with the same method and step
 and differ only by rounding and by the engines' own dynamics algorithms. The
-viscous friction ``F_v`` is MuJoCo joint ``damping`` (``simulate.default_substeps``
+viscous friction ``F_v`` is MuJoCo joint ``damping`` (``plant.default_substeps``
 keeps ``h F_v / λmin(M) ≤ 0.5`` as for the CasADi plant); the Coulomb
 friction ``F_c`` is ``frictionloss``, which MuJoCo solves as a soft constraint
 each step (``solref``/``solimp`` defaults): the joint force is bounded by
@@ -23,7 +23,7 @@ plant has none either). The friction is the scenario's (``friction.Friction``:
 frictionless, as the CasADi plant. Only what MuJoCo holds exactly is taken:
 viscous and symmetric Coulomb friction; asymmetric Coulomb, stiction above it
 and a Stribeck curve are refused. The actuators' dead zone is the drive's and
-reaches every plant (``simulate.run_law`` applies it to the torque).
+reaches every plant (``loop.run_law`` applies it to the torque).
 """
 from __future__ import annotations
 

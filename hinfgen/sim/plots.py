@@ -13,7 +13,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .simulate import LAW_TITLES, Simulation
+from .scenario import LAW_TITLES
+from .experiment import Simulation
 
 #: (file name, figure number in the paper, title, unit, quantity)
 FIGURES = (

@@ -16,7 +16,9 @@ import numpy as np
 from .. import __version__
 from ..util import outdir
 from . import section5
-from .simulate import LAW_TITLES, Simulation, law_metrics
+from .scenario import LAW_TITLES
+from .experiment import Simulation
+from .metrics import law_metrics
 
 MARKER = ".hinfgen-simulate"
 CSV_NAME = "data.csv"

@@ -10,14 +10,14 @@ friction" that was "not compensated", and reports from Figs. 2-4:
 (c) "some control signals, whose magnitudes increase until their respective actuators
     leave their dead zones".
 
-:func:`claims` measures the numbers behind each on one :class:`simulate.LawRun`: per
+:func:`claims` measures the numbers behind each on one :class:`loop.LawRun`: per
 joint the largest |e| (and its share of the joint's travel), |e| at the end and
 whether the joint still moves in the last ``window`` seconds, and for (c) every
 break-away of a joint held for at least ``MIN_STICK`` after the reference has
 stopped: the time of the last one and the ramp of the commanded torque (N m/s, a
 straight-line fit) over the stuck interval before it (its sign: the direction the
 joint then breaks away in, against gravity or with it). A joint counts as stuck where the plant's Karnopp logic holds it
-(``q̇ = 0`` exactly, ``simulate.Integrator``).
+(``q̇ = 0`` exactly, ``plant.Integrator``).
 """
 from __future__ import annotations
 

@@ -10,7 +10,10 @@ from hinfgen.ident.excite import limits_of, optimise
 from hinfgen.ident.identify import identify
 from hinfgen.ident.measurements import Measurement, held_torque_at_samples
 from hinfgen.robot.robotfile import load_robot
-from hinfgen.sim.simulate import Plant, Scenario, law_metrics, make_design, run_law
+from hinfgen.sim.plant import Plant
+from hinfgen.sim.scenario import Scenario
+from hinfgen.sim.metrics import law_metrics
+from hinfgen.sim.loop import make_design, run_law
 
 
 def wrong_model(robot, spread=0.3, seed=4):

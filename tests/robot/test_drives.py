@@ -12,7 +12,7 @@ from hinfgen.dynamics import reference
 from hinfgen.check import stepref
 from hinfgen.dynamics.symbolic import derive
 from hinfgen.robot.robotfile import load_robot, parse_robot
-from hinfgen.sim.simulate import build_controller
+from hinfgen.sim.loop import build_controller
 
 RTOL = 1e-12
 

@@ -1,4 +1,4 @@
-"""The plant's friction (hinfgen.sim.friction, simulate.Integrator): static friction holds a joint at rest
+"""The plant's friction (hinfgen.sim.friction, plant.Integrator): static friction holds a joint at rest
 below its break-away torque and lets it go above it (Karnopp and Stribeck), asymmetric Coulomb
 friction, and the actuator dead zone that passes nothing below its width."""
 from __future__ import annotations
@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from hinfgen.sim import friction as fr
-from hinfgen.sim import simulate as sim
 from hinfgen.util.errors import HinfgenError
 from hinfgen.robot.robotfile import load_robot, parse_robot
+from hinfgen.sim.loop import build_controller
+from hinfgen.sim.plant import Integrator, Plant
 
 #: One horizontal revolute joint (gravity along its axis): at rest nothing but the drive acts on it.
 TURNTABLE = """
@@ -27,7 +28,7 @@ DT, SUBSTEPS = 1e-3, 4
 
 def run(friction, torque: float, samples: int = 300, qd0: float = 0.0):
     """Position and velocity after ``samples`` samples with the constant drive torque ``torque``."""
-    integ = sim.Integrator(sim.Plant(ROBOT), friction, DT, SUBSTEPS)
+    integ = Integrator(Plant(ROBOT), friction, DT, SUBSTEPS)
     q, qd = np.zeros(1), np.array([qd0])
     drive = np.full((SUBSTEPS, 1), torque)
     for _ in range(samples):
@@ -109,8 +110,8 @@ def steady_error(fraction: float, velocity: float = 0.5, duration: float = 8.0) 
 
     robot = parse_robot(VISCOUS_TURNTABLE, "<turntable>")
     compensation = FrictionCompensation.from_robot(robot, fraction) if fraction else None
-    controller, _ = sim.build_controller(robot, gains.pd_design(1, 0.5, 1.0, 0.4), DT, compensation=compensation)
-    integ = sim.Integrator(sim.Plant(robot), fr.from_robot(robot), DT, SUBSTEPS)
+    controller, _ = build_controller(robot, gains.pd_design(1, 0.5, 1.0, 0.4), DT, compensation=compensation)
+    integ = Integrator(Plant(robot), fr.from_robot(robot), DT, SUBSTEPS)
     q, qd = np.zeros(1), np.array([velocity])
     for k in range(int(round(duration / DT))):
         t = k * DT

@@ -15,7 +15,9 @@ from hinfgen.robot.model import Friction as ModelFriction
 from hinfgen.sim.plant_mujoco import MujocoPlant
 from hinfgen.robot.robotfile import builtin_names, load_robot
 from hinfgen.sim.friction import Friction, friction_model
-from hinfgen.sim.simulate import Scenario, make_design, simulate
+from hinfgen.sim.scenario import Scenario
+from hinfgen.sim.loop import make_design
+from hinfgen.sim.experiment import simulate
 from hinfgen.robot.urdf import load_urdf
 from support.robot_strategies import robots
 from support.urdf_data import PANDA, UR5, robot_data

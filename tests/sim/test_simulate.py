@@ -14,12 +14,18 @@ import pytest
 
 from hinfgen.design import baseline, gains
 from hinfgen.dynamics import reference
-from hinfgen.sim import simulate as sim
 from hinfgen.commands.cli import main
 from hinfgen.util.errors import HinfgenError
 from hinfgen.sim.results import MARKER, read_csv, write_results
 from hinfgen.robot.robotfile import load_robot
 from hinfgen.codegen.spec import ControllerSpec
+from hinfgen.sim.dissipation import dissipation, dissipation_rate, run_continuous, worst_case_disturbance
+from hinfgen.sim.experiment import Simulation, holding_warnings, simulate
+from hinfgen.sim.friction import Friction, friction_model
+from hinfgen.sim.loop import _measure, build_controller, dt_limit, dt_warnings, encoder_resolution, make_design, run_law
+from hinfgen.sim.metrics import gravity_disturbance, law_metrics, predicted_steady_state
+from hinfgen.sim.plant import Integrator, Plant, default_substeps
+from hinfgen.sim.scenario import LAWS, Scenario, plant_robot
 
 PLANAR = load_robot("planar2")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -32,12 +38,12 @@ def generic_disturbance(t, x):
 
 @pytest.fixture(scope="module")
 def pid_design():
-    return sim.make_design("pid", 2)
+    return make_design("pid", 2)
 
 
 @pytest.fixture(scope="module")
 def pid_controller(pid_design):
-    controller, _ = sim.build_controller(PLANAR, pid_design, 1e-3)
+    controller, _ = build_controller(PLANAR, pid_design, 1e-3)
     return controller
 
 
@@ -60,7 +66,7 @@ def test_casadi_plant_matches_reference(name):
     (the PUMA 560 with its drives' armature)."""
     robot = load_robot(name)
     compiled = name == "planar2"  # the 6-DOF plant's C takes seconds to compile: its graph is the same
-    fast, ref = sim.Plant(robot, "casadi", compiled=compiled), sim.Plant(robot, "reference")
+    fast, ref = Plant(robot, "casadi", compiled=compiled), Plant(robot, "reference")
     assert fast.compiled == compiled  # the C compiler is there (CI installs gcc)
     rng = np.random.default_rng(7)
     n = robot.ndof
@@ -85,7 +91,7 @@ def test_casadi_plant_matches_reference(name):
 def test_sil_run_agrees_with_the_reference_plant(pid_design, pid_controller):
     """60 ms of the SIL loop with a payload: both plants give the same trajectory to 1e-11 rad."""
     scenario = dict(duration=0.06, payload=0.3, mismatch=0.1, transition=0.2, substeps=2)
-    runs = [sim.run_law(PLANAR, pid_design, sim.Scenario(plant=backend, **scenario), controller=pid_controller)
+    runs = [run_law(PLANAR, pid_design, Scenario(plant=backend, **scenario), controller=pid_controller)
             for backend in ("casadi", "reference")]
     np.testing.assert_allclose(runs[0].q, runs[1].q, rtol=0, atol=1e-11)
     np.testing.assert_allclose(runs[0].tau, runs[1].tau, rtol=0, atol=1e-8)
@@ -94,16 +100,16 @@ def test_sil_run_agrees_with_the_reference_plant(pid_design, pid_controller):
 
 def test_substeps_are_converged(pid_design, pid_controller):
     """With the torque held the plant ODE is smooth: 1 and 4 RK4 sub-steps per ms agree to 1e-10 rad."""
-    runs = [sim.run_law(PLANAR, pid_design, sim.Scenario(duration=1.0, transition=1.0, substeps=k, payload=0.2),
+    runs = [run_law(PLANAR, pid_design, Scenario(duration=1.0, transition=1.0, substeps=k, payload=0.2),
                         controller=pid_controller) for k in (1, 4)]
     assert runs[1].substeps == 4
     np.testing.assert_allclose(runs[0].q, runs[1].q, rtol=0, atol=1e-10)
-    assert sim.default_substeps(1e-3) == 4 and sim.default_substeps(2e-3) == 8
+    assert default_substeps(1e-3) == 4 and default_substeps(2e-3) == 8
 
 
 def test_plant_robot_payload_and_mismatch():
     """Payload merged at the flange, masses and inertias x (1 + m); d_τ is the payload's gravity torque."""
-    truth = sim.plant_robot(PLANAR, payload=0.5, mismatch=0.2)
+    truth = plant_robot(PLANAR, payload=0.5, mismatch=0.2)
     assert sum(truth.masses) == pytest.approx(1.2 * sum(PLANAR.masses) + 0.5)
     np.testing.assert_allclose(truth.joints[0].inertia, 1.2 * PLANAR.joints[0].inertia)
     q = np.array([0.6, -0.3])
@@ -112,34 +118,34 @@ def test_plant_robot_payload_and_mismatch():
     p = (frames[-1] @ PLANAR.tool)[:3, 3]
     origins = [frames[0][:3, 3], frames[1][:3, 3]]  # joint i sits at the origin of link frame i
     Jv = np.column_stack([np.cross([0, 0, 1], p - o) for o in origins])
-    payload_only = sim.plant_robot(PLANAR, payload=0.5)
-    np.testing.assert_allclose(sim.gravity_disturbance(PLANAR, payload_only, q), 0.5 * Jv.T @ PLANAR.gravity,
+    payload_only = plant_robot(PLANAR, payload=0.5)
+    np.testing.assert_allclose(gravity_disturbance(PLANAR, payload_only, q), 0.5 * Jv.T @ PLANAR.gravity,
                                atol=1e-12)
     with pytest.raises(HinfgenError, match="mismatch"):
-        sim.Scenario(mismatch=-1.0)
+        Scenario(mismatch=-1.0)
 
 
 # =========================================================================== Karnopp friction (notes §6)
 
 def test_karnopp_sticks_below_static_and_breaks_away_above():
-    plant = sim.Plant(PLANAR)
-    friction = sim.Friction(coulomb=(0.8, 0.4), static=(1.2, 0.6), viscous=(0.1, 0.1))
+    plant = Plant(PLANAR)
+    friction = Friction(coulomb=(0.8, 0.4), static=(1.2, 0.6), viscous=(0.1, 0.1))
     q = np.array([0.4, -0.2])
     hold = reference.gravity(PLANAR, q)
-    integ = sim.Integrator(plant, friction, 1e-3, 4)
+    integ = Integrator(plant, friction, 1e-3, 4)
     drive = np.tile(hold + np.array([1.1, -0.55]), (4, 1))  # inside the static band of both joints
     p, v = q.copy(), np.zeros(2)
     for _ in range(200):
         p, v = integ.advance(p, v, drive)
     assert np.all(v == 0) and np.all(p == q)
-    integ = sim.Integrator(plant, friction, 1e-3, 4)
+    integ = Integrator(plant, friction, 1e-3, 4)
     drive = np.tile(hold + np.array([1.3, 0.0]), (4, 1))  # joint 1 above Fs
     p, v = q.copy(), np.zeros(2)
     for _ in range(50):
         p, v = integ.advance(p, v, drive)
     assert p[0] > q[0] + 1e-5 and v[0] > 0
     # a joint sliding to rest against Coulomb friction stops and stays: no creeping, no chatter
-    integ = sim.Integrator(plant, friction, 1e-3, 4)
+    integ = Integrator(plant, friction, 1e-3, 4)
     p, v = q.copy(), np.array([0.05, 0.0])
     drive = np.tile(hold, (4, 1))
     for _ in range(400):
@@ -151,13 +157,13 @@ def test_karnopp_sticks_below_static_and_breaks_away_above():
 
 
 def test_friction_model_defaults():
-    f = sim.friction_model(PLANAR, "coulomb")
+    f = friction_model(PLANAR, "coulomb")
     np.testing.assert_allclose(f.coulomb, [1.2, 0.6])
     assert np.all(f.static > f.coulomb) and np.all(f.viscous > 0)
-    assert not sim.friction_model(PLANAR, "viscous").dry.any()
-    assert sim.friction_model(PLANAR, "none") is None
+    assert not friction_model(PLANAR, "viscous").dry.any()
+    assert friction_model(PLANAR, "none") is None
     with pytest.raises(HinfgenError, match="static"):
-        sim.Friction(coulomb=(1.0, 1.0), static=(0.5, 1.0), viscous=(0, 0))
+        Friction(coulomb=(1.0, 1.0), static=(0.5, 1.0), viscous=(0, 0))
 
 
 # =========================================================================== the H∞ property (notes §5)
@@ -169,7 +175,7 @@ SHORT = dict(duration=3.0, transition=2.0, h=1e-3)
 @pytest.fixture(scope="module")
 def runs_x0(pid_design, pid_controller):
     """Generic d_τ, x(0) ≠ 0 (the V(x0) term matters) and x(0) = 0 (the plain L2-gain ratio)."""
-    return {label: sim.run_continuous(PLANAR, pid_design, pid_controller, disturbance=generic_disturbance,
+    return {label: run_continuous(PLANAR, pid_design, pid_controller, disturbance=generic_disturbance,
                                       initial_error=ie, record_every=25, **SHORT)
             for label, ie in (("x0", (0.05, -0.05)), ("zero", None))}
 
@@ -177,7 +183,7 @@ def runs_x0(pid_design, pid_controller):
 @pytest.mark.parametrize("gamma", GAMMAS)
 def test_dissipation_inequality_with_initial_storage(runs_x0, pid_design, gamma):
     """∫|z|² ≤ γ²∫|d|² + 2V(x0) − 2V(x(T)) for several γ, exact model, d = ρ d_τ, u = −ρ r s (notes §5)."""
-    result = sim.dissipation(pid_design, runs_x0["x0"], PLANAR, gamma)
+    result = dissipation(pid_design, runs_x0["x0"], PLANAR, gamma)
     assert result["V0"] > 1e-4  # the initial storage is really in the balance
     assert result["margin"] >= -1e-9 * result["rhs"], result
     # with x0 ≠ 0 the V(x0) term is needed only for γ close to the worst case; its size is reported
@@ -188,7 +194,7 @@ def test_l2_gain_ratio_below_gamma(runs_x0, pid_design):
     """x(0) = 0: √(∫|z|²/∫|d|²) < γ for every γ; and the L2 gain d_τ → s ≤ 1/r = wu² (notes §4)."""
     run = runs_x0["zero"]
     for gamma in GAMMAS:
-        result = sim.dissipation(pid_design, run, PLANAR, gamma)
+        result = dissipation(pid_design, run, PLANAR, gamma)
         assert result["V0"] == 0.0
         assert result["ratio"] < gamma, result
     K = np.hstack([np.eye(2), pid_design.a2, pid_design.a3])  # s = K x
@@ -199,9 +205,9 @@ def test_l2_gain_ratio_below_gamma(runs_x0, pid_design):
 def test_worst_case_disturbance_makes_the_balance_tight(pid_controller):
     """d = γ⁻² T x turns the inequality into an equality (notes §0): both sides agree to 1e-5 relative."""
     design = gains.particular_design(2, 0.5, 1.0, 3.0, 0.4, gamma=0.5)
-    run = sim.run_continuous(PLANAR, design, pid_controller, disturbance=sim.worst_case_disturbance(design),
+    run = run_continuous(PLANAR, design, pid_controller, disturbance=worst_case_disturbance(design),
                              initial_error=(0.05, -0.05), **SHORT)
-    result = sim.dissipation(design, run, PLANAR)
+    result = dissipation(design, run, PLANAR)
     assert abs(result["margin"]) <= 1e-5 * result["z2"], result
     assert result["V0"] > 0 and result["d2"] > 0
 
@@ -211,7 +217,7 @@ def test_pointwise_dissipation_identity(runs_x0, pid_design):
     run = runs_x0["x0"]
     worst = 0.0
     for k in range(0, len(run.t), 4):
-        D, identity = sim.dissipation_rate(pid_design, PLANAR, run.q[k], run.qd[k], run.qdd[k], run.qr[k],
+        D, identity = dissipation_rate(pid_design, PLANAR, run.q[k], run.qd[k], run.qdd[k], run.qr[k],
                                            run.qdr[k], run.qddr[k], run.ei[k], run.d_tau[k])
         scale = max(abs(identity), 1e-3 * pid_design.gamma**2 * pid_design.rho**2 * float(run.d_tau[k] @ run.d_tau[k]))
         worst = max(worst, abs(D - identity) / scale)
@@ -223,11 +229,11 @@ def test_pointwise_dissipation_identity(runs_x0, pid_design):
 
 def test_payload_steady_state_pid_vs_pd_prediction():
     """Constant payload: the PID's error → 0; the PD's → e_ss = wu² (w1/w2) d_τ (d_τ from the reference at qf)."""
-    designs = {law: sim.make_design(law, 2) for law in ("pid", "pd")}
-    result = sim.simulate(PLANAR, designs, sim.Scenario(duration=5.0, transition=1.0, payload=0.05))
+    designs = {law: make_design(law, 2) for law in ("pid", "pd")}
+    result = simulate(PLANAR, designs, Scenario(duration=5.0, transition=1.0, payload=0.05))
     pred = result.predictions()
     _, qf = result.scenario.reference_postures(2)
-    d_tau = sim.gravity_disturbance(PLANAR, result.plant, qf)
+    d_tau = gravity_disturbance(PLANAR, result.plant, qf)
     np.testing.assert_allclose(pred["d_tau"], d_tau)
     expected = 0.4**2 * (0.5 / 1.0) * d_tau
     np.testing.assert_allclose(pred["e_ss"]["pd"], expected, rtol=1e-12)
@@ -238,7 +244,7 @@ def test_payload_steady_state_pid_vs_pd_prediction():
     # the same prediction at the posture actually reached is exact
     e = np.array(expected)
     for _ in range(30):
-        e = sim.predicted_steady_state(designs["pd"], sim.gravity_disturbance(PLANAR, result.plant, qf + e))
+        e = predicted_steady_state(designs["pd"], gravity_disturbance(PLANAR, result.plant, qf + e))
     np.testing.assert_allclose(pd, e, rtol=1e-3)
 
 
@@ -265,7 +271,7 @@ def test_computed_torque_design_contract():
 
 def test_computed_torque_generated_law_matches_formula():
     ct = baseline.computed_torque_design(2)
-    controller, _ = sim.build_controller(PLANAR, ct, 1e-3)
+    controller, _ = build_controller(PLANAR, ct, 1e-3)
     rng = np.random.default_rng(3)
     for _ in range(3):
         q, qd, qr, qdr, qddr, ei = (rng.uniform(-1, 1, 2) for _ in range(6))
@@ -288,34 +294,34 @@ def test_computed_torque_zoh_limit():
 def test_dt_warnings():
     """dt against the ZOH stability limit (sampling.dt_limit): the PUMA 560 without its drives' armature far
     above, RM-10 near, planar2 fine."""
-    pid6 = sim.make_design("pid", 6)
+    pid6 = make_design("pid", 6)
     puma = load_robot("puma560")
     bare = dataclasses.replace(puma, joints=tuple(dataclasses.replace(j, armature=0.0) for j in puma.joints))
-    assert "above" in sim.dt_warnings(bare, pid6, 1e-3)[0]
-    assert sim.dt_warnings(puma, pid6, 1e-3) == []
-    rm10 = sim.dt_warnings(load_robot("rm10"), pid6, 1e-3)
+    assert "above" in dt_warnings(bare, pid6, 1e-3)[0]
+    assert dt_warnings(puma, pid6, 1e-3) == []
+    rm10 = dt_warnings(load_robot("rm10"), pid6, 1e-3)
     assert len(rm10) == 1 and "more than half" in rm10[0]
-    assert sim.dt_warnings(PLANAR, sim.make_design("pid", 2), 1e-3) == []
-    assert sim.dt_limit(load_robot("rm10"), pid6) == pytest.approx(1.9e-3, rel=0.05)
+    assert dt_warnings(PLANAR, make_design("pid", 2), 1e-3) == []
+    assert dt_limit(load_robot("rm10"), pid6) == pytest.approx(1.9e-3, rel=0.05)
 
 
 def test_zoh_limit_with_delay_matches_simulation():
     """planar2's s-loop limit (5.48 ms) halves with a one-sample delay: 2.4 ms stays put, 3.0 ms oscillates."""
     robot = without_torque_limits(PLANAR)
-    design = sim.make_design("pid", 2)
-    assert sim.dt_limit(robot, design, delay=True) == pytest.approx(sim.dt_limit(robot, design) / 2)
-    assert sim.dt_limit(robot, design) == pytest.approx(5.48e-3, rel=0.01)
+    design = make_design("pid", 2)
+    assert dt_limit(robot, design, delay=True) == pytest.approx(dt_limit(robot, design) / 2)
+    assert dt_limit(robot, design) == pytest.approx(5.48e-3, rel=0.01)
     late = {}
     for dt in (2.4e-3, 3.0e-3):
-        run = sim.run_law(robot, design, sim.Scenario(duration=1.5, transition=1.0, dt=dt, delay=True))
+        run = run_law(robot, design, Scenario(duration=1.5, transition=1.0, dt=dt, delay=True))
         late[dt] = np.max(np.abs(run.ed[-50:]))
     assert late[2.4e-3] < 1e-2 and late[3.0e-3] > 1.0
-    assert "above" in sim.dt_warnings(robot, design, 3.0e-3, delay=True)[0]
+    assert "above" in dt_warnings(robot, design, 3.0e-3, delay=True)[0]
 
 
 def test_noise_is_seeded(pid_design, pid_controller):
     def run(**kw):
-        return sim.run_law(PLANAR, pid_design, sim.Scenario(duration=0.3, **kw), controller=pid_controller).q
+        return run_law(PLANAR, pid_design, Scenario(duration=0.3, **kw), controller=pid_controller).q
     a, b, c = run(noise=1e-4, seed=1), run(noise=1e-4, seed=1), run(noise=1e-4, seed=2)
     np.testing.assert_array_equal(a, b)
     assert np.max(np.abs(a - c)) > 1e-9
@@ -323,9 +329,9 @@ def test_noise_is_seeded(pid_design, pid_controller):
 
 
 def test_encoder_quantisation():
-    scenario = sim.Scenario(quantize=True)
-    resolution = sim.encoder_resolution(PLANAR)
-    qm, _ = sim._measure(np.random.default_rng(0), scenario, resolution, np.array([0.1234567, -0.7654321]),
+    scenario = Scenario(quantize=True)
+    resolution = encoder_resolution(PLANAR)
+    qm, _ = _measure(np.random.default_rng(0), scenario, resolution, np.array([0.1234567, -0.7654321]),
                          np.zeros(2))
     np.testing.assert_allclose(qm / resolution, np.round(qm / resolution), atol=1e-9)
     assert np.all(np.abs(qm - [0.1234567, -0.7654321]) <= resolution / 2 + 1e-15)
@@ -334,10 +340,10 @@ def test_encoder_quantisation():
 def test_delay_saturation_and_holding_warning():
     """Small torque limits: the C saturates (counted), the gravity check warns; a delayed loop still runs."""
     weak = with_torque_limits(PLANAR, (8.0, 30.0))
-    assert any("joint 1" in w for w in sim.holding_warnings(weak, weak, sim.Scenario()))
-    design = sim.make_design("pid", 2)
-    run = sim.run_law(weak, design, sim.Scenario(duration=0.3, transition=0.5, delay=True))
-    m = sim.law_metrics(run)
+    assert any("joint 1" in w for w in holding_warnings(weak, weak, Scenario()))
+    design = make_design("pid", 2)
+    run = run_law(weak, design, Scenario(duration=0.3, transition=0.5, delay=True))
+    m = law_metrics(run)
     assert m["saturation_time"][0] > 0 and m["saturation_time"][1] == 0 and m["faults"] == 0
     np.testing.assert_array_equal(run.tau[1:], run.tau_cmd[:-1])  # the delay: applied = previous command
     assert np.all(np.abs(run.tau_cmd[:, 0]) <= 8.0)
@@ -390,8 +396,8 @@ def test_refuses_foreign_directory_and_replaces_its_own(tmp_path, pid_design, pi
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("mine")
-    run = sim.run_law(PLANAR, pid_design, sim.Scenario(duration=0.05), controller=pid_controller)
-    result = sim.Simulation(robot=PLANAR, plant=PLANAR, scenario=sim.Scenario(duration=0.05), runs={"pid": run},
+    run = run_law(PLANAR, pid_design, Scenario(duration=0.05), controller=pid_controller)
+    result = Simulation(robot=PLANAR, plant=PLANAR, scenario=Scenario(duration=0.05), runs={"pid": run},
                             warnings=[], wall_time=0.0)
     with pytest.raises(HinfgenError, match="refusing"):
         write_results(result, foreign, plots=False)
@@ -410,8 +416,8 @@ def test_refuses_foreign_directory_and_replaces_its_own(tmp_path, pid_design, pi
 @pytest.fixture(scope="module")
 def rm10_paper(tmp_path_factory):
     robot = load_robot("rm10")  # the built-in model with its (assumed) torque limits
-    designs = {law: sim.make_design(law, 6) for law in sim.LAWS}
-    result = sim.simulate(robot, designs, sim.Scenario())
+    designs = {law: make_design(law, 6) for law in LAWS}
+    result = simulate(robot, designs, Scenario())
     out = write_results(result, tmp_path_factory.mktemp("rm10") / "rm10")
     return result, out
 
@@ -456,9 +462,9 @@ def test_rm10_disturbed_experiment(tmp_path):
 @pytest.mark.slow
 def test_rm10_sil_agrees_with_the_reference_plant():
     robot = load_robot("rm10")
-    design = sim.make_design("pid", 6)
-    controller, _ = sim.build_controller(robot, design, 1e-3)
-    runs = [sim.run_law(robot, design, sim.Scenario(duration=0.03, plant=backend, payload=5.0),
+    design = make_design("pid", 6)
+    controller, _ = build_controller(robot, design, 1e-3)
+    runs = [run_law(robot, design, Scenario(duration=0.03, plant=backend, payload=5.0),
                         controller=controller) for backend in ("casadi", "reference")]
     np.testing.assert_allclose(runs[0].q, runs[1].q, rtol=0, atol=1e-11)
 
@@ -466,8 +472,8 @@ def test_rm10_sil_agrees_with_the_reference_plant():
 @pytest.mark.slow
 def test_stiction_leaves_a_constant_error():
     """Notes §6 friction on the planar arm: PID stops with a small error that does not change for seconds."""
-    friction = sim.Friction(coulomb=(0.8, 0.4), static=(1.2, 0.6), viscous=(0.0, 0.0))
-    run = sim.run_law(PLANAR, sim.make_design("pid", 2), sim.Scenario(duration=10.0, friction=friction))
+    friction = Friction(coulomb=(0.8, 0.4), static=(1.2, 0.6), viscous=(0.0, 0.0))
+    run = run_law(PLANAR, make_design("pid", 2), Scenario(duration=10.0, friction=friction))
     at = {t: run.e[int(round(t / 1e-3))] for t in (5.0, 10.0)}
     assert 1e-6 < np.max(np.abs(at[10.0])) < 1e-3
     np.testing.assert_array_equal(at[5.0], at[10.0])
@@ -477,10 +483,10 @@ def test_stiction_leaves_a_constant_error():
 @pytest.mark.slow
 def test_dissipation_notes_setup(pid_design, pid_controller):
     """Notes §5 set-up: quintic in 4.3 s, T = 8 s, RK4 at 1 kHz; x(0) ≠ 0; several γ."""
-    run = sim.run_continuous(PLANAR, pid_design, pid_controller, duration=8.0, h=1e-3,
+    run = run_continuous(PLANAR, pid_design, pid_controller, duration=8.0, h=1e-3,
                              disturbance=generic_disturbance, initial_error=(0.1, -0.1))
     for gamma in (0.41, 0.45, 0.5657, 0.8, 2.0, 10.0):
-        result = sim.dissipation(pid_design, run, PLANAR, gamma)
+        result = dissipation(pid_design, run, PLANAR, gamma)
         assert result["margin"] >= -1e-9 * result["rhs"], result
 
 

@@ -1,0 +1,100 @@
+"""The paper's experiment (section 5): every law on one scenario, with the predictions beside the figures."""
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Callable
+
+import numpy as np
+
+from .. import __version__
+from ..dynamics import reference
+from ..robot.model import Robot
+from .loop import dt_warnings, run_law
+from .metrics import gravity_disturbance, law_metrics, predicted_steady_state
+from .plant import make_plant
+from .scenario import LAW_TITLES, Scenario, plant_robot
+
+
+@dataclasses.dataclass(eq=False)
+class Simulation:
+    """All laws of one experiment, and what is needed to report it."""
+
+    robot: Robot
+    plant: Robot
+    scenario: Scenario
+    runs: dict  # law -> LawRun
+    warnings: list
+    wall_time: float
+    version: str = __version__
+
+    def metrics(self) -> dict:
+        return {law: law_metrics(run) for law, run in self.runs.items()}
+
+    def predictions(self) -> dict | None:
+        """Predicted steady-state errors at the final posture when the plant differs in gravity."""
+        scenario = self.scenario
+        if not (scenario.payload > 0 or scenario.mismatch):
+            return None
+        _, qf = scenario.reference_postures(self.robot.ndof)
+        d_tau = gravity_disturbance(self.robot, self.plant, qf)
+        out = {"d_tau": d_tau.tolist(), "posture": qf.tolist(), "e_ss": {}}
+        for law, run in self.runs.items():
+            e = predicted_steady_state(run.design, d_tau)
+            out["e_ss"][law] = None if e is None else e.tolist()
+        return out
+
+
+def quintic(q0, qf, T: float, t) -> np.ndarray:
+    """The reference of ``<p>_traj_eval`` (positions only): ``q0 + (qf − q0)(10s³ − 15s⁴ + 6s⁵)``, s = t/T clipped."""
+    s = np.clip(np.asarray(t, dtype=float) / T, 0.0, 1.0)[..., None]
+    return q0 + (qf - q0) * s**3 * (10 - s * (15 - 6 * s))
+
+
+def holding_warnings(robot: Robot, truth: Robot, scenario: Scenario, samples: int = 41) -> list[str]:
+    """Joints whose torque limit is below the true gravity torque somewhere on the reference path.
+
+    Such an arm cannot even hold the reference still: the controller saturates
+    whatever the law (the robot file's limits or masses are then inconsistent).
+    """
+    limits = robot.torque_limits
+    if limits is None:
+        return []
+    q0, qf = scenario.reference_postures(robot.ndof)
+    path = quintic(q0, qf, scenario.transition, np.linspace(0.0, scenario.transition, samples))
+    need = np.max(np.abs([reference.gravity(truth, q) for q in path]), axis=0)
+    return [f"joint {i + 1}: the gravity torque on the reference path reaches {need[i]:.4g} N m but its torque "
+            f"limit is {limits[i]:.4g} N m: the arm cannot hold itself there and every law saturates "
+            f"(the robot file's limits may be assumed; --no-torque-limits simulates unlimited actuators)"
+            for i in np.flatnonzero(need > limits)]
+
+
+def simulate(robot: Robot, designs: dict, scenario: Scenario, *,
+             progress: Callable[[str, int, int], None] | None = None,
+             warn: Callable[[str], None] | None = None) -> Simulation:
+    """Run every law of ``designs`` (law -> design) on the same plant and scenario.
+
+    ``progress(law, k, total)`` is called during each run; ``warn(message)``
+    as soon as a warning is known (they are also kept in the result).
+    """
+    start = time.perf_counter()
+    truth = plant_robot(robot, scenario.payload, scenario.payload_offset, scenario.mismatch)
+    plant = make_plant(truth, scenario.plant)
+    warnings = []
+
+    def note(messages):
+        for message in messages:
+            warnings.append(message)
+            if warn is not None:
+                warn(message)
+    note(holding_warnings(robot, truth, scenario))
+    for law, design in designs.items():
+        note(dt_warnings(truth, design, scenario.dt, scenario.delay))
+    runs = {}
+    for law, design in designs.items():
+        callback = None if progress is None else (lambda k, total, law=law: progress(law, k, total))
+        runs[law] = run_law(robot, design, scenario, law=law, plant=plant, progress=callback)
+        if runs[law].diverged_at is not None:
+            note([f"{LAW_TITLES.get(law, law)}: the closed loop diverged at t = {runs[law].diverged_at:.4g} s"])
+    return Simulation(robot=robot, plant=truth, scenario=scenario, runs=runs, warnings=warnings,
+                      wall_time=time.perf_counter() - start)

@@ -1,0 +1,235 @@
+"""The sampled loop of the paper's section 5: the generated C ``<p>_step`` against the plant.
+
+:func:`run_law`: every ``DT`` the generated C ``<p>_step`` (loaded through cffi, ``check.binding``)
+reads the measured ``q, q̇`` and the reference of the C trajectory generator and returns a torque,
+which a zero-order hold applies to the plant until the next sample. Nothing of the controller is
+re-implemented in Python; torque saturation and conditional integration are the controller's own.
+:func:`make_design` and :func:`build_controller` make the law's design and its C;
+:func:`dt_limit` is the zero-order-hold bound of notes §6 (``design.sampling``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..codegen import render as codegen
+from ..codegen.spec import ControllerSpec
+from ..design import gains
+from ..design.baseline import ComputedTorqueDesign, computed_torque_design
+from ..dynamics import reference
+from ..robot.model import Robot
+from ..util.errors import HinfgenError
+from .plant import Plant, default_substeps, make_plant
+from .scenario import LAWS, LAW_TITLES, Scenario, joint_vector, plant_robot
+
+
+#: |q| or |q̇| above this counts as a diverged simulation.
+DIVERGED = 1e4
+
+
+def make_design(law: str, n: int, *, w1: float = 0.5, w2: float = 1.0, w3: float = 3.0, wu: float = 0.4,
+                gamma: float | None = None, ct_bandwidth: float | None = None):
+    """The design of one law from particular-case weights (defaults: the paper's Table 2).
+
+    ``'pid'``: :func:`gains.particular_design`; ``'pd'``: :func:`gains.pd_design`
+    (``w3`` unused); ``'ct'``: :func:`baseline.computed_torque_design` with the
+    bandwidth of the H∞ filter of the same weights unless ``ct_bandwidth``.
+    """
+    if law == "pid":
+        return gains.particular_design(n, w1, w2, w3, wu, gamma)
+    if law == "pd":
+        return gains.pd_design(n, w1, w2, wu, gamma)
+    if law == "ct":
+        return computed_torque_design(n, bandwidth=ct_bandwidth, w1=w1, w3=w3)
+    raise HinfgenError(f"law must be one of {', '.join(LAWS)}, got {law!r}")
+
+
+def build_controller(robot: Robot, design, dt: float, precision: str = "double", compensation=None):
+    """Generate the C of ``(robot, design, dt)`` into a temporary directory and load it (cffi);
+    ``compensation``: a ``compensation.FrictionCompensation`` for the law (``from_robot``).
+
+    Returns ``(controller, spec digest)``. The compiled module is cached by
+    ``binding`` under the hash of the sources, so a second build only renders.
+    """
+    from ..check.binding import load_controller
+
+    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision, friction_compensation=compensation)
+    rendered = codegen.render(spec)
+    with tempfile.TemporaryDirectory(prefix="hinfgen-sim-") as tmp:
+        out = codegen.write(rendered, Path(tmp) / robot.name)
+        controller = load_controller(out)
+    return controller, rendered.digest
+
+
+def dt_limit(robot: Robot, design, delay: bool = False) -> float:
+    """Zero-order-hold stability limit of ``design`` on ``robot`` (s).
+
+    H∞ laws: ``sampling.dt_limit`` (notes §6, frozen-model bound of the
+    s-loop, ``2/(r λmax(M⁻¹) + a)``), halved with a one-sample delay (for the
+    first-order s-loop ``z² − z + kT = 0`` is stable for ``kT < 1`` instead of
+    ``kT < 2``); computed torque: the exact bound of its sampled nominal error
+    loop (``baseline.zoh_dt_limit``), with the delay in the loop if asked.
+    """
+    if isinstance(design, ComputedTorqueDesign):
+        return design.dt_limit(delay=delay)
+    from ..design import sampling
+
+    limit = sampling.dt_limit(reference.full_model(robot), design)
+    return limit / 2 if delay else limit
+
+
+def dt_warnings(robot: Robot, design, dt: float, delay: bool = False) -> list[str]:
+    """Warnings when ``dt`` is above (or above half) the stability limit of :func:`dt_limit`."""
+    limit = dt_limit(robot, design, delay)
+    name = LAW_TITLES.get(design.law, design.law)
+    what = "estimated zero-order-hold stability limit" + (" with the one-sample delay" if delay else "")
+    if dt >= limit:
+        return [f"{name}: dt = {dt:g} s is above the {what} {limit:.3g} s (notes section 6); "
+                f"expect an unstable closed loop"]
+    if dt > 0.5 * limit:
+        return [f"{name}: dt = {dt:g} s is more than half the {what} {limit:.3g} s"]
+    return []
+
+
+@dataclasses.dataclass(eq=False)
+class LawRun:
+    """One law's closed-loop run: samples at ``t`` (true state, reference, applied torque)."""
+
+    law: str
+    design: object
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qr: np.ndarray
+    qdr: np.ndarray
+    tau: np.ndarray  # applied during [t_k, t_k + dt)
+    tau_cmd: np.ndarray  # returned by <p>_step at t_k
+    code: np.ndarray  # <p>_step return code (0 = no fault)
+    step_time: np.ndarray  # host wall time of each <p>_step call (s)
+    torque_limits: np.ndarray | None
+    dt: float
+    substeps: int
+    wall_time: float
+    digest: str
+    dt_limit: float
+    diverged_at: float | None = None
+    refined_samples: int = 0
+
+    @property
+    def e(self) -> np.ndarray:
+        return self.q - self.qr
+
+    @property
+    def ed(self) -> np.ndarray:
+        return self.qd - self.qdr
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """(samples, n) booleans: the commanded torque is at its limit."""
+        if self.torque_limits is None:
+            return np.zeros(self.tau_cmd.shape, dtype=bool)
+        return np.abs(self.tau_cmd) >= self.torque_limits * (1 - 1e-12)
+
+
+def _measure(rng, scenario: Scenario, resolution, q, qd):
+    qm, qdm = q, qd
+    if scenario.noise > 0:
+        qm = q + rng.normal(0.0, scenario.noise, q.shape)
+    if scenario.velocity_noise > 0:
+        qdm = qd + rng.normal(0.0, scenario.velocity_noise, qd.shape)
+    if resolution is not None:
+        qm = np.round(qm / resolution) * resolution
+    return qm, qdm
+
+
+def encoder_resolution(robot: Robot) -> np.ndarray:
+    """Joint-side resolution of each joint's encoder at 4x subdivision: ``2π / (4 · lines · gear)``."""
+    return np.array([2 * math.pi / (4 * j.drive.encoder_lines * j.drive.gear_ratio) for j in robot.joints])
+
+
+def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None, plant: Plant | None = None,
+            controller=None, progress: Callable[[int, int], None] | None = None) -> LawRun:
+    """Simulate one law: generated C controller (ZOH at ``dt``) against the true plant.
+
+    ``robot`` is the controller's (nominal) model; the plant is
+    :func:`plant_robot` of it with the scenario's payload and mismatch.
+    Each sample: reference from the C trajectory generator, measurement
+    (noise, quantisation), ``<p>_step``, torque held (or delayed one sample)
+    through the drives' dead zone, RK4 sub-steps with friction. Stops early, with ``diverged_at`` set, when
+    the state leaves ``|q|, |q̇| < 1e4`` or becomes non-finite.
+    """
+    start = time.perf_counter()
+    n = robot.ndof
+    law = law or design.law
+    digest = ""
+    if controller is None:
+        controller, digest = build_controller(robot, design, scenario.dt, scenario.precision, scenario.compensation)
+    if plant is None:
+        plant = make_plant(plant_robot(robot, scenario.payload, scenario.payload_offset, scenario.mismatch),
+                           scenario.plant)
+    substeps = scenario.substeps or default_substeps(scenario.dt, plant, scenario.friction)
+    integrator = plant.integrator(scenario.friction, scenario.dt, substeps)
+    dtype = controller.dtype
+    q0, qf = scenario.reference_postures(n)
+    traj = scenario.reference or controller.trajectory(q0.astype(dtype), qf.astype(dtype), scenario.transition)
+    rng = np.random.default_rng(scenario.seed)
+    resolution = encoder_resolution(robot) if scenario.quantize else None
+    controller.reset()
+
+    steps = scenario.steps
+    rows = steps + 1
+    t = np.arange(rows) * scenario.dt
+    rec = {name: np.full((rows, n), np.nan) for name in ("q", "qd", "qr", "qdr", "tau", "tau_cmd")}
+    code = np.zeros(rows, dtype=int)
+    step_time = np.zeros(rows)
+    q = q0 + (np.zeros(n) if scenario.initial_error is None else joint_vector(scenario.initial_error, n,
+                                                                               "initial_error"))
+    qd = np.zeros(n)
+    previous = None
+    diverged_at = None
+    h = scenario.dt / substeps
+    every = max(1, rows // 200)
+    last = rows
+    for k in range(rows):
+        tk = t[k]
+        qr, qdr, qddr = (np.asarray(v, dtype=float) for v in traj(tk))
+        qm, qdm = _measure(rng, scenario, resolution, q, qd)
+        args = [np.ascontiguousarray(v, dtype=dtype) for v in (qm, qdm, qr, qdr, qddr)]
+        t0 = time.perf_counter()
+        c, tau = controller.step(*args)
+        step_time[k] = time.perf_counter() - t0
+        tau = np.asarray(tau, dtype=float)
+        applied = previous if (scenario.delay and previous is not None) else tau
+        previous = tau
+        for name, value in (("q", q), ("qd", qd), ("qr", qr), ("qdr", qdr), ("tau", applied), ("tau_cmd", tau)):
+            rec[name][k] = value
+        code[k] = c
+        if progress is not None and k % every == 0:
+            progress(k, rows)
+        if k == steps:
+            break
+        drive = np.tile(applied if scenario.friction is None else scenario.friction.actuator(applied), (substeps, 1))
+        if scenario.external is not None:
+            drive = drive + np.array([np.asarray(scenario.external(tk + (j + 0.5) * h), dtype=float)
+                                      for j in range(substeps)])
+        q, qd = integrator.advance(q, qd, drive)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.max(np.abs(q)) < DIVERGED
+                and np.max(np.abs(qd)) < DIVERGED):
+            diverged_at = float(t[k + 1])
+            last = k + 1
+            break
+    if progress is not None:
+        progress(rows, rows)
+    cut = slice(0, last)
+    return LawRun(law=law, design=design, t=t[cut], q=rec["q"][cut], qd=rec["qd"][cut], qr=rec["qr"][cut],
+                  qdr=rec["qdr"][cut], tau=rec["tau"][cut], tau_cmd=rec["tau_cmd"][cut], code=code[cut],
+                  step_time=step_time[cut], torque_limits=robot.torque_limits, dt=scenario.dt,
+                  substeps=substeps, wall_time=time.perf_counter() - start, digest=digest,
+                  dt_limit=dt_limit(plant.robot, design, scenario.delay), diverged_at=diverged_at,
+                  refined_samples=integrator.refined_samples)
