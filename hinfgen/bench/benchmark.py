@@ -164,9 +164,9 @@ def cache_dir() -> Path:
 
 
 def table2_design(n: int):
-    from ..design import gains
+    from ..design.closed_form import particular_design
 
-    return gains.particular_design(n, *TABLE2)
+    return particular_design(n, *TABLE2)
 
 
 def robot_label(spec: str) -> str:
@@ -271,10 +271,10 @@ def _numbers(values) -> str:
 
 def input_text(robot: Robot, design, states: np.ndarray, config: Config) -> str:
     """The harness input (hb_read in hb_io.c)."""
-    from ..design import gains
+    from ..design.law import law_matrices
 
     n = robot.ndof
-    ka, kv, ku = gains.law_matrices(design)
+    ka, kv, ku = law_matrices(design)
     scalar, a, b, r = 0, 0.0, 0.0, 0.0
     if getattr(design, "case", None) == "particular" and design.law == "pid":
         a, b, r = float(design.a), float(design.b), float(design.r)
@@ -326,7 +326,7 @@ def parse_output(text: str) -> dict:
 def saturation_share(robot: Robot, design, states: np.ndarray) -> float | None:
     """Share of the stored states at which the law's torque exceeds a torque limit (the step's
     saturation branches are taken there), by the reference model."""
-    from ..design import gains
+    from ..design.law import control_torque
     from ..dynamics import reference
 
     limits = robot.torque_limits
@@ -336,7 +336,7 @@ def saturation_share(robot: Robot, design, states: np.ndarray) -> float | None:
     for row in states:
         q, qd, qr, qdr, qddr, ei = row.reshape(6, n)
         M, C, G = reference.mass_matrix(robot, q), reference.coriolis_matrix(robot, q, qd), reference.gravity(robot, q)
-        hits += bool(np.any(np.abs(gains.control_torque(design, M, C, G, q, qd, qr, qdr, qddr, ei)) > limits))
+        hits += bool(np.any(np.abs(control_torque(design, M, C, G, q, qd, qr, qdr, qddr, ei)) > limits))
     return hits / len(states)
 
 
@@ -346,7 +346,7 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
 
 def verify(robot: Robot, design, states: np.ndarray, check: dict, with_pinocchio: bool) -> dict:
     """Worst relative differences; raises BenchError beyond TOLERANCE."""
-    from ..design import gains
+    from ..design.law import control_torque
     from ..dynamics import reference
 
     n = robot.ndof
@@ -359,7 +359,7 @@ def verify(robot: Robot, design, states: np.ndarray, check: dict, with_pinocchio
     for k, ours in sorted(check["tau_hinfgen"].items()):
         q, qd, qr, qdr, qddr, ei = states[k].reshape(6, n)
         M, C, G = reference.mass_matrix(robot, q), reference.coriolis_matrix(robot, q, qd), reference.gravity(robot, q)
-        expected = gains.control_torque(design, M, C, G, q, qd, qr, qdr, qddr, ei)
+        expected = control_torque(design, M, C, G, q, qd, qr, qdr, qddr, ei)
         record("hinfgen_vs_reference", _relative(ours, expected))
         if with_pinocchio:
             record("pin_M_vs_reference", _relative(check["M"][k], reference.mass_matrix(full, q).ravel()))

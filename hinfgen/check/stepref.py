@@ -1,7 +1,7 @@
 """NumPy reference of the generated ``<p>_step`` (the rule of ``templates/c/hinf.c.j2``).
 
 Built only from the independent numerical dynamics (:mod:`hinfgen.dynamics.reference`: M, C, G) and the
-factored control law :func:`hinfgen.design.gains.control_torque`; nothing of the symbolic path
+factored control law :func:`hinfgen.design.law.control_torque`; nothing of the symbolic path
 (``dynamics``, ``lawgraph``, ``codegen``) is used, so agreement with the generated C is evidence.
 
 One call of :meth:`StepReference.step` (the template's observable behaviour; when every input
@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics import reference
-from ..design.gains import control_torque, gain_matrices
+from ..design.law import control_torque, gain_matrices
 from ..robot.model import Robot
 
 __all__ = ["FAULT_NONE", "FAULT_INPUT", "FAULT_RESULT", "model_terms", "reference_law", "integral_gain",
@@ -55,7 +55,7 @@ def reference_law(robot: Robot, design, q, qd, qr, qdr, qddr, ei, terms=None, co
 
 def integral_gain(design, M, C) -> np.ndarray:
     """The diagonal of ``dtau/dei`` of the law at one state (``M = M(q)``, ``C = C(q, qd)``): ``-diag(K_I)``
-    with the section-4 gains of an H-infinity design (``gains.gain_matrices``: ``K_I = C a3 + ku_I``), or
+    with the section-4 gains of an H-infinity design (``law.gain_matrices``: ``K_I = C a3 + ku_I``), or
     ``-diag(M Ka3 + C Kv3 + Ku3)`` from the ei blocks of a design given by its law matrices."""
     M, C = np.asarray(M, dtype=float), np.asarray(C, dtype=float)
     if getattr(design, "a3", None) is not None:

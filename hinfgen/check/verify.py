@@ -5,7 +5,7 @@ directory unless ``out`` is given), builds it with cffi, and compares, on reprod
 test vectors (:func:`make_vectors`):
 
 * ``M``, ``C``, ``G`` and ``control_law`` at ``states`` random states with
-  :mod:`hinfgen.dynamics.reference` and :func:`hinfgen.design.gains.control_torque`;
+  :mod:`hinfgen.dynamics.reference` and :func:`hinfgen.design.law.control_torque`;
 * ``steps`` consecutive ``<p>_step`` calls from ``<p>_init`` (tau, the integral after each step,
   the return code and the saturated-joint count) with :class:`hinfgen.check.stepref.StepReference`.
   The sequence follows a smooth reference with a tracking error, has a burst of large

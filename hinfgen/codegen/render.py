@@ -23,7 +23,7 @@ from ..util import exact
 from ..targets import footprint
 from . import lawgraph, sincos
 from ..design import sampling
-from ..design.gains import law_matrices
+from ..design.law import law_matrices
 from ..dynamics.graphs import coriolis_matrix_function, gravity_function, mass_matrix_function
 from ..util.cache import cache_root
 from .cprinter import OpCount, PrintedBody, literal, print_function

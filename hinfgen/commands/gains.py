@@ -6,7 +6,11 @@ import json
 import sys
 import time
 
-from ..design import gains
+from ..design.closed_form import particular_design, particular_matrices
+from ..design.gains import Design
+from ..design.general import general_design
+from ..design.pd import pd_design
+from ..design.search import min_gamma_design
 from ..design.search import min_gamma_rho_design
 from ..util.errors import HinfgenError
 from ..design.report import format_design
@@ -98,7 +102,7 @@ def _progress_printer():
     return say
 
 
-def design_from_args(args, n: int) -> gains.Design:
+def design_from_args(args, n: int) -> Design:
     weights = _weights_from_args(args, n)
     if args.inflate and not isinstance(weights, GeneralWeights):
         raise HinfgenError("--inflate applies to a general weights file (Q, R, Cbar); the particular case "
@@ -109,20 +113,20 @@ def design_from_args(args, n: int) -> gains.Design:
             raise HinfgenError(f"{option} uses the general PID algorithm; the PD law is certified for every "
                                "gamma > wu")
         if isinstance(weights, ParticularWeights):
-            Q, R, Cbar = gains.particular_matrices(n, weights.w1, weights.w2, weights.w3, weights.wu)
+            Q, R, Cbar = particular_matrices(n, weights.w1, weights.w2, weights.w3, weights.wu)
         else:
             Q, R, Cbar = weights.Q, weights.R, weights.Cbar
-        search = gains.min_gamma_design if args.min_gamma else min_gamma_rho_design
+        search = min_gamma_design if args.min_gamma else min_gamma_rho_design
         return search(Q, R, Cbar, tol=args.tol, gamma_hi=args.gamma_hi, progress=_progress_printer())
     gamma = args.gamma if args.gamma is not None else weights.gamma
     if isinstance(weights, ParticularWeights):
         if weights.law == "pd":
-            return gains.pd_design(n, weights.w1, weights.w2, weights.wu, gamma)
-        return gains.particular_design(n, weights.w1, weights.w2, weights.w3, weights.wu, gamma)
+            return pd_design(n, weights.w1, weights.w2, weights.wu, gamma)
+        return particular_design(n, weights.w1, weights.w2, weights.w3, weights.wu, gamma)
     if gamma is None:
         raise HinfgenError(f"{weights.source}: the general case needs gamma: give --gamma, a 'gamma:' field in "
                            f"the weights file, or --min-gamma")
-    return gains.general_design(weights.Q, weights.R, weights.Cbar, gamma, inflate=args.inflate)
+    return general_design(weights.Q, weights.R, weights.Cbar, gamma, inflate=args.inflate)
 
 
 def dumps(obj, indent: int = 0) -> str:

@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..design import gains
+from ..design.gains import TABLE2
 from ..ident.excitation import read_excitation
 from ..sim.friction import FRICTION_KINDS, friction_model
 from ..ident.measurements import held_torque_at_samples, write_measurement
@@ -47,8 +47,8 @@ def register(subparsers) -> None:
                            "with a constant PID. Repeat to compare (default: pid)")
     for name, helptext in (("w1", "speed-error weight"), ("w2", "position-error weight"),
                            ("w3", "integral-error weight"), ("wu", "control-effort weight")):
-        laws.add_argument(f"--{name}", type=float, default=gains.TABLE2[name], metavar="W",
-                          help=f"{helptext} (default {gains.TABLE2[name]:g}, Table 2)")
+        laws.add_argument(f"--{name}", type=float, default=TABLE2[name], metavar="W",
+                          help=f"{helptext} (default {TABLE2[name]:g}, Table 2)")
     laws.add_argument("--gamma", type=float, default=None, help="attenuation level (default sqrt(2) wu)")
     laws.add_argument("--ct-bandwidth", type=float, default=None, metavar="RAD_S",
                       help="ct: pole of the critically damped triple (default sqrt(w3/w1), the H-inf filter's)")

@@ -1,6 +1,6 @@
 """A general design refined to 50 digits and rounded once (the same gains on every machine).
 
-The general algorithm (``gains.py``, notes §2) finds ρ with LAPACK and the root
+The general algorithm (``general.py``, notes §2) finds ρ with LAPACK and the root
 ``(T2, T3)`` of eq. (15) with Levenberg-Marquardt on NumPy: its last digits
 depend on the BLAS kernel. The exact ρ* and the exact root do not, so this
 module computes them to ``exact.DIGITS`` digits (mpmath, ``exact.py``) from the
@@ -81,7 +81,7 @@ def _positive_definite(L: np.ndarray) -> bool:
 
 
 class _Problem:
-    """Eq. (15) at 50 digits for fixed Q, R, C̄, γ (notes §2; ``gains`` module docstring)."""
+    """Eq. (15) at 50 digits for fixed Q, R, C̄, γ (notes §2; ``certificate`` module docstring)."""
 
     def __init__(self, Q, R, Cbar, gamma):
         ctx = exact.mp_context()
@@ -115,7 +115,7 @@ class _Problem:
         return rho * rho * self.A + rho * self.B1 + self.D1 - self.block(self.Q, 0, 0)
 
     def rho_star(self, rho_float: float) -> float:
-        """The smallest double ≥ ρ*, from the float ρ of ``gains._rho_inflated``."""
+        """The smallest double ≥ ρ*, from the float ρ of ``general._rho_inflated``."""
         ctx = exact.mp_context()
         lo = hi = ctx.mpf(rho_float)
         step = ctx.mpf(2) ** -40
@@ -153,7 +153,7 @@ class _Problem:
         return Q
 
     def remainder(self, Q, rho, T2, T3):
-        """The blocks Rm_ij of eq. (15) (module docstring of ``gains``) as a function (i, j) -> n×n."""
+        """The blocks Rm_ij of eq. (15) (module docstring of ``certificate``) as a function (i, j) -> n×n."""
         n = self.n
         T = [rho * self.eye, T2, T3]
         C = [self.C[k * n:(k + 1) * n] for k in range(3)]

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .gains import law_matrices
+from .law import law_matrices
 from ..dynamics.graphs import mass_matrix_function
 from ..robot.model import Robot
 

@@ -14,7 +14,9 @@ from typing import Callable
 
 import numpy as np
 
-from ..design import gains
+from ..design.closed_form import particular_design
+from ..design.law import storage_matrix
+from ..design.pd import pd_design
 from ..dynamics import reference
 from ..robot.model import Robot
 from ..util.errors import HinfgenError
@@ -67,8 +69,8 @@ def _at_gamma(design, gamma: float):
     if design.case != "particular":
         raise HinfgenError("re-evaluating a design at another γ needs the particular case")
     if design.law == "pd":
-        return gains.pd_design(design.n, w["w1"], w["w2"], w["wu"], gamma)
-    return gains.particular_design(design.n, w["w1"], w["w2"], w["w3"], w["wu"], gamma)
+        return pd_design(design.n, w["w1"], w["w2"], w["wu"], gamma)
+    return particular_design(design.n, w["w1"], w["w2"], w["w3"], w["wu"], gamma)
 
 
 def run_continuous(robot: Robot, design, controller, *, duration: float, h: float = 1e-3,
@@ -149,7 +151,7 @@ def _z_matrix(d) -> np.ndarray:
 
 
 def _storage(d, robot: Robot, q, x) -> float:
-    Sigma = gains.storage_matrix(d, reference.mass_matrix(robot, q, full=True))
+    Sigma = storage_matrix(d, reference.mass_matrix(robot, q, full=True))
     m = len(x)
     return 0.5 * float(x @ Sigma[:m, :m] @ x)
 
@@ -158,7 +160,7 @@ def dissipation(design, run: ContinuousRun, robot: Robot, gamma: float | None = 
     """The integral check of notes §5 at ``γ`` (default: the design's).
 
     ``∫|z|² ≤ γ² ∫|d|² + 2V(x0) − 2V(x(T))`` with ``d = ρ d_τ``, ``u = −ρ Ku x``
-    and ``V = ½ xᵀ Σ(q) x`` (eq. 14, ``gains.storage_matrix``). The law must
+    and ``V = ½ xᵀ Σ(q) x`` (eq. 14, ``storage_matrix``). The law must
     not depend on γ (particular case: it does not), so one run serves every γ.
     Returns the terms, the ``margin`` (right side minus left side, ≥ 0 when
     the inequality holds) and ``ratio = √(∫|z|²/∫|d|²)``.
@@ -188,7 +190,7 @@ def dissipation_rate(design, robot: Robot, q, qd, qdd, qr, qdr, qddr, ei, d_tau)
     T = np.hstack([d.T1, d.T2, d.T3])
     M = reference.mass_matrix(robot, q, full=True)
     Mdot = reference.mass_matrix_derivative(robot, q, qd, full=True)
-    Sigma = gains.storage_matrix(d, M)
+    Sigma = storage_matrix(d, M)
     m = d.Q.shape[0]
     x, xdot, Sigma = x[:m], xdot[:m], Sigma[:m, :m]
     Sigma_dot = (T.T @ Mdot @ T)[:m, :m]

@@ -20,7 +20,8 @@ import numpy as np
 
 from ..codegen import render as codegen
 from ..codegen.spec import ControllerSpec
-from ..design import gains
+from ..design.closed_form import particular_design
+from ..design.pd import pd_design
 from ..design.baseline import ComputedTorqueDesign, computed_torque_design
 from ..dynamics import reference
 from ..robot.model import Robot
@@ -37,14 +38,14 @@ def make_design(law: str, n: int, *, w1: float = 0.5, w2: float = 1.0, w3: float
                 gamma: float | None = None, ct_bandwidth: float | None = None):
     """The design of one law from particular-case weights (defaults: the paper's Table 2).
 
-    ``'pid'``: :func:`gains.particular_design`; ``'pd'``: :func:`gains.pd_design`
+    ``'pid'``: :func:`particular_design`; ``'pd'``: :func:`pd_design`
     (``w3`` unused); ``'ct'``: :func:`baseline.computed_torque_design` with the
     bandwidth of the H∞ filter of the same weights unless ``ct_bandwidth``.
     """
     if law == "pid":
-        return gains.particular_design(n, w1, w2, w3, wu, gamma)
+        return particular_design(n, w1, w2, w3, wu, gamma)
     if law == "pd":
-        return gains.pd_design(n, w1, w2, wu, gamma)
+        return pd_design(n, w1, w2, wu, gamma)
     if law == "ct":
         return computed_torque_design(n, bandwidth=ct_bandwidth, w1=w1, w3=w3)
     raise HinfgenError(f"law must be one of {', '.join(LAWS)}, got {law!r}")

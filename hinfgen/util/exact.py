@@ -89,7 +89,7 @@ def pi() -> Fraction:
 
 
 def mp_value(value) -> mpmath.mpf:
-    """``value`` as a number of the private mpmath context (for iterative refinement, ``gains.py``)."""
+    """``value`` as a number of the private mpmath context (for iterative refinement, ``design.polish``)."""
     return _mp(value)
 
 

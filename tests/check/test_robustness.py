@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from hinfgen.codegen import render as codegen
 from hinfgen.targets import toolchain
 from hinfgen.check import driver
-from hinfgen.design import gains
+from hinfgen.design.closed_form import particular_design
 from hinfgen.check import stepref, verify
 from hinfgen.check.binding import load_controller
 from hinfgen.robot.robotfile import load_robot
@@ -29,7 +29,7 @@ CASES = (("planar2", "double"), ("planar2", "float"), ("rm10", "double"))
 
 
 def table2(robot):
-    return gains.particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4)
+    return particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4)
 
 
 @pytest.fixture(scope="module")

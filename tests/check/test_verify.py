@@ -16,7 +16,10 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from hinfgen.design import gains
+from hinfgen.design.closed_form import particular_design, particular_matrices
+from hinfgen.design.general import general_design
+from hinfgen.design.law import law_matrices
+from hinfgen.design.pd import pd_design
 from hinfgen.dynamics import reference
 from hinfgen.check import stepref, verify
 from hinfgen.commands.cli import main
@@ -31,8 +34,8 @@ FAST_FLAGS = ("-O1", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 
 def table2(robot, law: str = "pid"):
     if law == "pd":
-        return gains.pd_design(robot.ndof, 0.5, 1.0, 0.4)
-    return gains.particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4)
+        return pd_design(robot.ndof, 0.5, 1.0, 0.4)
+    return particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4)
 
 
 def with_torque_limits(robot, limits):
@@ -138,8 +141,8 @@ def test_step_reference_uses_only_the_numpy_path():
             imported |= {f"{'.' * node.level}{node.module or ''}:{alias.name}" for alias in node.names}
         elif isinstance(node, ast.Import):
             imported |= {alias.name for alias in node.names}
-    assert imported == {"__future__:annotations", "numpy", "..dynamics:reference", "..design.gains:control_torque",
-                        "..design.gains:gain_matrices", "..robot.model:Robot"}, imported
+    assert imported == {"__future__:annotations", "numpy", "..dynamics:reference", "..design.law:control_torque",
+                        "..design.law:gain_matrices", "..robot.model:Robot"}, imported
 
 
 # --------------------------------------------------------------------------- built-in models
@@ -321,7 +324,7 @@ def test_cli_refuses_counts_below_one(capsys, option, value):
 def general_weights_text(n: int, seed: int) -> str:
     """Table 2's WᵀW plus random cross terms everywhere (C̄ ≠ 0, full Q), as a weights file."""
     rng = np.random.default_rng(seed)
-    Q, R, _ = gains.particular_matrices(n, 0.5, 1.0, 3.0, 0.4)
+    Q, R, _ = particular_matrices(n, 0.5, 1.0, 3.0, 0.4)
     WtW = np.block([[Q, np.zeros((3 * n, n))], [np.zeros((n, 3 * n)), R]])
     X = rng.normal(scale=0.02, size=(4 * n, 4 * n))
     WtW = WtW + (X + X.T) / 2
@@ -342,10 +345,10 @@ def test_general_design_with_cross_terms_generated_and_verified(name, tmp_path, 
     path = tmp_path / "design.yaml"
     path.write_text(general_weights_text(robot.ndof, seed=4))
     w = load_weights(path, robot.ndof)
-    design = gains.general_design(w.Q, w.R, w.Cbar, w.gamma, inflate=True)
+    design = general_design(w.Q, w.R, w.Cbar, w.gamma, inflate=True)
     n = robot.ndof
     assert np.abs(design.Cbar).max() > 0.01 and np.abs(design.a2 - np.diag(np.diag(design.a2))).max() > 1e-3
-    ka, kv, ku = gains.law_matrices(design)
+    ka, kv, ku = law_matrices(design)
     assert not np.allclose(ku, ku[:, :n] @ kv, rtol=1e-15, atol=0.0)  # not r s: the general branch
     out = tmp_path / "gen"
     assert main(["generate", name, "--weights", str(path), "--inflate", "--out", str(out)]) == 0

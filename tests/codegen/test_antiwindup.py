@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from hinfgen.codegen import render as codegen, lawgraph
-from hinfgen.design import gains
+from hinfgen.design.closed_form import particular_design
+from hinfgen.design.gains import TABLE2
 from hinfgen.dynamics import reference
 from hinfgen.check import stepref
 from hinfgen.check.binding import load_controller
@@ -27,7 +28,7 @@ DT = 1e-3
 @pytest.fixture(scope="module")
 def rm10(tmp_path_factory):
     robot = load_robot("rm10")
-    design = gains.particular_design(robot.ndof, **gains.TABLE2)
+    design = particular_design(robot.ndof, **TABLE2)
     out = codegen.write(codegen.render(ControllerSpec(robot, design, dt=DT)), tmp_path_factory.mktemp("aw") / "rm10")
     return robot, design, load_controller(out)
 

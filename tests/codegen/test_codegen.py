@@ -13,7 +13,9 @@ import pytest
 
 from support.cbuild import STRICT, compile_c
 from hinfgen.codegen import render as codegen
-from hinfgen.design import gains
+from hinfgen.design.closed_form import particular_design
+from hinfgen.design.law import control_torque
+from hinfgen.design.pd import pd_design
 from hinfgen.dynamics import reference
 from hinfgen.check.binding import load_controller
 from hinfgen.util.errors import HinfgenError
@@ -28,8 +30,8 @@ LIBM = {"sin", "cos", "sqrt", "fabs", "sinf", "cosf", "sqrtf", "fabsf", "sincos"
 
 def table2_design(n: int, law: str = "pid"):
     if law == "pd":
-        return gains.pd_design(n, 0.5, 1.0, 0.4)
-    return gains.particular_design(n, 0.5, 1.0, 3.0, 0.4)
+        return pd_design(n, 0.5, 1.0, 0.4)
+    return particular_design(n, 0.5, 1.0, 3.0, 0.4)
 
 
 def generate(tmp: Path, name: str, precision: str = "double", law: str = "pid") -> Path:
@@ -107,17 +109,17 @@ def test_control_law_matches_numpy_reference(outputs):
         rng = np.random.default_rng(3)
         for _ in range(5):
             q, qd, qr, qdr, qddr, ei = rng.uniform(-1.5, 1.5, size=(6, robot.ndof))
-            want = gains.control_torque(design, reference.mass_matrix(robot, q), reference.coriolis_matrix(robot, q, qd),
+            want = control_torque(design, reference.mass_matrix(robot, q), reference.coriolis_matrix(robot, q, qd),
                                         reference.gravity(robot, q), q, qd, qr, qdr, qddr, ei)
             got = ctrl.control_law(q, qd, qr, qdr, qddr, ei)
             assert np.linalg.norm(got - want) <= 1e-12 * max(1.0, np.linalg.norm(want)), name
 
 
 def _render_with_seed(seed: str, out: Path) -> None:
-    script = ("import sys; from hinfgen.codegen import render as codegen; from hinfgen.design import gains;"
+    script = ("import sys; from hinfgen.codegen import render as codegen; from hinfgen.design.closed_form import particular_design;"
               "from hinfgen.robot.robotfile import load_robot;"
               "from hinfgen.codegen.spec import ControllerSpec; r = load_robot('rm10');"
-              "d = gains.particular_design(6, 0.5, 1.0, 3.0, 0.4);"
+              "d = particular_design(6, 0.5, 1.0, 3.0, 0.4);"
               "codegen.write(codegen.render(ControllerSpec(r, d, precision='float')), sys.argv[1])")
     env = dict(os.environ, PYTHONHASHSEED=seed)
     subprocess.run([sys.executable, "-c", script, str(out)], check=True, env=env, cwd=ROOT)

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from hinfgen.codegen import render as codegen
-from hinfgen.design import gains
+from hinfgen.design.closed_form import particular_design
+from hinfgen.design.gains import TABLE2
 from hinfgen.check import stepref, verify
 from hinfgen.check.binding import load_controller
 from hinfgen.commands.cli import main
@@ -35,7 +36,7 @@ def planar2_with_friction():
 
 
 def design(n):
-    return gains.particular_design(n, **gains.TABLE2)
+    return particular_design(n, **TABLE2)
 
 
 def test_torque_by_hand():

@@ -12,7 +12,14 @@ import scipy.linalg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hinfgen.design import gains
+from hinfgen.design.certificate import certify
+from hinfgen.design.closed_form import particular_design, particular_matrices
+from hinfgen.design.gains import _refuse
+from hinfgen.design.general import _PidSolver, _general_core, general_design
+from hinfgen.design.law import control_torque, gain_matrices, storage_matrix
+from hinfgen.design.pd import pd_design
+from hinfgen.design import general, search
+from hinfgen.design.search import min_gamma_design
 from hinfgen.util.errors import HinfgenError
 
 W1, W2, W3, WU = 0.5, 1.0, 3.0, 0.4  # paper Table 2
@@ -87,7 +94,7 @@ def random_state(rng, n):
 # --------------------------------------------------------------------------- particular case (notes §1)
 
 def test_table2_closed_form_numbers():
-    d = gains.particular_design(6, W1, W2, W3, WU)
+    d = particular_design(6, W1, W2, W3, WU)
     assert (d.a, d.b, d.r) == (4.0, 6.0, 6.25)
     assert d.law == "pid" and d.case == "particular" and d.rho_rule == "closed-form"
     I = np.eye(6)
@@ -111,10 +118,10 @@ def test_table2_closed_form_numbers():
 
 
 def test_table2_gain_formulas():
-    d = gains.particular_design(2, W1, W2, W3, WU)
+    d = particular_design(2, W1, W2, W3, WU)
     rng = np.random.default_rng(0)
     M, C = random_spd(rng, 2), rng.normal(size=(2, 2))
-    KD, KP, KI = gains.gain_matrices(d, M, C)
+    KD, KP, KI = gain_matrices(d, M, C)
     I = np.eye(2)
     np.testing.assert_allclose(KD, 4 * M + C + 6.25 * I, atol=1e-13)
     np.testing.assert_allclose(KP, 6 * M + 4 * C + 25 * I, atol=1e-13)
@@ -124,7 +131,7 @@ def test_table2_gain_formulas():
 def test_gamma_rho_is_smallest_at_sqrt2_wu():
     import scipy.optimize
     res = scipy.optimize.minimize_scalar(
-        lambda g: gains.particular_design(1, W1, W2, W3, WU, gamma=g).gamma_rho,
+        lambda g: particular_design(1, W1, W2, W3, WU, gamma=g).gamma_rho,
         bounds=(WU * 1.0001, 5 * WU), method="bounded", options={"xatol": 1e-9})
     assert res.x == pytest.approx(math.sqrt(2) * WU, rel=1e-4)
     assert res.fun == pytest.approx(2 * W1 * WU**2, rel=1e-9)
@@ -132,8 +139,8 @@ def test_gamma_rho_is_smallest_at_sqrt2_wu():
 
 @pytest.mark.parametrize("gamma", [0.4001, 0.45, math.sqrt(2) * 0.4, 1.0, 10.0])
 def test_particular_gains_do_not_depend_on_gamma(gamma):
-    ref = gains.particular_design(3, W1, W2, W3, WU)
-    d = gains.particular_design(3, W1, W2, W3, WU, gamma=gamma)
+    ref = particular_design(3, W1, W2, W3, WU)
+    d = particular_design(3, W1, W2, W3, WU, gamma=gamma)
     assert d.certificate.passed
     for name in ("a2", "a3", "ku", "Y", "S", "Z"):
         np.testing.assert_allclose(getattr(d, name), getattr(ref, name), rtol=1e-12, atol=1e-12)
@@ -143,9 +150,9 @@ def test_particular_gains_do_not_depend_on_gamma(gamma):
 @pytest.mark.parametrize("n,gamma", [(2, 0.41), (2, 0.5), (2, math.sqrt(2) * 0.4), (2, 1.0), (2, 4.0),
                                      (6, 0.7)])
 def test_general_algorithm_reproduces_closed_form(n, gamma):
-    closed = gains.particular_design(n, W1, W2, W3, WU, gamma=gamma)
-    Q, R, Cbar = gains.particular_matrices(n, W1, W2, W3, WU)
-    d = gains.general_design(Q, R, Cbar, gamma)
+    closed = particular_design(n, W1, W2, W3, WU, gamma=gamma)
+    Q, R, Cbar = particular_matrices(n, W1, W2, W3, WU)
+    d = general_design(Q, R, Cbar, gamma)
     assert d.case == "general" and d.rho_rule == "exact"
     assert d.rho == pytest.approx(closed.rho, rel=1e-12)
     for name in ("T2", "T3", "S", "Y", "Zp", "a2", "a3", "ku"):
@@ -156,8 +163,8 @@ def test_general_algorithm_reproduces_closed_form(n, gamma):
 
 
 def test_general_algorithm_is_gamma_independent_for_particular_weights():
-    Q, R, Cbar = gains.particular_matrices(2, W1, W2, W3, WU)
-    designs = [gains.general_design(Q, R, Cbar, g) for g in (0.42, 0.6, 2.0)]
+    Q, R, Cbar = particular_matrices(2, W1, W2, W3, WU)
+    designs = [general_design(Q, R, Cbar, g) for g in (0.42, 0.6, 2.0)]
     for d in designs[1:]:
         for name in ("a2", "a3", "ku"):
             np.testing.assert_allclose(getattr(d, name), getattr(designs[0], name), rtol=1e-10, atol=1e-10)
@@ -171,7 +178,7 @@ def test_general_algorithm_is_gamma_independent_for_particular_weights():
 def test_general_random_exact_weights_certified(n, seed, gamma, rho):
     rng = np.random.default_rng(seed)
     Q, R, Cbar = exact_weights(rng, n, gamma, rho)
-    d = gains.general_design(Q, R, Cbar, gamma)
+    d = general_design(Q, R, Cbar, gamma)
     assert d.rho_rule == "exact"
     assert d.rho == pytest.approx(rho, rel=1e-9)
     T = T_of(d)
@@ -198,7 +205,7 @@ def test_general_random_wtw_inflated_certified(n, seed, factor):
     rng = np.random.default_rng(seed)
     Q, R, Cbar = random_wtw(rng, n)
     gamma = factor * math.sqrt(np.linalg.eigvalsh(R).max())
-    d = gains.general_design(Q, R, Cbar, gamma, inflate=True)
+    d = general_design(Q, R, Cbar, gamma, inflate=True)
     assert d.rho_rule == "inflated"
     T = T_of(d)
     Pi = pi_pid(d.Y, d.S, d.Zp)
@@ -223,7 +230,7 @@ def test_dissipation_identity():
     rng = np.random.default_rng(3)
     n, gamma = 2, 0.9
     Q, R, Cbar = exact_weights(rng, n, gamma, 1.5)
-    d = gains.general_design(Q, R, Cbar, gamma)
+    d = general_design(Q, R, Cbar, gamma)
     T = T_of(d)
     Pi = pi_pid(d.Y, d.S, d.Zp)
     WtW = np.block([[Q, Cbar], [Cbar.T, R]])
@@ -242,10 +249,10 @@ def test_printed_algorithm_is_incomplete_with_cross_terms():
     rng = np.random.default_rng(11)
     n, gamma = 2, 0.8
     Q, R, Cbar = exact_weights(rng, n, gamma, 1.0, cross=0.8, cbar=0.1)
-    solver = gains._PidSolver(Q, R, Cbar, gamma, 1.0)
+    solver = _PidSolver(Q, R, Cbar, gamma, 1.0)
     res = solver.residual(np.eye(n), np.eye(n))
     assert np.abs(res).max() > 1e-3
-    d = gains.general_design(Q, R, Cbar, gamma)
+    d = general_design(Q, R, Cbar, gamma)
     assert d.certificate.residual < 1e-12
 
 
@@ -253,7 +260,7 @@ def test_unique_admissible_root_among_several():
     rng = np.random.default_rng(5)
     Q, R, Cbar = random_wtw(rng, 2)
     gamma = 1.3 * math.sqrt(np.linalg.eigvalsh(R).max())
-    d = gains.general_design(Q, R, Cbar, gamma, inflate=True, starts=4)
+    d = general_design(Q, R, Cbar, gamma, inflate=True, starts=4)
     assert d.solver["roots_found"] >= 2
     assert d.solver["admissible_roots"] == 1
 
@@ -261,7 +268,7 @@ def test_unique_admissible_root_among_several():
 def test_general_n6_certified():
     rng = np.random.default_rng(7)
     Q, R, Cbar = exact_weights(rng, 6, 0.6, 2.0)
-    d = gains.general_design(Q, R, Cbar, 0.6)
+    d = general_design(Q, R, Cbar, 0.6)
     assert d.certificate.passed and d.certificate.residual < 1e-12
     assert d.a2.shape == (6, 6) and d.a3.shape == (6, 6) and d.ku.shape == (6, 18)
 
@@ -270,8 +277,8 @@ def test_designs_are_reproducible():
     rng = np.random.default_rng(2)
     Q, R, Cbar = random_wtw(rng, 2)
     gamma = 1.5 * math.sqrt(np.linalg.eigvalsh(R).max())
-    d1 = gains.general_design(Q, R, Cbar, gamma, inflate=True)
-    d2 = gains.general_design(Q, R, Cbar, gamma, inflate=True)
+    d1 = general_design(Q, R, Cbar, gamma, inflate=True)
+    d2 = general_design(Q, R, Cbar, gamma, inflate=True)
     np.testing.assert_array_equal(d1.ku, d2.ku)
     np.testing.assert_array_equal(d1.a2, d2.a2)
 
@@ -282,7 +289,7 @@ def test_min_gamma_bisection():
     rng = np.random.default_rng(0)
     Q, R, Cbar = random_wtw(rng, 2)
     bound = math.sqrt(np.linalg.eigvalsh(R).max())
-    d = gains.min_gamma_design(Q, R, Cbar, tol=1e-3)
+    d = min_gamma_design(Q, R, Cbar, tol=1e-3)
     gs = d.gamma_search
     assert gs["bound"] == pytest.approx(bound)
     assert gs["lower"] < d.gamma == gs["upper"] <= gs["lower"] + 1e-3
@@ -290,7 +297,7 @@ def test_min_gamma_bisection():
     assert d.gamma > bound and d.certificate.passed and d.rho_rule == "inflated"
     assert d.gamma_rho == pytest.approx(d.gamma * d.rho)
     # as γ approaches √λmax(R), ρ grows: a larger γ has a smaller ρ
-    larger = gains.general_design(Q, R, Cbar, 2 * bound, inflate=True)
+    larger = general_design(Q, R, Cbar, 2 * bound, inflate=True)
     assert larger.rho < d.rho
 
 
@@ -305,16 +312,17 @@ def test_min_gamma_visits_uncertified_gammas(monkeypatch):
     Q, R, Cbar = random_wtw(rng, 2)
     bound = math.sqrt(np.linalg.eigvalsh(R).max())
     gamma0 = 1.37 * bound
-    real_core = gains._general_core
+    real_core = _general_core
 
     def core(Q, R, Cbar, gamma, **kwargs):
         if gamma <= gamma0:
             raise HinfgenError(f"design refused at γ = {gamma}: no admissible root (test: γ ≤ γ0)")
         return real_core(Q, R, Cbar, gamma, **kwargs)
 
-    monkeypatch.setattr(gains, "_general_core", core)
+    monkeypatch.setattr(search, "_general_core", core)  # min_gamma_design
+    monkeypatch.setattr(general, "_general_core", core)  # general_design
     tol = 1e-3
-    d = gains.min_gamma_design(Q, R, Cbar, tol=tol)
+    d = min_gamma_design(Q, R, Cbar, tol=tol)
     gs = d.gamma_search
     certified = {e["gamma"]: e["certified"] for e in gs["evaluations"]}
     assert gs["lower"] > bound and certified[gs["lower"]] is False  # the lower end was tried and refused
@@ -322,12 +330,12 @@ def test_min_gamma_visits_uncertified_gammas(monkeypatch):
     assert gs["lower"] <= gamma0 < gs["upper"] <= gs["lower"] + tol
     assert any(not ok for g, ok in certified.items() if g > gamma0 - 0.1 * bound)  # refusals near γ0
     with pytest.raises(HinfgenError):
-        gains.general_design(Q, R, Cbar, gs["lower"], inflate=True)
+        general_design(Q, R, Cbar, gs["lower"], inflate=True)
 
 
 def test_min_gamma_particular_weights_tends_to_wu():
-    Q, R, Cbar = gains.particular_matrices(1, W1, W2, W3, WU)
-    d = gains.min_gamma_design(Q, R, Cbar, tol=1e-4, gamma_hi=1.0)
+    Q, R, Cbar = particular_matrices(1, W1, W2, W3, WU)
+    d = min_gamma_design(Q, R, Cbar, tol=1e-4, gamma_hi=1.0)
     assert WU < d.gamma <= WU + 1e-4
     np.testing.assert_allclose(d.a2, [[4.0]], rtol=1e-9)
     np.testing.assert_allclose(d.a3, [[6.0]], rtol=1e-9)
@@ -335,15 +343,15 @@ def test_min_gamma_particular_weights_tends_to_wu():
 
 def test_min_gamma_reports_progress():
     messages = []
-    Q, R, Cbar = gains.particular_matrices(1, W1, W2, W3, WU)
-    gains.min_gamma_design(Q, R, Cbar, tol=1e-2, progress=messages.append)
+    Q, R, Cbar = particular_matrices(1, W1, W2, W3, WU)
+    min_gamma_design(Q, R, Cbar, tol=1e-2, progress=messages.append)
     assert messages and all(m.startswith("min-gamma: step") for m in messages)
 
 
 # --------------------------------------------------------------------------- PD predecessor (notes §7)
 
 def test_pd_design():
-    d = gains.pd_design(2, W1, W2, WU)
+    d = pd_design(2, W1, W2, WU)
     I, Z = np.eye(2), np.zeros((2, 2))
     assert d.law == "pd" and d.a == 2.0 and d.r == 6.25
     np.testing.assert_array_equal(d.a2, 2 * I)
@@ -354,15 +362,15 @@ def test_pd_design():
     assert min(d.certificate.storage_eigenvalues) > 0
     rng = np.random.default_rng(1)
     M, C = random_spd(rng, 2), rng.normal(size=(2, 2))
-    KD, KP, KI = gains.gain_matrices(d, M, C)
+    KD, KP, KI = gain_matrices(d, M, C)
     np.testing.assert_allclose(KD, 2 * M + C + 6.25 * I, atol=1e-13)
     np.testing.assert_allclose(KP, 2 * (C + 6.25 * I), atol=1e-13)
     np.testing.assert_array_equal(KI, Z)
 
 
 def test_pd_is_the_w3_to_zero_limit_of_pid():
-    pd = gains.pd_design(2, W1, W2, WU)
-    pid = gains.particular_design(2, W1, W2, 1e-5, WU)
+    pd = pd_design(2, W1, W2, WU)
+    pid = particular_design(2, W1, W2, 1e-5, WU)
     np.testing.assert_allclose(pid.a2, pd.a2, atol=1e-4)
     np.testing.assert_allclose(pid.a3, pd.a3, atol=1e-4)
     np.testing.assert_allclose(pid.ku, pd.ku, atol=1e-3)
@@ -374,9 +382,9 @@ def _designs():
     rng = np.random.default_rng(4)
     Q, R, Cbar = exact_weights(rng, 3, 0.8, 1.2, cbar=0.1)
     return {
-        "particular": gains.particular_design(3, W1, W2, W3, WU),
-        "pd": gains.pd_design(3, W1, W2, WU),
-        "general": gains.general_design(Q, R, Cbar, 0.8),
+        "particular": particular_design(3, W1, W2, W3, WU),
+        "pd": pd_design(3, W1, W2, WU),
+        "general": general_design(Q, R, Cbar, 0.8),
     }
 
 
@@ -389,10 +397,10 @@ def test_factored_law_equals_section4_gains(kind):
     rng = np.random.default_rng(9)
     for _ in range(50):
         M, C, G, q, qd, qr, qdr, qddr, ei = random_state(rng, 3)
-        KD, KP, KI = gains.gain_matrices(d, M, C)
+        KD, KP, KI = gain_matrices(d, M, C)
         e, ed = q - qr, qd - qdr
         tau_pid = M @ qddr + C @ qd + G - (KD @ ed + KP @ e + KI @ ei)
-        tau = gains.control_torque(d, M, C, G, q, qd, qr, qdr, qddr, ei)
+        tau = control_torque(d, M, C, G, q, qd, qr, qdr, qddr, ei)
         np.testing.assert_allclose(tau, tau_pid, rtol=0, atol=1e-12 * max(1.0, np.abs(tau_pid).max()))
 
 
@@ -408,14 +416,14 @@ def test_section4_gains_from_T(kind):
     KD = (M @ d.T2 + C @ d.T1 + Ri @ (C1.T + d.T1)) / rho
     KP = (M @ d.T3 + C @ d.T2 + Ri @ (C2.T + d.T2)) / rho
     KI = (C @ d.T3 + Ri @ (C3.T + d.T3)) / rho
-    for mine, paper in zip(gains.gain_matrices(d, M, C), (KD, KP, KI)):
+    for mine, paper in zip(gain_matrices(d, M, C), (KD, KP, KI)):
         np.testing.assert_allclose(mine, paper, rtol=1e-12, atol=1e-12)
 
 
 def test_storage_matrix_positive():
     d = DESIGNS["general"]
     rng = np.random.default_rng(12)
-    Sigma = gains.storage_matrix(d, random_spd(rng, 3))
+    Sigma = storage_matrix(d, random_spd(rng, 3))
     np.testing.assert_allclose(Sigma, Sigma.T, atol=1e-12)
     assert np.linalg.eigvalsh(Sigma).min() > 0
 
@@ -455,16 +463,16 @@ def test_particular_refusals(kwargs, match):
     args = dict(n=2, w1=W1, w2=W2, w3=W3, wu=WU, gamma=None)
     args.update(kwargs)
     with pytest.raises(HinfgenError, match=match):
-        gains.particular_design(**args)
+        particular_design(**args)
 
 
 def test_pd_refusals():
     with pytest.raises(HinfgenError, match="γ must exceed w_u"):
-        gains.pd_design(2, W1, W2, WU, gamma=0.39)
+        pd_design(2, W1, W2, WU, gamma=0.39)
     with pytest.raises(HinfgenError, match="w3 weights the integral error"):
-        gains.particular_design(2, W1, W2, W3, WU, law="pd")
+        particular_design(2, W1, W2, W3, WU, law="pd")
     with pytest.raises(HinfgenError, match="n .* positive integer"):
-        gains.pd_design(0, W1, W2, WU)
+        pd_design(0, W1, W2, WU)
 
 
 def _good(n=2):
@@ -477,7 +485,7 @@ def test_general_refusal_nonsymmetric_Q():
     Q = Q.copy()
     Q[0, 3] += 0.1
     with pytest.raises(HinfgenError, match=r"Q\[0\]\[3\]: Q is not symmetric"):
-        gains.general_design(Q, R, Cbar, 0.7)
+        general_design(Q, R, Cbar, 0.7)
 
 
 def test_general_refusal_nonsymmetric_R():
@@ -485,13 +493,13 @@ def test_general_refusal_nonsymmetric_R():
     R = R.copy()
     R[0, 1] += 0.01
     with pytest.raises(HinfgenError, match=r"R\[0\]\[1\]: R is not symmetric"):
-        gains.general_design(Q, R, Cbar, 0.7)
+        general_design(Q, R, Cbar, 0.7)
 
 
 def test_general_refusal_indefinite_R():
     Q, R, Cbar = _good()
     with pytest.raises(HinfgenError, match=r"R: must be positive definite .* smallest eigenvalue -"):
-        gains.general_design(Q, np.diag([0.3, -0.1]), Cbar, 0.7)
+        general_design(Q, np.diag([0.3, -0.1]), Cbar, 0.7)
 
 
 def test_general_refusal_indefinite_Q():
@@ -499,9 +507,9 @@ def test_general_refusal_indefinite_Q():
     Q = Q.copy()
     Q[5, 5] = -1.0
     with pytest.raises(HinfgenError, match=r"Q − Cbar R⁻¹ Cbarᵀ must be positive definite"):
-        gains.general_design(Q, R, Cbar, 0.7)
+        general_design(Q, R, Cbar, 0.7)
     with pytest.raises(HinfgenError, match=r"Q must be positive definite"):
-        gains.general_design(Q, R, None, 0.7)
+        general_design(Q, R, None, 0.7)
 
 
 @pytest.mark.parametrize("which,shape,match", [
@@ -514,37 +522,37 @@ def test_general_refusal_sizes(which, shape, match):
     args = {"Q": Q, "R": R, "Cbar": Cbar}
     args[which] = np.eye(*shape)
     with pytest.raises(HinfgenError, match=match):
-        gains.general_design(args["Q"], args["R"], args["Cbar"], 0.7)
+        general_design(args["Q"], args["R"], args["Cbar"], 0.7)
 
 
 def test_general_refusal_gamma_too_small():
     Q, R, Cbar = _good()
     lam = np.linalg.eigvalsh(R).max()
     with pytest.raises(HinfgenError, match=r"γ² > λmax\(R\)"):
-        gains.general_design(Q, R, Cbar, math.sqrt(lam))
+        general_design(Q, R, Cbar, math.sqrt(lam))
     with pytest.raises(HinfgenError, match="needs γ"):
-        gains.general_design(Q, R, Cbar, None)
+        general_design(Q, R, Cbar, None)
 
 
 def test_general_refusal_no_rho():
     """Fixed Q1, R not on the constraint line at this γ: no ρ (notes §2 step 1)."""
     Q, R, Cbar = _good()
     with pytest.raises(HinfgenError, match=r"the weights admit no ρ at γ = 0.9.*max\|Q1'\(ρ\) − Q1\|"):
-        gains.general_design(Q, R, Cbar, 0.9)
+        general_design(Q, R, Cbar, 0.9)
     # the same weights are fine at their own γ, and at 0.9 with the inflation rule
-    assert gains.general_design(Q, R, Cbar, 0.7).certificate.passed
-    assert gains.general_design(Q, R, Cbar, 0.9, inflate=True).certificate.passed
+    assert general_design(Q, R, Cbar, 0.7).certificate.passed
+    assert general_design(Q, R, Cbar, 0.9, inflate=True).certificate.passed
 
 
 def test_certificate_names_failed_condition():
-    d = gains.particular_design(2, W1, W2, W3, WU)
-    bad = gains.certify(law="pid", Q=d.Q, R=d.R, Cbar=d.Cbar, gamma=d.gamma, rho=d.rho, T2=d.T2,
+    d = particular_design(2, W1, W2, W3, WU)
+    bad = certify(law="pid", Q=d.Q, R=d.R, Cbar=d.Cbar, gamma=d.gamma, rho=d.rho, T2=d.T2,
                         T3=-d.T3, Y=d.Y, S=d.S, Zp=d.Zp)
     assert not bad.passed
     names = {c.name for c in bad.failures()}
     assert "eq15_residual" in names and "filter_hurwitz" in names
     with pytest.raises(HinfgenError, match="residual of eq. \\(15\\)"):
-        gains._refuse(bad, "design")
+        _refuse(bad, "design")
 
 
 # --------------------------------------------------------------------------- closed loop on the 2-link arm
@@ -560,7 +568,7 @@ def _closed_loop(robot, design, qr, dtau):
         M = ref.mass_matrix(robot, q)
         C = ref.coriolis_matrix(robot, q, qd)
         G = ref.gravity(robot, q)
-        tau = gains.control_torque(design, M, C, G, q, qd, qr, zero, zero, ei)
+        tau = control_torque(design, M, C, G, q, qd, qr, zero, zero, ei)
         qdd = ref.forward_dynamics(robot, q, qd, tau, external=dtau)
         return np.concatenate([qd, qdd, q - qr])
     return rhs
@@ -586,11 +594,11 @@ def test_steady_state_equilibrium_and_local_stability_table2(law):
     robot = load_robot("planar2")
     qr, dtau = np.array([0.3, -0.2]), np.array([1.0, -0.5])
     if law == "pd":
-        d = gains.pd_design(2, W1, W2, WU)
+        d = pd_design(2, W1, W2, WU)
         e_ss, ei_ss = WU**2 * (W1 / W2) * dtau, np.zeros(2)  # notes §7
         assert e_ss == pytest.approx(dtau / (d.a * d.r))
     else:
-        d = gains.particular_design(2, W1, W2, W3, WU)
+        d = particular_design(2, W1, W2, W3, WU)
         e_ss, ei_ss = np.zeros(2), dtau / (d.r * d.b)  # notes §4
     rhs = _closed_loop(robot, d, qr, dtau)
     y = np.concatenate([qr + e_ss, np.zeros(2), ei_ss])
@@ -611,10 +619,10 @@ def test_pd_steady_state_error_and_pid_zero_error_simulated():
     # faster error filters than Table 2 (PD pole -4.24, PID double pole -3) keep the simulation short
     w1, w2, w3, wu = 1.0, 3 * math.sqrt(2), 9.0, 0.5
     dtau = np.array([0.4, -0.2])
-    e, ed, _ = _simulate(gains.pd_design(2, w1, w2, wu), dtau, 5.0)
+    e, ed, _ = _simulate(pd_design(2, w1, w2, wu), dtau, 5.0)
     np.testing.assert_allclose(e, wu**2 * (w1 / w2) * dtau, atol=1e-6)
     np.testing.assert_allclose(ed, 0.0, atol=1e-6)
-    pid = gains.particular_design(2, w1, w2, w3, wu)
+    pid = particular_design(2, w1, w2, w3, wu)
     e, ed, ei = _simulate(pid, dtau, 5.0)
     np.testing.assert_allclose(e, 0.0, atol=1e-6)
     np.testing.assert_allclose(ei, dtau / (pid.r * pid.b), atol=1e-6)
@@ -623,7 +631,7 @@ def test_pd_steady_state_error_and_pid_zero_error_simulated():
 @pytest.mark.slow
 def test_steady_state_errors_simulated_table2():
     dtau = np.array([1.0, -0.5])
-    e, _, _ = _simulate(gains.pd_design(2, W1, W2, WU), dtau, 12.0)
+    e, _, _ = _simulate(pd_design(2, W1, W2, WU), dtau, 12.0)
     np.testing.assert_allclose(e, WU**2 * (W1 / W2) * dtau, atol=1e-6)
-    e, _, _ = _simulate(gains.particular_design(2, W1, W2, W3, WU), dtau, 12.0)
+    e, _, _ = _simulate(particular_design(2, W1, W2, W3, WU), dtau, 12.0)
     np.testing.assert_allclose(e, 0.0, atol=1e-6)

@@ -11,7 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from hinfgen.design import gains
+from hinfgen.design.closed_form import particular_matrices
+from hinfgen.design.general import general_design
+from hinfgen.design.search import min_gamma_design
 from hinfgen.commands.cli import main
 from hinfgen.util.errors import HinfgenError
 from hinfgen.design.search import gamma_rho, min_gamma_rho_design
@@ -27,7 +29,7 @@ def wtw_2dof(seed=0):
 
 @pytest.mark.parametrize("w1,w2,w3,wu", [(0.5, 1.0, 3.0, 0.4), (1.0, 2.0, 0.5, 0.7)])
 def test_particular_closed_form(w1, w2, w3, wu):
-    Q, R, Cbar = gains.particular_matrices(2, w1, w2, w3, wu)
+    Q, R, Cbar = particular_matrices(2, w1, w2, w3, wu)
     d = min_gamma_rho_design(Q, R, Cbar, tol=1e-6)
     gs = d.gamma_search
     assert gs["lower"] <= math.sqrt(2) * wu <= gs["upper"] and gs["upper"] - gs["lower"] <= 1e-6
@@ -45,7 +47,7 @@ def test_general_2dof_against_brute_force_grid():
     certified = []
     for g in grid:
         try:
-            certified.append((g, gains.general_design(Q, R, Cbar, g, inflate=True).gamma_rho))
+            certified.append((g, general_design(Q, R, Cbar, g, inflate=True).gamma_rho))
         except HinfgenError:  # a γ without a certified design is not a candidate
             continue
     assert len(certified) >= 50
@@ -62,7 +64,7 @@ def test_min_gamma_end_is_far_worse():
     """The README's figures: ρ grows without bound as γ → √λmax(R), where --min-gamma ends."""
     Q, R, Cbar = wtw_2dof()
     bound = math.sqrt(np.linalg.eigvalsh(R).max())
-    low = gains.min_gamma_design(Q, R, Cbar, tol=1e-4)
+    low = min_gamma_design(Q, R, Cbar, tol=1e-4)
     assert bound == pytest.approx(1.4876, abs=1e-4) and low.gamma == pytest.approx(1.4877, abs=1e-4)
     assert low.gamma_rho == pytest.approx(170, rel=0.01)
 

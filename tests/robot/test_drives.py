@@ -7,7 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hinfgen.design import gains, sampling
+from hinfgen.design import sampling
+from hinfgen.design.closed_form import particular_design
 from hinfgen.dynamics import reference
 from hinfgen.check import stepref
 from hinfgen.dynamics.symbolic import derive
@@ -79,7 +80,7 @@ def test_generated_c_equals_reference_with_armature(arm, name):
     """<p>_mass_matrix and the law (lawgraph's Newton–Euler on the base parameters) carry the armature."""
     robot = arm if name == "arm" else load_robot("puma560")
     assert min(robot.armatures) > 0
-    design = gains.particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4)
+    design = particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4)
     controller, _ = build_controller(robot, design, 1e-3)
     rng = np.random.default_rng(11)
     n = robot.ndof
@@ -97,7 +98,7 @@ def test_diagonal_reduction_keeps_the_armature(arm):
     q = states(arm.ndof)[0][0]
     np.testing.assert_allclose(np.diag(reference.mass_matrix(diagonal, q)), np.diag(reference.mass_matrix(arm, q)),
                                rtol=0, atol=0)
-    design = gains.particular_design(arm.ndof, 0.5, 1.0, 3.0, 0.4)
+    design = particular_design(arm.ndof, 0.5, 1.0, 3.0, 0.4)
     controller, _ = build_controller(diagonal, design, 1e-3)
     assert relative(controller.mass_matrix(q), reference.mass_matrix(diagonal, q)) < RTOL
 
@@ -106,7 +107,7 @@ def test_puma_sample_time_limit_with_and_without_armature():
     """Notes §6: 2 / (r / lambda_min(M) + a). The armature lifts the PUMA's lambda_min(M) from 4e-5
     kg m^2, so the Table 2 design's limit goes from 12 us to 49 ms: it runs at 1 ms."""
     puma = load_robot("puma560")
-    design = gains.particular_design(6, 0.5, 1.0, 3.0, 0.4)
+    design = particular_design(6, 0.5, 1.0, 3.0, 0.4)
     with_drives = sampling.dt_limit(puma, design)
     bare = sampling.dt_limit(without_armature(puma), design)
     assert 1.2e-5 < bare < 1.3e-5

@@ -557,7 +557,7 @@ def test_panda_hand_is_merged_and_fingers_left_out():
 @pytest.mark.parametrize("relative, base, tip", [(UR5, "base_link", "tool0"), (PANDA, "panda_link0", "panda_link8")])
 def test_third_party_urdf_generates_verified_c(tmp_path, relative, base, tip):
     """The whole path for a real URDF: hinfgen generate, then the C against the NumPy reference."""
-    from hinfgen.design import gains
+    from hinfgen.design.closed_form import particular_design
     from hinfgen.commands.cli import main
     from hinfgen.check.verify import verify_controller
 
@@ -566,5 +566,5 @@ def test_third_party_urdf_generates_verified_c(tmp_path, relative, base, tip):
     assert main(["generate", str(path), "--base", base, "--tip", tip, "--out", str(out)]) == 0
     assert any(out.glob("*_hinf.c"))
     robot = load_urdf(path, base=base, tip=tip)
-    report = verify_controller(robot, gains.particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4), states=50, steps=100)
+    report = verify_controller(robot, particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4), states=50, steps=100)
     assert report.passed, report

@@ -105,12 +105,12 @@ VISCOUS_TURNTABLE = TURNTABLE.replace(
 def steady_error(fraction: float, velocity: float = 0.5, duration: float = 8.0) -> float:
     """Tracking error at the end of a constant-velocity reference q_r = v t: generated H∞ PD controller
     (no integral action, so a constant d_τ leaves a constant error), viscous plant friction."""
-    from hinfgen.design import gains
+    from hinfgen.design.pd import pd_design
     from hinfgen.design.compensation import FrictionCompensation
 
     robot = parse_robot(VISCOUS_TURNTABLE, "<turntable>")
     compensation = FrictionCompensation.from_robot(robot, fraction) if fraction else None
-    controller, _ = build_controller(robot, gains.pd_design(1, 0.5, 1.0, 0.4), DT, compensation=compensation)
+    controller, _ = build_controller(robot, pd_design(1, 0.5, 1.0, 0.4), DT, compensation=compensation)
     integ = Integrator(Plant(robot), fr.from_robot(robot), DT, SUBSTEPS)
     q, qd = np.zeros(1), np.array([velocity])
     for k in range(int(round(duration / DT))):

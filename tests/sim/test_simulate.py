@@ -12,7 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from hinfgen.design import baseline, gains
+from hinfgen.design import baseline
+from hinfgen.design.closed_form import particular_design
+from hinfgen.design.law import law_matrices
 from hinfgen.dynamics import reference
 from hinfgen.commands.cli import main
 from hinfgen.util.errors import HinfgenError
@@ -187,7 +189,7 @@ def test_dissipation_inequality_with_initial_storage(runs_x0, pid_design, gamma)
     assert result["V0"] > 1e-4  # the initial storage is really in the balance
     assert result["margin"] >= -1e-9 * result["rhs"], result
     # with x0 ≠ 0 the V(x0) term is needed only for γ close to the worst case; its size is reported
-    assert result["rho"] == pytest.approx(gains.particular_design(2, 0.5, 1, 3, 0.4, gamma).rho)
+    assert result["rho"] == pytest.approx(particular_design(2, 0.5, 1, 3, 0.4, gamma).rho)
 
 
 def test_l2_gain_ratio_below_gamma(runs_x0, pid_design):
@@ -204,7 +206,7 @@ def test_l2_gain_ratio_below_gamma(runs_x0, pid_design):
 
 def test_worst_case_disturbance_makes_the_balance_tight(pid_controller):
     """d = γ⁻² T x turns the inequality into an equality (notes §0): both sides agree to 1e-5 relative."""
-    design = gains.particular_design(2, 0.5, 1.0, 3.0, 0.4, gamma=0.5)
+    design = particular_design(2, 0.5, 1.0, 3.0, 0.4, gamma=0.5)
     run = run_continuous(PLANAR, design, pid_controller, disturbance=worst_case_disturbance(design),
                              initial_error=(0.05, -0.05), **SHORT)
     result = dissipation(design, run, PLANAR)
@@ -255,7 +257,7 @@ def test_computed_torque_design_contract():
     omega = math.sqrt(3.0 / 0.5)
     assert (ct.kd, ct.kp, ct.ki) == pytest.approx((3 * omega, 3 * omega**2, omega**3))
     np.testing.assert_allclose(ct.poles, -omega, atol=1e-4)
-    ka, kv, ku = gains.law_matrices(ct)
+    ka, kv, ku = law_matrices(ct)
     assert ka.shape == kv.shape == ku.shape == (3, 9) and not kv.any() and not ku.any()
     np.testing.assert_array_equal(ka[:, 3:6], ct.kp * np.eye(3))
     data = ct.to_dict()

@@ -10,14 +10,14 @@ import pytest
 from hinfgen.codegen import render as codegen
 from hinfgen.check import driver
 from hinfgen.targets import elf, footprint, toolchain
-from hinfgen.design import gains
+from hinfgen.design.closed_form import particular_design
 from hinfgen.robot.robotfile import load_robot
 from hinfgen.codegen.spec import ControllerSpec
 
 
 def ds1103_spec(name: str = "planar2") -> ControllerSpec:
     robot = load_robot(name)
-    return ControllerSpec(robot, gains.particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4), target="ds1103")
+    return ControllerSpec(robot, particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4), target="ds1103")
 
 
 @pytest.fixture

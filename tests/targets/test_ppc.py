@@ -13,7 +13,7 @@ import pytest
 from hinfgen.codegen import render as codegen
 from hinfgen.targets import elf, toolchain
 from hinfgen.check import driver
-from hinfgen.design import gains
+from hinfgen.design.closed_form import particular_design
 from hinfgen.check import verify
 from hinfgen.check.binding import load_controller
 from hinfgen.robot.robotfile import load_robot
@@ -28,7 +28,7 @@ def require_toolchain():
 
 
 def table2(robot):
-    return gains.particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4)
+    return particular_design(robot.ndof, 0.5, 1.0, 3.0, 0.4)
 
 
 def generate(tmp, name, precision="double"):

@@ -19,7 +19,7 @@ import pytest
 
 from support.cbuild import STRICT
 from hinfgen.codegen import render as codegen
-from hinfgen.design import gains
+from hinfgen.design.closed_form import particular_design
 from hinfgen.dynamics import reference
 from hinfgen.util.errors import HinfgenError
 from hinfgen.robot.robotfile import load_robot
@@ -34,7 +34,7 @@ DS1103_FILES = ("{p}_board_ds1103.c", "{p}_ds1103_main.c")
 
 
 def design(n: int):
-    return gains.particular_design(n, 0.5, 1.0, 3.0, 0.4)
+    return particular_design(n, 0.5, 1.0, 3.0, 0.4)
 
 
 def generate(robot, out: Path, target: str = "ds1103", precision: str = "double") -> Path:
@@ -112,10 +112,10 @@ def test_render_twice_is_byte_identical():
 
 
 def test_byte_identical_under_different_hash_seeds(tmp_path):
-    script = ("import sys; from hinfgen.codegen import render as codegen; from hinfgen.design import gains;"
+    script = ("import sys; from hinfgen.codegen import render as codegen; from hinfgen.design.closed_form import particular_design;"
               "from hinfgen.robot.robotfile import load_robot;"
               "from hinfgen.codegen.spec import ControllerSpec; r = load_robot('planar2');"
-              "d = gains.particular_design(2, 0.5, 1.0, 3.0, 0.4);"
+              "d = particular_design(2, 0.5, 1.0, 3.0, 0.4);"
               "codegen.write(codegen.render(ControllerSpec(r, d, target='ds1103')), sys.argv[1])")
     for seed in ("3", "9001"):
         subprocess.run([sys.executable, "-c", script, str(tmp_path / seed)], check=True, cwd=ROOT,
