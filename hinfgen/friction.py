@@ -59,7 +59,8 @@ def _vector(value, name: str, n: int | None = None) -> np.ndarray:
 class Friction:
     """Per-joint plant friction: ``coulomb`` Tc+ (forwards), ``coulomb_negative`` |Tc-| (backwards,
     default Tc+), ``static`` Fs >= both, ``viscous`` Fv, ``stribeck_velocity`` (0: none) and the
-    actuator ``dead_zone`` width; ``v_stick`` is the Karnopp stick band (rad/s or m/s)."""
+    actuator ``dead_zone`` width; ``v_stick`` is the Karnopp stick band (rad/s or m/s). ``robot_file``:
+    the values are a robot file's (a plant that cannot hold all of them may approximate them, saying so)."""
 
     coulomb: np.ndarray
     static: np.ndarray
@@ -69,6 +70,7 @@ class Friction:
     stribeck_velocity: np.ndarray | None = None
     dead_zone: np.ndarray | None = None
     source: str = "given"  # where the values come from (``friction_model``: the preset or the robot file)
+    robot_file: bool = False  # the robot file's data (``from_robot``), not a friction model asked for as such
 
     def __post_init__(self):
         coulomb = _vector(self.coulomb, "coulomb")
@@ -154,7 +156,7 @@ def from_robot(robot: Robot, scale: float = 1.0, v_stick: float = 1e-4) -> Frict
     return Friction(coulomb=scale * coulomb, static=scale * static, viscous=scale * np.array([f.viscous for f in rows]),
                     v_stick=v_stick, coulomb_negative=scale * negative, stribeck_velocity=stribeck,
                     dead_zone=scale * np.array([f.dead_zone for f in rows]),
-                    source=f"robot file of {robot.name}" + (f", x {scale:g}" if scale != 1 else ""))
+                    source=f"robot file of {robot.name}" + (f", x {scale:g}" if scale != 1 else ""), robot_file=True)
 
 
 def friction_model(robot: Robot, kind: str, scale: float = 1.0, v_stick: float = 1e-4) -> Friction | None:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, outdir, section5
+from .plant_mujoco import mujoco_friction
 from .simulate import LAW_TITLES, Simulation, law_metrics
 
 MARKER = ".hinfgen-simulate"
@@ -73,6 +74,7 @@ def summary_data(sim: Simulation) -> dict:
                   "torque_limits": None if sim.robot.torque_limits is None else sim.robot.torque_limits.tolist()},
         "controller_model_reduction": sim.robot.model_reduction,
         "plant_friction": None if sim.scenario.friction is None else sim.scenario.friction.to_dict(),
+        "plant_friction_notes": plant_friction_notes(sim.scenario),
         "section5": section5_claims(sim),
         "scenario": sim.scenario.to_dict(),
         "laws": laws,
@@ -81,6 +83,13 @@ def summary_data(sim: Simulation) -> dict:
         "warnings": list(sim.warnings),
         "wall_time": sim.wall_time,
     }
+
+
+def plant_friction_notes(scenario) -> list[str]:
+    """What the plant leaves out of the scenario's friction (MuJoCo: ``plant_mujoco.mujoco_friction``)."""
+    if scenario.plant != "mujoco" or scenario.friction is None:
+        return []
+    return list(mujoco_friction(scenario.friction, scenario.friction.n).notes)
 
 
 def section5_claims(sim: Simulation) -> dict | None:
@@ -129,7 +138,8 @@ def _scenario_lines(sim: Simulation) -> list[str]:
     if s.mismatch:
         extras.append(f"plant link masses and inertias x {1 + s.mismatch:g}")
     if s.friction is not None:
-        extras.append(s.friction.describe() + ("; in MuJoCo: damping and frictionloss" if s.plant == "mujoco" else ""))
+        extras.append(s.friction.describe() + ("; in MuJoCo: damping, frictionloss at the mean Coulomb level and a "
+                                               "bias torque for its asymmetry" if s.plant == "mujoco" else ""))
     if s.noise or s.velocity_noise:
         extras.append(f"measurement noise σq = {s.noise:g} rad, σq̇ = {s.velocity_noise:g} rad/s (seed {s.seed})")
     if s.quantize:
@@ -139,6 +149,7 @@ def _scenario_lines(sim: Simulation) -> list[str]:
     if s.external is not None:
         extras.append("extra joint torque d_τ(t)")
     lines.append("- disturbances: " + ("; ".join(extras) if extras else "none (nominal model)"))
+    lines += [f"- plant friction note: {note}" for note in plant_friction_notes(s)]
     return lines
 
 

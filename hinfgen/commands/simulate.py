@@ -158,9 +158,11 @@ def run_command(args: argparse.Namespace) -> int:
     designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
                                 gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
     out = args.out or Path("results") / robot.name
-    from ..results import check_destination, section5_lines, write_results
+    from ..results import check_destination, plant_friction_notes, section5_lines, write_results
 
     check_destination(out)  # fail before the run, not after it
+    for note in plant_friction_notes(scenario):  # what the plant leaves out of the friction (also in the summary)
+        print(f"note: {note}", file=sys.stderr, flush=True)
     progress = None if args.quiet else Progress()
     sim = simulate(robot, designs, scenario, progress=progress,
                    warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True))
