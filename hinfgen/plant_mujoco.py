@@ -90,6 +90,18 @@ class MujocoIntegrator:
             mj.mj_step(m, d)
         return d.qpos.copy(), d.qvel.copy()
 
+    def held(self, q, qd) -> np.ndarray:
+        """Joints held by friction at ``(q, q̇)`` under the last torque: MuJoCo's own solver state, the
+        joint's frictionloss row inside its band (``QUADRATIC``: creeping) rather than at the level (sliding)."""
+        mj, m, d = self.mujoco, self.model, self.data
+        d.qpos[:], d.qvel[:] = q, qd
+        mj.mj_forward(m, d)
+        out = np.zeros(m.nv, dtype=bool)
+        rows = d.efc_type[:d.nefc] == mj.mjtConstraint.mjCNSTR_FRICTION_DOF
+        inside = d.efc_state[:d.nefc] == mj.mjtConstraintState.mjCNSTRSTATE_QUADRATIC
+        out[d.efc_id[:d.nefc][rows & inside]] = True
+        return out
+
 
 @dataclasses.dataclass(frozen=True)
 class MujocoFriction:

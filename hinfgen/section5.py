@@ -16,8 +16,11 @@ whether the joint still moves in the last ``window`` seconds, and for (c) every
 break-away of a joint held for at least ``MIN_STICK`` after the reference has
 stopped: the time of the last one and the ramp of the commanded torque (N m/s, a
 straight-line fit) over the stuck interval before it (its sign: the direction the
-joint then breaks away in, against gravity or with it). A joint counts as stuck where the plant's Karnopp logic holds it
-(``q̇ = 0`` exactly, ``simulate.Integrator``).
+joint then breaks away in, against gravity or with it). A joint counts as stuck where the plant's
+friction holds it (``LawRun.held``): the CasADi plant's Karnopp logic holds it exactly (``q̇ = 0``,
+``simulate.Integrator``); MuJoCo's frictionloss holds it inside its band while it creeps
+(``plant_mujoco.MujocoIntegrator.held``), so there "moves at end" means slides, and the drift column
+shows the creep.
 """
 from __future__ import annotations
 
@@ -46,12 +49,12 @@ def joint_claims(run, travel: np.ndarray, transition: float, window: float = END
     ``window`` s), ``moves_at_end``, ``breakaways`` (after ``transition``), ``last_breakaway`` (s or None),
     ``ramp`` (N m/s before it, or over the final stuck interval when it never broke away) and
     ``stuck_at_end``."""
-    t, e, qd, tau = run.t, run.e, run.qd, run.tau_cmd
+    t, e, tau = run.t, run.e, run.tau_cmd
     end = t >= t[-1] - window
     shortest = max(2, int(round(MIN_STICK / run.dt)))
     out = []
     for i in range(e.shape[1]):
-        stuck = qd[:, i] == 0.0
+        stuck = run.held[:, i]
         intervals = [(a, b) for a, b in _stuck_intervals(stuck) if t[b - 1] >= transition and b - a >= shortest]
         releases = [(a, b) for a, b in intervals if b < len(t)]  # followed by a break-away
         last = releases[-1] if releases else None
@@ -62,7 +65,7 @@ def joint_claims(run, travel: np.ndarray, transition: float, window: float = END
             "travel_share": float(np.max(np.abs(e[:, i])) / travel[i]) if travel[i] > 0 else None,
             "final_abs_e": float(abs(e[-1, i])),
             "end_drift": float(np.max(e[end, i]) - np.min(e[end, i])),
-            "moves_at_end": bool(np.any(qd[end, i] != 0.0)),
+            "moves_at_end": bool(not np.all(stuck[end])),
             "stuck_at_end": bool(stuck[-1]),
             "breakaways": len(releases),
             "last_breakaway": None if last is None else float(t[last[1]]),

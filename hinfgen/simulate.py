@@ -490,6 +490,10 @@ class Integrator:
         signs = np.where(self.dry, signs, vel_sign)
         return (~stuck).astype(float), signs, np.where(stuck, 0.0, qd)
 
+    def held(self, q, qd) -> np.ndarray:
+        """Joints held by friction at ``(q, q̇)``: Karnopp holds a joint exactly, ``q̇ = 0``."""
+        return np.asarray(qd) == 0.0
+
     def _coulomb(self, signs, qd) -> np.ndarray:
         return self.friction.kinetic(signs, qd) if self.dry is not None else 0.0
 
@@ -619,6 +623,7 @@ class LawRun:
     dt_limit: float
     diverged_at: float | None = None
     refined_samples: int = 0
+    held: np.ndarray | None = None  # (samples, n): friction holds the joint (the plant integrator's ``held``)
 
     @property
     def e(self) -> np.ndarray:
@@ -685,6 +690,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     rows = steps + 1
     t = np.arange(rows) * scenario.dt
     rec = {name: np.full((rows, n), np.nan) for name in ("q", "qd", "qr", "qdr", "tau", "tau_cmd")}
+    held = np.zeros((rows, n), dtype=bool)
     code = np.zeros(rows, dtype=int)
     step_time = np.zeros(rows)
     q = q0 + (np.zeros(n) if scenario.initial_error is None else _joint_vector(scenario.initial_error, n,
@@ -709,6 +715,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
         for name, value in (("q", q), ("qd", qd), ("qr", qr), ("qdr", qdr), ("tau", applied), ("tau_cmd", tau)):
             rec[name][k] = value
         code[k] = c
+        held[k] = integrator.held(q, qd)
         if progress is not None and k % every == 0:
             progress(k, rows)
         if k == steps:
@@ -731,7 +738,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
                   step_time=step_time[cut], torque_limits=robot.torque_limits, dt=scenario.dt,
                   substeps=substeps, wall_time=time.perf_counter() - start, digest=digest,
                   dt_limit=dt_limit(plant.robot, design, scenario.delay), diverged_at=diverged_at,
-                  refined_samples=integrator.refined_samples)
+                  refined_samples=integrator.refined_samples, held=held[cut])
 
 
 # =========================================================================== metrics and predictions

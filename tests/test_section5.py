@@ -21,7 +21,7 @@ def test_ramp_and_breakaway_of_a_held_joint():
     qd[(t >= 2.0) & (t < 2.02), 1] = 0.0
     tau = np.column_stack([5.0 + 2.0 * t, np.full(len(t), -1.0)])
     e = np.column_stack([0.01 * np.sin(t), np.full(len(t), 0.002)])
-    run = types.SimpleNamespace(t=t, e=e, qd=qd, tau_cmd=tau, dt=dt)
+    run = types.SimpleNamespace(t=t, e=e, qd=qd, held=qd == 0.0, tau_cmd=tau, dt=dt)
     first, second = section5.joint_claims(run, travel=np.array([0.5, 0.0]), transition=0.5)
     assert first["breakaways"] == 1 and first["last_breakaway"] == pytest.approx(3.0, abs=dt / 2)
     assert first["ramp"] == pytest.approx(2.0, rel=1e-9)
