@@ -91,15 +91,16 @@ class MujocoIntegrator:
         return d.qpos.copy(), d.qvel.copy()
 
     def held(self, q, qd) -> np.ndarray:
-        """Joints held by friction at ``(q, q̇)`` under the last torque: MuJoCo's own solver state, the
-        joint's frictionloss row inside its band (``QUADRATIC``: creeping) rather than at the level (sliding)."""
+        """Joints held by friction at ``(q, q̇)`` under the last torque: MuJoCo's frictionloss force is
+        inside its level (the joint creeps: a soft constraint) rather than at it (the joint slides)."""
         mj, m, d = self.mujoco, self.model, self.data
         d.qpos[:], d.qvel[:] = q, qd
         mj.mj_forward(m, d)
+        rows = slice(0, d.nefc)
+        friction = d.efc_type[rows] == mj.mjtConstraint.mjCNSTR_FRICTION_DOF
+        inside = np.abs(d.efc_force[rows]) < d.efc_frictionloss[rows] * (1.0 - HELD_MARGIN)
         out = np.zeros(m.nv, dtype=bool)
-        rows = d.efc_type[:d.nefc] == mj.mjtConstraint.mjCNSTR_FRICTION_DOF
-        inside = d.efc_state[:d.nefc] == mj.mjtConstraintState.mjCNSTRSTATE_QUADRATIC
-        out[d.efc_id[:d.nefc][rows & inside]] = True
+        out[d.efc_id[rows][friction & inside]] = True
         return out
 
 
@@ -117,6 +118,9 @@ class MujocoFriction:
 def no_friction(n: int) -> MujocoFriction:
     return MujocoFriction(np.zeros(n), np.zeros(n), np.zeros(n))
 
+
+#: A frictionloss force this close (relative) to its level counts as sliding (MuJoCo clamps it to the level).
+HELD_MARGIN = 1e-9
 
 STICTION = ("the MuJoCo plant cannot express Karnopp stiction: {what} (MuJoCo's frictionloss is one level for "
             "sticking and sliding); use --plant casadi for stiction, or friction without it (--friction robot "

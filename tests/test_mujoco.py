@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 
 from hinfgen import inertia, reference
+from hinfgen.cli import main
 from hinfgen.errors import HinfgenError
 from hinfgen.export_mjcf import load_model, mujoco_robot, write_mjcf
 from hinfgen.model import Friction as ModelFriction
@@ -162,40 +163,86 @@ def test_karnopp_stiction_is_refused_on_mujoco():
         paper_run("mujoco", friction_model(load_robot("rm10"), "coulomb"))
 
 
-def test_robot_file_friction_is_mujoco_damping_and_frictionloss():
-    """One joint of a weightless arm, pushed with half and twice its Coulomb friction for 0.2 s from rest."""
-    robot = load_robot("planar2")
-    first = dataclasses.replace(robot.joints[0], friction=ModelFriction(viscous=0.5, coulomb=(2.0, -2.0)))
-    second = dataclasses.replace(robot.joints[1], friction=ModelFriction(viscous=0.5, coulomb=(2.0, -2.0)))
-    robot = dataclasses.replace(robot, joints=(first, second), gravity=np.zeros(3))
-    plant = MujocoPlant(robot)
-    friction = friction_model(robot, "robot")  # --friction robot: the file's friction is the scenario's
-    integrator = plant.integrator(friction, 1e-3, 4)
-    np.testing.assert_array_equal(integrator.model.dof_damping, [0.5, 0.5])
-    np.testing.assert_array_equal(integrator.model.dof_frictionloss, [2.0, 2.0])
-    assert not np.any(plant.integrator(None, 1e-3, 4).model.dof_frictionloss)  # no scenario friction: none
-    moved = {}
-    for push in (1.0, 4.0):
-        q, qd = np.zeros(2), np.zeros(2)
-        integrator = plant.integrator(friction, 1e-3, 4)
-        for _ in range(200):
-            q, qd = integrator.advance(q, qd, np.tile([push, 0.0], (4, 1)))
-        moved[push] = abs(q[0])
-    # below frictionloss the joint only creeps (soft constraint; measured 8.6e-4 rad against 0.058 rad)
-    assert 0 < moved[1.0] < 0.03 * moved[4.0]
-    assert moved[4.0] > 0.05
+ONE_JOINT = """\
+name: one_joint
+description: one link turning about the vertical (no gravity torque), friction as the RM-10's drives have
+convention: standard_dh
+gravity: [0.0, 0.0, -9.81]
+links:
+  - joint: revolute
+    alpha: 0.0
+    a: 0.5
+    d: 0.0
+    mass: 2.0
+    com: [-0.25, 0.0, 0.0]
+    inertia: [[0.01, 0.0, 0.0], [0.0, 0.041666666666666664, 0.0], [0.0, 0.0, 0.041666666666666664]]
+    friction: {viscous: 0.5, coulomb: [2.0, -3.0], static: 4.0, stribeck_velocity: 0.01}
+"""
 
 
-def test_what_the_mujoco_plant_cannot_express_is_refused():
+@pytest.fixture(scope="module")
+def one_joint(tmp_path_factory):
+    path = tmp_path_factory.mktemp("robot") / "one_joint.yaml"
+    path.write_text(ONE_JOINT)
+    robot = load_robot(str(path))
+    return robot, friction_model(robot, "robot")
+
+
+def push(robot, friction, torque, qd0=0.0, samples=200):
+    """``samples`` 1-ms samples of the MuJoCo plant under a constant joint torque from ``q = 0, q̇ = qd0``."""
+    integrator = MujocoPlant(robot).integrator(friction, 1e-3, 4)
+    q, qd = np.zeros(1), np.array([qd0])
+    for _ in range(samples):
+        q, qd = integrator.advance(q, qd, np.full((4, 1), torque))
+    return q[0], qd[0], bool(integrator.held(q, qd)[0])
+
+
+def test_asymmetric_coulomb_is_exact_on_mujoco_while_the_joint_slides(one_joint):
+    """Driven with the torque friction.py says balances its friction at 0.5 rad/s (Tc+ = 2 forwards,
+    |Tc-| = 3 backwards, plus Fv q̇; Stribeck gone at 50 v_s), the joint keeps its velocity both ways:
+    MuJoCo's frictionloss (the mean 2.5) and the bias torque (+0.5) give exactly friction.py's torque.
+    A bias of the wrong sign would change q̇ by 1/I ≈ 5 rad/s in 0.2 s."""
+    robot, friction = one_joint
+    integrator = MujocoPlant(robot).integrator(friction, 1e-3, 4)
+    np.testing.assert_array_equal(integrator.model.dof_frictionloss, [2.5])
+    np.testing.assert_array_equal(integrator.friction.bias, [0.5])
+    np.testing.assert_array_equal(integrator.model.dof_damping, [0.5])
+    for v in (0.5, -0.5):
+        sign = np.sign([v])
+        torque = -(friction.kinetic(sign, np.array([v])) - friction.viscous * v)[0]  # friction.py's, cancelled
+        assert torque == pytest.approx(2.25 if v > 0 else -3.25, abs=1e-15)
+        q, qd, held = push(robot, friction, torque, qd0=v)
+        assert qd == pytest.approx(v, abs=1e-9) and q == pytest.approx(0.2 * v, abs=1e-9) and not held
+
+
+def test_asymmetric_coulomb_at_rest_holds_in_its_asymmetric_band(one_joint):
+    """From rest, MuJoCo holds the joint while -|Tc-| <= u <= Tc+ (-3 <= u <= 2) and lets it slide outside:
+    +2.5 N m slides, -2.5 N m is held (it creeps: a soft constraint). The Karnopp plant holds both up to
+    Fs = 4: the static level MuJoCo does not model, which the notes say."""
+    robot, friction = one_joint
+    slide = {u: push(robot, friction, u) for u in (1.8, 2.2, -2.7, -3.3, 2.5, -2.5)}
+    for u in (1.8, -2.7, -2.5):  # held: creeps up to 2.8e-3 rad in 0.2 s (measured)
+        q, qd, held = slide[u]
+        assert held and abs(q) < 3.5e-3, (u, q)
+    for u in (2.2, -3.3, 2.5):  # slides: (|u| - level) / I >= 1.2 rad/s^2, 0.020 rad or more in 0.2 s (measured)
+        q, qd, held = slide[u]
+        assert not held and abs(q) > 0.015 and np.sign(q) == np.sign(u), (u, q)
+    notes = MujocoPlant(robot).integrator(friction, 1e-3, 4).friction.notes
+    assert notes[0].startswith("joint 1") and "static friction Fs = 4" in notes[0] and "Tc+ = 2" in notes[0]
+    assert "|Tc-| = 3" in notes[0] and "Stribeck curve (v_s = 0.01" in notes[0]
+    assert "soft constraint" in notes[-1] and len(notes) == 2
+
+
+def test_a_karnopp_model_asked_for_as_such_is_refused_on_mujoco():
+    """The robot file's friction is approximated with notes; a Friction built as a Karnopp or Stribeck model
+    (not from a robot file) is refused."""
     robot = load_robot("planar2")
-    for friction, message in ((ModelFriction(coulomb=(2.0, -1.0)), "asymmetric Coulomb"),
-                              (ModelFriction(coulomb=(1.0, -1.0), static=1.5), "Karnopp stiction"),
-                              (ModelFriction(coulomb=(1.0, -1.0), static=1.5, stribeck_velocity=0.01),
-                               "Karnopp stiction")):
-        joints = (dataclasses.replace(robot.joints[0], friction=friction), robot.joints[1])
-        with_friction = dataclasses.replace(robot, joints=joints)
+    for friction, message in ((Friction([1.0, 0.0], [1.5, 0.0], [0.0, 0.0]), "cannot express Karnopp stiction"),
+                              (Friction([2.0, 0.0], [2.0, 0.0], [0.0, 0.0], coulomb_negative=[1.0, 0.0]),
+                               "cannot express Karnopp stiction"),  # Fs = 2 above |Tc-| = 1
+                              (Friction([1.0, 0.0], [1.0, 0.0], [0.0, 0.0], stribeck_velocity=[0.01, 0.0]),
+                               "no Stribeck friction")):
         with pytest.raises(HinfgenError, match=message):
-            MujocoPlant(with_friction).integrator(friction_model(with_friction, "robot"), 1e-3, 4)
-    stribeck = Friction([1.0, 0.0], [1.0, 0.0], [0.0, 0.0], stribeck_velocity=[0.01, 0.0])
-    with pytest.raises(HinfgenError, match="no Stribeck friction"):
-        MujocoPlant(robot).integrator(stribeck, 1e-3, 4)
+            MujocoPlant(robot).integrator(friction, 1e-3, 4)
+    assert main(["simulate", "planar2", "--plant", "mujoco", "--friction", "coulomb", "--time", "0.1",
+                 "--no-plots", "--quiet"]) == 2
