@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import mujoco  # a core check: a missing MuJoCo fails here (make test installs hinfgen[mujoco])
 import numpy as np
@@ -246,3 +247,38 @@ def test_a_karnopp_model_asked_for_as_such_is_refused_on_mujoco():
             MujocoPlant(robot).integrator(friction, 1e-3, 4)
     assert main(["simulate", "planar2", "--plant", "mujoco", "--friction", "coulomb", "--time", "0.1",
                  "--no-plots", "--quiet"]) == 2
+
+
+@pytest.mark.slow
+def test_paper_run_on_mujoco_leaves_the_error_of_section_5_like_casadi(tmp_path):
+    """`hinfgen simulate rm10 --paper --plant mujoco` against the CasADi plant (docs/mujoco.md's figures).
+
+    Per joint the largest error agrees within 5 % except on joint 5 (CasADi 0.0048 rad, MuJoCo 0.013 rad);
+    the error does not vanish on either (largest at the end 7.5e-3 rad, joint 1, CasADi; 6.7e-3 rad,
+    joint 2, MuJoCo). Karnopp holds a joint exactly until the dead zone + static friction is reached and it
+    breaks away (joints 1, 5, 6); MuJoCo has no static level and a held joint creeps (up to 4.9e-3 rad in the
+    last second, joint 4) while the integral charges: every joint is held at the end, none broke away.
+    """
+    runs = {}
+    for plant in ("casadi", "mujoco"):
+        out = tmp_path / plant
+        assert main(["simulate", "rm10", "--paper", "--plant", plant, "--no-plots", "--quiet", "--out", str(out)]) == 0
+        runs[plant] = (json.loads((out / "summary.json").read_text()), (out / "summary.md").read_text())
+    casadi, mj = (runs[p][0] for p in ("casadi", "mujoco"))
+    text = runs["mujoco"][1]
+    assert "MuJoCo back end" in text and "## Section 5, claim by claim" in text
+    assert mj["scenario"]["plant"] == "mujoco" and casadi["plant_friction_notes"] == []
+    notes = mj["plant_friction_notes"]
+    assert len(notes) == 7 and all(f"- plant friction note: {note}" in text for note in notes)
+    assert "joint 2" in notes[1] and "static friction Fs = 9" in notes[1] and "|Tc-| = 7.5" in notes[1]
+    e_c, e_m = (np.array(s["laws"]["pid"]["metrics"]["max_abs_e"]) for s in (casadi, mj))
+    close = np.abs(e_m / e_c - 1) < 0.05
+    assert close.tolist() == [True, True, True, True, False, True]
+    assert e_c[4] == pytest.approx(0.0048, rel=0.02) and e_m[4] == pytest.approx(0.0133, rel=0.02)
+    claims = mj["section5"]
+    assert claims["a_max_abs_e"] == pytest.approx(0.0771, rel=0.02) and claims["a_worst_joint"] == 3
+    assert claims["b_final_abs_e"] == pytest.approx(6.7e-3, rel=0.02) and claims["b_worst_joint"] == 2
+    assert casadi["section5"]["b_final_abs_e"] == pytest.approx(7.5e-3, rel=0.02)
+    assert claims["b_joints_stuck_at_end"] == [1, 2, 3, 4, 5, 6] and claims["c_joints_with_breakaway"] == []
+    assert max(j["end_drift"] for j in claims["joints"]) == pytest.approx(4.9e-3, rel=0.05)
+    assert casadi["section5"]["c_joints_with_breakaway"] == [1, 5, 6]
