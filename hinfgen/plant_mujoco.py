@@ -156,8 +156,10 @@ def mujoco_friction(friction, n: int) -> MujocoFriction:
     stribeck = friction.stribeck_velocity > 0
     if not friction.robot_file:
         if np.any(static_above):
-            raise HinfgenError(STICTION.format(what=f"static friction {friction.static.tolist()} above the "
-                                                    f"Coulomb friction Tc+ {plus.tolist()}, |Tc-| {minus.tolist()}"))
+            def r(v):
+                return np.round(v, 6).tolist()
+            raise HinfgenError(STICTION.format(what=f"static friction {r(friction.static)} above the Coulomb "
+                                                    f"friction Tc+ {r(plus)}, |Tc-| {r(minus)}"))
         if np.any(stribeck):
             raise HinfgenError("the MuJoCo plant has no Stribeck friction (stribeck_velocity "
                                f"{friction.stribeck_velocity.tolist()}); use --plant casadi")
