@@ -69,7 +69,8 @@ def register(subparsers) -> None:
                      help="RK4 sub-steps per sample (default: 0.25 ms sub-steps, more with stiff viscous friction)")
     run.add_argument("--plant", choices=PLANTS, default="casadi",
                      help="plant evaluation: compiled CasADi graphs (default), the NumPy reference (slow) or MuJoCo "
-                          "(an independent engine, RK4 at the same sub-step; pip install 'hinfgen[mujoco]')")
+                          "(an independent engine, RK4 at the same sub-step; the robot file's friction at its Coulomb levels, "
+                          "with notes on what it leaves out; pip install 'hinfgen[mujoco]')")
     run.add_argument("--precision", choices=["double", "float"], default="double")
     dist = parser.add_argument_group("disturbances and faults (plant only; the controller keeps the nominal model)")
     dist.add_argument("--payload", type=float, default=0.0, metavar="KG", help="point mass at the tool flange")
