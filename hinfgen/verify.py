@@ -523,7 +523,8 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
                       target: str = "host", seed: int = 0, dt: float = 1e-3, out=None, jobs: int = 1,
                       flags: tuple[str, ...] = DEFAULT_FLAGS, sizes: bool = False,
                       vectors: Vectors | None = None, reference: Outputs | None = None,
-                      progress: Progress = _quiet, compensation=None) -> Report:
+                      progress: Progress = _quiet, compensation=None,
+                      tolerance: float | None = None) -> Report:
     """Generate, build and compare (module docstring); never raises on a mismatch, see
     :attr:`Report.passed`.
 
@@ -534,6 +535,8 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
     object code sizes (always done for ppc750). ``vectors``/``reference``: reuse precomputed ones
     (they must belong to this robot and design). ``compensation``: the friction compensation
     of the spec (``compensation.FrictionCompensation``), in the C and in the reference.
+    ``tolerance``: the bound against the reference in place of :data:`TOLERANCE` (a robot whose
+    numbers span many orders of magnitude rounds more than the built-in models).
     """
     if precision not in ("double", "float"):
         raise HinfgenError(f"precision must be 'double' or 'float', got {precision!r}")
@@ -553,6 +556,9 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
         progress(f"reference: {len(vectors.states)} states, {len(vectors.steps)} steps")
         reference = reference_outputs(robot, design, vectors, jobs=jobs, progress=progress,
                                       compensation=compensation)
+    if tolerance is not None and not (0.0 < tolerance < 1.0):
+        raise HinfgenError(f"the tolerance must be a relative error in (0, 1), got {tolerance!r}")
+    against_reference = dict(TOLERANCE) if tolerance is None else {"double": tolerance, "float": tolerance}
     builds = ["float", "double"] if precision == "float" else ["double"]
     host = cross.HOST.name
     rows: list[Row] = []
@@ -572,7 +578,7 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
             progress(f"running the {prec} controller on the vectors")
             host_out[prec] = controller_outputs(load_controller(directory, flags=flags), vectors)
             rows += compare(host_out[prec], reference, build=f"{prec} {host}", against="reference",
-                            tolerance=TOLERANCE[prec])
+                            tolerance=against_reference[prec])
         if "float" in host_out:
             rows += compare(host_out["float"], host_out["double"], build=f"float {host}", against="double build",
                             tolerance=TOLERANCE["float"])
@@ -586,7 +592,7 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
                 ppc = driver_outputs(ppc_build, vectors)
                 native_out = driver_outputs(native, vectors)
                 rows += compare(ppc, reference, build=f"{prec} ppc750", against="reference",
-                                tolerance=TOLERANCE[prec])
+                                tolerance=against_reference[prec])
                 rows += compare(ppc, native_out, build=f"{prec} ppc750", against=f"{host} build",
                                 tolerance=PPC_HOST_TOLERANCE[prec])
                 report.patched_words[f"{prec} ppc750"] = ppc_build.patched_words

@@ -303,6 +303,19 @@ def test_cli_exits_nonzero_on_a_failed_check(capsys, monkeypatch):
     assert "FAIL" in capsys.readouterr().out
 
 
+def test_cli_tolerance_option_sets_the_bound_against_the_reference(capsys):
+    """--tolerance replaces the default bound: a bound below any rounding fails, the tolerance is reported."""
+    args = ["verify", "planar2", "--states", "5", "--steps", "10", "--jobs", "1", "--json"]
+    assert main(args + ["--tolerance", "1e-300"]) == 1
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    numeric = [r for r in rows if r["against"] == "reference" and r["quantity"] != "step code"]
+    assert {r["tolerance"] for r in numeric} == {1e-300} and not any(r["passed"] for r in numeric if r["worst"] > 0)
+    assert main(args + ["--tolerance", "1e-11"]) == 0
+    capsys.readouterr()
+    assert main(args + ["--tolerance", "0"]) == 2
+    assert "tolerance must be a relative error in (0, 1)" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("option,value", [("--states", "0"), ("--states", "-1"), ("--steps", "0"),
                                           ("--jobs", "0")])
 def test_cli_refuses_counts_below_one(capsys, option, value):

@@ -17,7 +17,8 @@ DESCRIPTION = """\
 Generate the controller into a temporary directory (or --out), build it with cffi and compare
 M, C, G, control_law and consecutive step calls (integral, saturation, faults) with the
 independent NumPy reference (hinfgen.reference, hinfgen.stepref) on reproducible random vectors.
-Error per sample: ||got - ref||_2 / max(1, ||ref||_2); tolerance 1e-13 (double), 1e-5 (float).
+Error per sample: ||got - ref||_2 / max(1, ||ref||_2); tolerance 1e-13 (double), 1e-5 (float),
+or --tolerance (a robot whose numbers span many orders of magnitude rounds more).
 --precision float also checks the double build and reports what float loses against it.
 --target ppc750 cross-compiles for the PowerPC 750 (C89, -mcpu=750, static) and runs the same
 vectors under qemu-ppc (apt-get install gcc-powerpc-linux-gnu libc6-dev-powerpc-cross qemu-user).
@@ -56,6 +57,8 @@ def register(subparsers) -> None:
                         help="processes for the reference dynamics (default: the number of CPUs)")
     parser.add_argument("--sizes", action="store_true",
                         help="report the object code sizes (always done with --target ppc750)")
+    parser.add_argument("--tolerance", type=float, default=None, metavar="REL",
+                        help="relative bound against the reference (default 1e-13 double, 1e-5 float)")
     parser.add_argument("--json", action="store_true", help="machine-readable report on stdout")
     common.add_compensation_arguments(parser)
     parser.set_defaults(func=run)
@@ -89,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
                                       precision=args.precision, target=args.target, seed=args.seed, dt=args.dt,
                                       out=args.out, jobs=jobs, sizes=args.sizes,
                                       progress=_progress_printer(),
-                                      compensation=common.compensation_from_args(args, robot))
+                                      compensation=common.compensation_from_args(args, robot),
+                                      tolerance=args.tolerance)
     if args.json:
         sys.stdout.write(json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n")
     else:
