@@ -71,7 +71,8 @@ def register(subparsers) -> None:
                      help="RK4 sub-steps per sample (default: 0.25 ms sub-steps, more with stiff viscous friction)")
     run.add_argument("--plant", choices=PLANTS, default="casadi",
                      help="plant evaluation: compiled CasADi graphs (default), the NumPy reference (slow) or MuJoCo "
-                          "(an independent engine, RK4 at the same sub-step; pip install 'hinfgen[mujoco]')")
+                          "(an independent engine, RK4 at the same sub-step; the robot file's friction at its Coulomb levels, "
+                          "with notes on what it leaves out; pip install 'hinfgen[mujoco]')")
     run.add_argument("--precision", choices=["double", "float"], default="double")
     dist = parser.add_argument_group("disturbances and faults (plant only; the controller keeps the nominal model)")
     dist.add_argument("--payload", type=float, default=0.0, metavar="KG", help="point mass at the tool flange")
@@ -172,9 +173,11 @@ def run_command(args: argparse.Namespace) -> int:
     designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
                                 gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
     out = args.out or Path("results") / robot.name
-    from ..sim.results import check_destination, section5_lines, write_results
+    from ..sim.results import check_destination, plant_friction_notes, section5_lines, write_results
 
     check_destination(out)  # fail before the run, not after it
+    for note in plant_friction_notes(scenario):  # what the plant leaves out of the friction (also in the summary)
+        print(f"note: {note}", file=sys.stderr, flush=True)
     progress = None if args.quiet else Progress()
     sim = simulate(robot, designs, scenario, progress=progress,
                    warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True))

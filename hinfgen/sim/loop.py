@@ -121,6 +121,7 @@ class LawRun:
     dt_limit: float
     diverged_at: float | None = None
     refined_samples: int = 0
+    held: np.ndarray | None = None  # (samples, n): friction holds the joint (the plant integrator's ``held``)
 
     @property
     def e(self) -> np.ndarray:
@@ -187,6 +188,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     rows = steps + 1
     t = np.arange(rows) * scenario.dt
     rec = {name: np.full((rows, n), np.nan) for name in ("q", "qd", "qr", "qdr", "tau", "tau_cmd")}
+    held = np.zeros((rows, n), dtype=bool)
     code = np.zeros(rows, dtype=int)
     step_time = np.zeros(rows)
     q = q0 + (np.zeros(n) if scenario.initial_error is None else joint_vector(scenario.initial_error, n,
@@ -211,6 +213,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
         for name, value in (("q", q), ("qd", qd), ("qr", qr), ("qdr", qdr), ("tau", applied), ("tau_cmd", tau)):
             rec[name][k] = value
         code[k] = c
+        held[k] = integrator.held(q, qd)
         if progress is not None and k % every == 0:
             progress(k, rows)
         if k == steps:
@@ -233,4 +236,4 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
                   step_time=step_time[cut], torque_limits=robot.torque_limits, dt=scenario.dt,
                   substeps=substeps, wall_time=time.perf_counter() - start, digest=digest,
                   dt_limit=dt_limit(plant.robot, design, scenario.delay), diverged_at=diverged_at,
-                  refined_samples=integrator.refined_samples)
+                  refined_samples=integrator.refined_samples, held=held[cut])

@@ -296,6 +296,10 @@ class Integrator:
         signs = np.where(self.dry, signs, vel_sign)
         return (~stuck).astype(float), signs, np.where(stuck, 0.0, qd)
 
+    def held(self, q, qd) -> np.ndarray:
+        """Joints held by friction at ``(q, q̇)``: Karnopp holds a joint exactly, ``q̇ = 0``."""
+        return np.asarray(qd) == 0.0
+
     def _coulomb(self, signs, qd) -> np.ndarray:
         return self.friction.kinetic(signs, qd) if self.dry is not None else 0.0
 
