@@ -1,7 +1,8 @@
 """hinfgen: nonlinear H-infinity PID controllers for robot manipulators as certified embedded C.
 
-Data flows one way: robot file -> model (validated, frozen) -> dynamics (symbolic)
--> gains (certified) -> codegen (templates) -> binding (cffi) -> simulation.
+One sub-package per pipeline stage, imports flowing one way (``tests/test_layout.py``):
+util <- robot <- dynamics <- ident <- export <- design <- targets <- codegen <- check <- sim
+<- bench <- commands.
 """
 __version__ = "0.1.0"
 
