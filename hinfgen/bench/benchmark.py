@@ -29,10 +29,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
-import hashlib
-import importlib.resources
 import json
-import math
 import os
 import platform
 import shutil
@@ -46,39 +43,18 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..util import outdir
-from ..util.cache import cache_root
-from ..util.errors import HinfgenError
-from ..targets.footprint import NOT_CALLED_BY_STEP
 from ..robot.model import Robot
 from ..robot.robotfile import load_robot
+from ..util.errors import HinfgenError
+from .config import (BenchError, CFLAGS, Config, DEFAULT_ROBOTS, PPC, ROOT, TABLE2, TOLERANCE, _run, _say,
+    _timed, _timed_cpu, _version)
+from .harness import (PIN_DEFINES, find_pinocchio, harness_sources, input_text, object_sizes, parse_check,
+    parse_output, pinocchio_harness, random_states)
+from .report import goals, markdown, write
 
-# codegen, dynamics, gains, lawgraph and reference are imported where they are used, so that
+
+# codegen, dynamics, design and reference are imported where they are used, so that
 # registering ``hinfgen bench`` costs the other sub-commands nothing at start-up.
-ROOT = Path(__file__).resolve().parents[2]
-KUKA7 = ROOT / "bench" / "robots" / "kuka7.yaml"
-DEFAULT_ROBOTS = ("puma560", "rm10", str(KUKA7))
-TABLE2 = (0.5, 1.0, 3.0, 0.4)  # w1, w2, w3, wu: a = 4, b = 6, r = 6.25
-CFLAGS = ("-O2", "-std=c99")
-PPC = ("powerpc-linux-gnu-gcc", "-mcpu=750", "-O2")
-TOLERANCE = 1e-10
-PIN_DEFINES = ("-DNDEBUG", "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
-               "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12")
-HARNESS = ("hb.h", "hb_io.c", "glue.c.in", "c_main.c", "pin_main.cpp")
-GOALS = {"law_vs_rnea": 0.15, "step_vs_law": 1.2, "step_ops": 700, "generate_6dof_s": 1.0,
-         "generate_7dof_s": 2.0}
-TIMED = ("control_law", "step", "pin_crba_route", "pin_rnea2_route", "pin_rnea", "pin_crba", "pin_coriolis",
-         "pin_gravity")
-LABELS = {
-    "control_law": "hinfgen `<p>_control_law`",
-    "step": "hinfgen `<p>_step`",
-    "pin_crba_route": "Pinocchio (a) crba + computeCoriolisMatrix + gravity, then the law",
-    "pin_rnea2_route": "Pinocchio (b) two rnea passes (the cheapest correct route)",
-    "pin_rnea": "Pinocchio one `rnea` (the unit)",
-    "pin_crba": "Pinocchio `crba` alone",
-    "pin_coriolis": "Pinocchio `computeCoriolisMatrix` alone",
-    "pin_gravity": "Pinocchio `computeGeneralizedGravity` alone",
-}
 SYMPY_SCRIPT = """
 import json, sys
 from hinfgen.dynamics.symbolic import derive
@@ -90,237 +66,10 @@ print(json.dumps({"seconds": derive(robot, "sympy").seconds}))
 """
 
 
-class BenchError(HinfgenError):
-    """The benchmark could not be run, or a baseline disagreed with our C."""
-
-
-@dataclasses.dataclass
-class Config:
-    robots: tuple[str, ...] = DEFAULT_ROBOTS
-    out: Path | None = ROOT / "bench"
-    sympy: bool = True
-    sympy_timeout: float = 300.0
-    pinocchio: bool | None = None  # None: when installed
-    states: int = 64
-    batches: int = 2000
-    rounds: int = 20
-    warmup: int = 50
-    check_states: int = 16
-    repeats: int = 3  # in-process derive/render timings and `hinfgen generate` runs
-    generate_cli: bool = True  # time the `hinfgen generate` command (a fresh Python each run)
-    seed: int = 20020721
-    cpu: int | None = None  # pin the timed executable to this CPU (default: the last one)
-    reduction: str | None = None
-    base: str | None = None
-    tip: str | None = None
-    verbose: bool = True
-
-
-# --------------------------------------------------------------------------- tools
-
-def _say(config: Config, message: str) -> None:
-    if config.verbose:
-        print(message, file=sys.stderr, flush=True)
-
-
-def _run(command: list[str], *, what: str, timeout: float | None = None, **kwargs) -> subprocess.CompletedProcess:
-    result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, **kwargs)
-    if result.returncode != 0:
-        raise BenchError(f"{what} failed ({result.returncode}):\n{' '.join(command)}\n{result.stdout}{result.stderr}")
-    return result
-
-
-def _timed(command: list[str], *, what: str, **kwargs) -> float:
-    start = time.perf_counter()
-    _run(command, what=what, **kwargs)
-    return time.perf_counter() - start
-
-
-def _timed_cpu(command: list[str], *, what: str) -> tuple[float, float]:
-    """Wall and CPU (user + sys of the child) seconds of one command."""
-    import resource
-
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    wall = _timed(command, what=what)
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-
-
-def _version(tool: str) -> str:
-    try:
-        return subprocess.run([tool, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
-    except (OSError, IndexError):
-        return "not found"
-
-
-def harness_sources() -> dict[str, str]:
-    """The C/C++ harness sources shipped as package data (``hinfgen/bench``)."""
-    root = importlib.resources.files("hinfgen.bench")
-    return {name: (root / name).read_text() for name in HARNESS}
-
-
-def cache_dir() -> Path:
-    return cache_root() / "bench"
-
-
 def table2_design(n: int):
     from ..design.closed_form import particular_design
 
     return particular_design(n, *TABLE2)
-
-
-def robot_label(spec: str) -> str:
-    path = Path(spec)
-    return path.stem if path.suffix else spec
-
-
-# --------------------------------------------------------------------------- Pinocchio
-
-@dataclasses.dataclass(frozen=True)
-class Pinocchio:
-    version: str
-    include: tuple[str, ...]
-    eigen: str
-
-
-def find_pinocchio() -> tuple[Pinocchio | None, str]:
-    """Pinocchio's C++ headers (the `pin` wheel ships them under cmeel.prefix) and Eigen's."""
-    try:
-        import pinocchio  # noqa: F401  (only to find the wheel)
-    except ImportError as err:
-        return None, f"Pinocchio is not installed ({err}); pip install -e '.[bench]'"
-    prefix = None
-    for parent in Path(pinocchio.__file__).resolve().parents:
-        if (parent / "include" / "pinocchio" / "config.hpp").is_file():
-            prefix = parent
-            break
-    if prefix is None:
-        return None, f"no Pinocchio C++ headers found above {pinocchio.__file__}"
-    eigen = None
-    candidates = [os.environ.get("HINFGEN_EIGEN_INCLUDE"), "/usr/include/eigen3", str(prefix / "include" / "eigen3")]
-    try:
-        import casadi
-
-        candidates.append(str(Path(casadi.__file__).parent / "include" / "eigen3"))
-    except ImportError:
-        pass
-    for candidate in candidates:
-        if candidate and (Path(candidate) / "Eigen" / "Core").is_file():
-            eigen = candidate
-            break
-    if eigen is None:
-        return None, "no Eigen headers (apt-get install libeigen3-dev, or set HINFGEN_EIGEN_INCLUDE)"
-    return Pinocchio(pinocchio.__version__, (str(prefix / "include"), eigen), eigen), ""
-
-
-def _cxx_flags(pin: Pinocchio) -> list[str]:
-    return ["-O2", "-std=c++17", *PIN_DEFINES, *[f"-I{d}" for d in pin.include]]
-
-
-def pinocchio_harness(pin: Pinocchio, sources: dict[str, str], config: Config) -> tuple[Path, float | None]:
-    """pin_main.o, compiled once and cached (it takes a minute or two: Pinocchio is header-heavy).
-    Returns the object and the compile time (None when it came from the cache)."""
-    cxx = os.environ.get("CXX", "c++")
-    flags = _cxx_flags(pin)
-    key_text = json.dumps([sources["pin_main.cpp"], sources["hb.h"], flags, _version(cxx), pin.version])
-    key = hashlib.sha256(key_text.encode()).hexdigest()[:20]
-    target = cache_dir() / f"pin_main-{key}.o"
-    if target.is_file():
-        return target, None
-    target.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix="hinfgen-bench-pin-"))
-    try:
-        for name in ("pin_main.cpp", "hb.h"):
-            (work / name).write_text(sources[name])
-        _say(config, f"compiling the Pinocchio harness ({cxx} {' '.join(flags[:2])}; once, then cached)...")
-        seconds = _timed([cxx, *flags, "-I", str(work), "-c", str(work / "pin_main.cpp"), "-o",
-                          str(work / "pin_main.o")], what="compiling the Pinocchio harness")
-        os.replace(work / "pin_main.o", target)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-    return target, seconds
-
-
-# --------------------------------------------------------------------------- inputs
-
-def random_states(robot: Robot, count: int, seed: int) -> np.ndarray:
-    """count x 6n: q within the position limits (else +-pi), qd within the velocity limits
-    (else +-2), qr, qdr near q, qd, qddr in +-3, ei in +-0.05."""
-    rng = np.random.default_rng(seed)
-    n = robot.ndof
-    out = np.empty((count, 6 * n))
-    for k in range(count):
-        q = np.empty(n)
-        qd = np.empty(n)
-        for i, joint in enumerate(robot.joints):
-            low, high = joint.limits.position or (-math.pi, math.pi)
-            q[i] = rng.uniform(low, high)
-            speed = joint.limits.velocity or 2.0
-            qd[i] = rng.uniform(-speed, speed)
-        qr = q + rng.uniform(-0.1, 0.1, n)
-        qdr = qd + rng.uniform(-0.2, 0.2, n)
-        qddr = rng.uniform(-3.0, 3.0, n)
-        ei = rng.uniform(-0.05, 0.05, n)
-        out[k] = np.concatenate([q, qd, qr, qdr, qddr, ei])
-    return out
-
-
-def _numbers(values) -> str:
-    return " ".join(repr(float(v)) for v in np.ravel(values))
-
-
-def input_text(robot: Robot, design, states: np.ndarray, config: Config) -> str:
-    """The harness input (hb_read in hb_io.c)."""
-    from ..design.law import law_matrices
-
-    n = robot.ndof
-    ka, kv, ku = law_matrices(design)
-    scalar, a, b, r = 0, 0.0, 0.0, 0.0
-    if getattr(design, "case", None) == "particular" and design.law == "pid":
-        a, b, r = float(design.a), float(design.b), float(design.r)
-        eye, zero = np.eye(n), np.zeros((n, n))
-        expected = (np.hstack([a * eye, b * eye, zero]), np.hstack([eye, a * eye, b * eye]),
-                    r * np.hstack([eye, a * eye, b * eye]))
-        if all(np.array_equal(x, y) for x, y in zip((ka, kv, ku), expected)):
-            scalar = 1
-    lines = ["hinfbench 1", f"ndof {n}", f"gravity {_numbers(robot.gravity)}"]
-    for joint in robot.joints:
-        kind = 0 if joint.kind == "revolute" else 1
-        lines.append(f"joint {kind} {_numbers(joint.origin[:3, :3])} {_numbers(joint.origin[:3, 3])} "
-                     f"{_numbers(joint.axis)} {_numbers([joint.mass])} {_numbers(joint.com)} "
-                     f"{_numbers(joint.inertia)} {_numbers([joint.armature])}")
-    lines += [f"scalar {scalar} {a!r} {b!r} {r!r}", f"ka {_numbers(ka)}", f"kv {_numbers(kv)}", f"ku {_numbers(ku)}",
-              f"nstates {len(states)}"]
-    lines += [_numbers(row) for row in states]
-    lines += [f"batches {config.batches}", f"rounds {config.rounds}", f"warmup {config.warmup}",
-              f"ncheck {min(config.check_states, len(states))}", "end"]
-    return "\n".join(lines) + "\n"
-
-
-def parse_check(text: str) -> dict[str, dict[int, np.ndarray]]:
-    out: dict[str, dict[int, np.ndarray]] = {}
-    for line in text.splitlines():
-        parts = line.split()
-        if parts:
-            out.setdefault(parts[0], {})[int(parts[1])] = np.array([float(v) for v in parts[2:]])
-    return out
-
-
-def parse_output(text: str) -> dict:
-    times, checks, info = {}, {}, {}
-    for line in text.splitlines():
-        parts = line.split()
-        if not parts:
-            continue
-        if parts[0] == "time":
-            median, p10, p90, mean, low = (float(v) for v in parts[2:7])
-            times[parts[1]] = {"median_ns": median, "p10_ns": p10, "p90_ns": p90, "mean_ns": mean, "min_ns": low,
-                               "samples": int(parts[7])}
-        elif parts[0] == "check":
-            checks[parts[1]] = float(parts[2])
-        elif len(parts) == 2:
-            info[parts[0]] = parts[1]
-    return {"times": times, "harness_checks": checks, "info": info}
 
 
 def saturation_share(robot: Robot, design, states: np.ndarray) -> float | None:
@@ -375,35 +124,6 @@ def verify(robot: Robot, design, states: np.ndarray, check: dict, with_pinocchio
                          + ", ".join(f"{k} = {v:.3g}" for k, v in sorted(bad.items())))
     return worst
 
-
-# --------------------------------------------------------------------------- object sizes
-
-def symbol_sizes(obj: Path, nm: str) -> dict[str, int]:
-    text = _run([nm, "-S", "--size-sort", str(obj)], what=f"{nm} {obj.name}").stdout
-    sizes = {}
-    for line in text.splitlines():
-        parts = line.split()
-        if len(parts) == 4 and parts[2] in "tTwW":
-            sizes[parts[3]] = int(parts[1], 16)
-    return sizes
-
-
-def object_sizes(obj: Path, prefix: str, nm: str, size_tool: str) -> dict:
-    symbols = symbol_sizes(obj, nm)
-    fields = _run([size_tool, str(obj)], what=f"{size_tool} {obj.name}").stdout.splitlines()[1].split()
-    others = {f"{prefix}_{name}" for name in NOT_CALLED_BY_STEP}
-    return {
-        "control_law": symbols.get(f"{prefix}_control_law"),
-        "step": symbols.get(f"{prefix}_step"),
-        # the step and everything it can reach in the object (law, gravity for the safe torque, helpers)
-        "step_and_callees": sum(v for k, v in symbols.items() if k not in others),
-        "object_text": int(fields[0]),
-        "object_data": int(fields[1]),
-        "symbols": symbols,
-    }
-
-
-# --------------------------------------------------------------------------- one robot
 
 def _robot_args(spec: str, config: Config) -> list[str]:
     args = [spec]
@@ -543,8 +263,6 @@ def sympy_derive_seconds(spec: str, config: Config) -> float | str:
     return json.loads(result.stdout.strip().splitlines()[-1])["seconds"]
 
 
-# --------------------------------------------------------------------------- the whole run
-
 def machine() -> dict:
     cpu = platform.processor() or platform.machine()
     try:
@@ -605,149 +323,6 @@ def run(config: Config) -> dict:
     return results
 
 
-# --------------------------------------------------------------------------- report
-
-def goals(results: dict) -> list[dict]:
-    """The goals of the benchmark issue, measured (PUMA 560 for the per-call ones)."""
-    out = []
-    by_name = {r["robot"]: r for r in results["robots"]}
-    puma = by_name.get("puma560")
-    if puma is not None:
-        times = puma["times"]
-        law = times.get("control_law", {}).get("median_ns")
-        rnea = times.get("pin_rnea", {}).get("median_ns")
-        step = times.get("step", {}).get("median_ns")
-        out.append(_goal("PUMA 560 `<p>_control_law` / one Pinocchio `rnea`", law / rnea if law and rnea else None,
-                         GOALS["law_vs_rnea"], "x"))
-        out.append(_goal("PUMA 560 `<p>_step` / `<p>_control_law`", step / law if step and law else None,
-                         GOALS["step_vs_law"], "x"))
-        out.append(_goal("PUMA 560 op count of the emitted step", puma["ops"]["step"]["total"], GOALS["step_ops"],
-                         ""))
-    for entry in results["robots"]:
-        limit = {6: GOALS["generate_6dof_s"], 7: GOALS["generate_7dof_s"]}.get(entry["ndof"])
-        if limit is not None and entry["seconds"]["hinfgen_generate_cli"] is not None:
-            seconds = entry["seconds"]
-            out.append(_goal(f"`hinfgen generate {entry['robot']}` ({entry['ndof']}-DOF, whole command, wall; "
-                             f"CPU {seconds['hinfgen_generate_cli_cpu']:.2f} s, of which start-up "
-                             f"{seconds['hinfgen_startup_cli_cpu']:.2f} s)",
-                             seconds["hinfgen_generate_cli"], limit, " s"))
-    return out
-
-
-def _goal(what: str, value, limit, unit: str) -> dict:
-    met = value is not None and value <= limit
-    return {"goal": what, "value": value, "limit": limit, "unit": unit, "met": met,
-            "factor": value / limit if value is not None else None}
-
-
-def _fmt_ns(entry: dict | None, with_ratio: bool) -> str:
-    if not entry:
-        return "–"
-    text = f"{entry['median_ns']:.0f} ({entry['p10_ns']:.0f}–{entry['p90_ns']:.0f})"
-    if with_ratio and entry.get("median_vs_rnea") is not None:
-        text += f" · {entry['median_vs_rnea']:.2f}×"
-    return text
-
-
-def _fmt_s(value) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, str):
-        return value
-    return f"{value:.3f}" if value < 10 else f"{value:.1f}"
-
-
-def _fmt_value(value, unit: str) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, int):
-        return f"{value}{unit}"
-    return f"{value:.3g}{unit}"
-
-
-def markdown(results: dict) -> str:
-    robots = results["robots"]
-    head = "| | " + " | ".join(f"{r['robot']} ({r['ndof']}-DOF)" for r in robots) + " |"
-    rule = "|---|" + "---|" * len(robots)
-    pin = results.get("pinocchio")
-    lines = [f"# hinfgen benchmark ({results['date']})", "",
-             f"Machine: {results['machine']['cpu']}, {results['machine']['cores']} cores, "
-             f"{results['machine']['platform']}; load average at start "
-             f"{_loads(results['machine'].get('load_average_start'))}, at end "
-             f"{_loads(results['machine'].get('load_average_end'))}.",
-             f"Our C: `{results['machine']['cc']}`, `{results['cflags']}`; design {results['design']}; double.",
-             ]
-    if pin:
-        lines.append(f"Pinocchio {pin['version']} ({pin['build']}), Eigen headers {pin['eigen']}, "
-                     f"`{results['machine']['cxx']}`, `{pin['cxxflags']}`.")
-    else:
-        lines.append(f"Pinocchio baselines: {results.get('pinocchio_skipped')}.")
-    m = results["method"]
-    lines += [f"Method: {m['states']} stored random states; each function is called once per state in a batch, "
-              f"{m['batches']} batches per function (after {m['warmup']} warm-up batches), taken in {m['rounds']} "
-              f"interleaved rounds, in one process pinned to CPU {m['cpu']}; figures are ns per call, median "
-              "(p10–p90) · ratio of the median to one Pinocchio `rnea` of the same run.", "",
-              "## Time per call", "", head, rule]
-    for key in TIMED:
-        if any(key in r["times"] for r in robots):
-            lines.append(f"| {LABELS[key]} | " + " | ".join(_fmt_ns(r["times"].get(key), True) for r in robots)
-                         + " |")
-    shares = [f"{r['robot']} {r['saturated_state_share']:.0%}" for r in robots
-              if r.get("saturated_state_share") is not None]
-    if shares:
-        lines += ["", "Stored states at which the torque exceeds a limit (there the step's saturation and "
-                  "conditional-integration branches run): " + ", ".join(shares) + "."]
-    lines += ["", "## Code", "", head, rule]
-    for name, label in (("law", "ops `<p>_control_law`"), ("step", "ops `<p>_step`")):
-        lines.append(f"| {label} (add/sub, mul, div, calls) | " + " | ".join(
-            f"{r['ops'][name]['total']} ({r['ops'][name]['adds']}, {r['ops'][name]['multiplies']}, "
-            f"{r['ops'][name]['divisions']}, {r['ops'][name]['calls']})" for r in robots) + " |")
-    for arch, label in (("x86_64", "x86-64"), ("ppc750", "PowerPC 750")):
-        for key, what in (("control_law", "`<p>_control_law`"), ("step", "`<p>_step` alone"),
-                          ("step_and_callees", "`<p>_step` + everything it calls"),
-                          ("object_text", "whole object, text (incl. constants)")):
-            cells = []
-            for r in robots:
-                sizes = r["object_bytes"].get(arch)
-                cells.append("–" if not sizes or sizes.get(key) is None else f"{sizes[key]}")
-            lines.append(f"| {label} bytes: {what} | " + " | ".join(cells) + " |")
-    lines += ["", "## Derivation, generation, compilation (seconds)", "", head, rule]
-    for key, label in (("casadi_derive", "CasADi derivation of M, C, G (`derive(robot, 'casadi')`)"),
-                       ("sympy_derive", "SymPy derivation of M, C, G (derive only, no lambdify)"),
-                       ("render", "`codegen.render` (graphs + C text, in process)"),
-                       ("gcc_O2_compile", "`cc -O2 -c <p>_hinf.c` (x86-64)"),
-                       ("ppc750_O2_compile", "`powerpc-linux-gnu-gcc -mcpu=750 -O2 -c`"),
-                       ("hinfgen_generate_cli", "`hinfgen generate` (whole command, wall, median)"),
-                       ("hinfgen_generate_cli_cpu", "`hinfgen generate` (whole command, CPU user + sys)"),
-                       ("hinfgen_startup_cli", "of which start-up: `hinfgen --version` (wall)"),
-                       ("hinfgen_startup_cli_cpu", "`hinfgen --version` (CPU user + sys)")):
-        lines.append(f"| {label} | " + " | ".join(_fmt_s(r["seconds"].get(key)) for r in robots) + " |")
-    lines += ["", "## Checks (worst relative difference, max(1, |x|) scale)", "", head, rule]
-    keys = sorted({k for r in robots for k in r["check"] if k != "tolerance"})
-    for key in keys:
-        lines.append(f"| {key} | " + " | ".join(
-            f"{r['check'][key]:.1e}" if key in r["check"] else "–" for r in robots) + " |")
-    if results.get("goals"):
-        lines += ["", "## Goals", "", "| goal | measured | goal | status |", "|---|---|---|---|"]
-        for g in results["goals"]:
-            status = "met" if g["met"] else (f"not met ({g['factor']:.2f}× the goal)" if g["factor"] else "not measured")
-            lines.append(f"| {g['goal']} | {_fmt_value(g['value'], g['unit'])} | ≤ {g['limit']}{g['unit']} | "
-                         f"{status} |")
-    lines += ["", "See bench/README.md for how to read these figures and how to scale them to another CPU.", ""]
-    return "\n".join(lines)
-
-
-def _loads(values) -> str:
-    return ", ".join(f"{v:.2f}" for v in values) if values else "n/a"
-
-
-def write(results: dict, out: Path) -> None:
-    outdir.write_files(out, {"results.json": json.dumps(results, indent=2, sort_keys=True) + "\n",
-                             "results.md": markdown(results)})
-
-
-# --------------------------------------------------------------------------- command line
-
 def add_options(parser: argparse.ArgumentParser) -> None:
     """Options shared by ``python -m hinfgen.bench`` and ``hinfgen bench``."""
     parser.add_argument("--skip-pinocchio", action="store_true", help="time our C only (no C++ baseline)")
@@ -797,4 +372,3 @@ def main(argv: list[str] | None = None) -> int:
         print(markdown(results))
         print(f"wrote {args.out / 'results.md'} and {args.out / 'results.json'}", file=sys.stderr)
     return 0
-

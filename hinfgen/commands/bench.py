@@ -5,7 +5,8 @@ import argparse
 import json
 import sys
 
-from ..bench import benchmark as bench
+from ..bench import benchmark
+from ..bench.report import markdown
 from . import common
 
 EPILOG = """\
@@ -31,17 +32,17 @@ def register(subparsers) -> None:
                         help="also time the SymPy derivation (slow: about 30 s for 6 joints)")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="also write results.md and results.json into DIR")
-    bench.add_options(parser)
+    benchmark.add_options(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     common.robot_from_args(args)  # validate and show the robot file's warnings once, up front
-    config = bench.config_from_args(args, robots=(args.robot,), out=args.out, sympy=args.with_sympy,
+    config = benchmark.config_from_args(args, robots=(args.robot,), out=args.out, sympy=args.with_sympy,
                                     reduction=args.reduction, base=args.base, tip=args.tip)
-    results = bench.run(config)
+    results = benchmark.run(config)
     if args.json:
         sys.stdout.write(json.dumps(results, indent=2, sort_keys=True) + "\n")
     else:
-        sys.stdout.write(bench.markdown(results))
+        sys.stdout.write(markdown(results))
     return 0

@@ -5,7 +5,9 @@ import json
 
 import numpy as np
 
-from hinfgen.bench import benchmark as bench
+from hinfgen.bench.benchmark import main, table2_design
+from hinfgen.bench.config import Config, TOLERANCE
+from hinfgen.bench.harness import input_text, parse_output, random_states
 from hinfgen.commands import cli
 from hinfgen.robot.robotfile import load_robot
 
@@ -14,7 +16,7 @@ FAST = ["--states", "8", "--batches", "20", "--rounds", "2", "--repeats", "1"]
 
 def test_python_m_bench_writes_the_table_and_json(tmp_path):
     out = tmp_path / "bench"
-    assert bench.main(["--robots", "planar2", "--out", str(out), "--skip-sympy", "--skip-pinocchio", *FAST]) == 0
+    assert main(["--robots", "planar2", "--out", str(out), "--skip-sympy", "--skip-pinocchio", *FAST]) == 0
     results = json.loads((out / "results.json").read_text())
     (entry,) = results["robots"]
     assert entry["robot"] == "planar2" and entry["ndof"] == 2
@@ -24,7 +26,7 @@ def test_python_m_bench_writes_the_table_and_json(tmp_path):
         assert timing["samples"] == 20
     assert entry["ops"]["step"]["total"] >= entry["ops"]["law"]["total"] > 0
     assert entry["object_bytes"]["x86_64"]["control_law"] > 0
-    assert entry["check"]["hinfgen_vs_reference"] <= bench.TOLERANCE
+    assert entry["check"]["hinfgen_vs_reference"] <= TOLERANCE
     assert entry["seconds"]["hinfgen_generate_cli"] > 0 and entry["seconds"]["sympy_derive"] is None
     table = (out / "results.md").read_text()
     assert "`<p>_control_law`" in table and "planar2 (2-DOF)" in table and "skipped" in table
@@ -39,10 +41,10 @@ def test_hinfgen_bench_command_prints_json(capsys):
 
 def test_input_file_holds_the_robot_the_gains_and_the_states():
     robot = load_robot("puma560")
-    design = bench.table2_design(robot.ndof)
-    states = bench.random_states(robot, 3, seed=1)
-    config = bench.Config(batches=7, rounds=1, warmup=0, check_states=5)
-    text = bench.input_text(robot, design, states, config)
+    design = table2_design(robot.ndof)
+    states = random_states(robot, 3, seed=1)
+    config = Config(batches=7, rounds=1, warmup=0, check_states=5)
+    text = input_text(robot, design, states, config)
     tokens = text.split()
     assert tokens[:4] == ["hinfbench", "1", "ndof", "6"]
     scalar = tokens.index("scalar")
@@ -54,7 +56,7 @@ def test_input_file_holds_the_robot_the_gains_and_the_states():
 
 
 def test_harness_output_is_parsed():
-    parsed = bench.parse_output("prefix puma560\ncheck pin_rnea2_route 1e-16\n"
+    parsed = parse_output("prefix puma560\ncheck pin_rnea2_route 1e-16\n"
                                 "time control_law 300 290 320 305 280 2000\n")
     assert parsed["info"] == {"prefix": "puma560"}
     assert parsed["harness_checks"] == {"pin_rnea2_route": 1e-16}
