@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..check import verify
+from ..check.verify import verify_controller
 from ..util.errors import HinfgenError
 from . import common
 from .gains import add_design_arguments, design_from_args
@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args, show_warnings=not args.json)
     design = design_from_args(args, robot.ndof)
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    report = verify.verify_controller(robot, design, states=args.states, steps=args.steps,
+    report = verify_controller(robot, design, states=args.states, steps=args.steps,
                                       precision=args.precision, target=args.target, seed=args.seed, dt=args.dt,
                                       out=args.out, jobs=jobs, sizes=args.sizes,
                                       progress=_progress_printer(),

@@ -19,7 +19,10 @@ from hinfgen.codegen import render as codegen
 from hinfgen.targets import toolchain
 from hinfgen.check import driver
 from hinfgen.design.closed_form import particular_design
-from hinfgen.check import stepref, verify
+from hinfgen.check import stepref
+from hinfgen.check.compare import PPC_HOST_TOLERANCE, TOLERANCE, compare, relative_errors
+from hinfgen.check.outputs import controller_outputs, driver_outputs
+from hinfgen.check.testvectors import StateSet, Vectors, make_vectors
 from hinfgen.check.binding import load_controller
 from hinfgen.robot.robotfile import load_robot
 from hinfgen.codegen.spec import ControllerSpec
@@ -205,8 +208,8 @@ def test_fixed_adversarial_sequence(controllers):
 
 
 #: Drawn step sequences (saturating, faulting, extreme but finite inputs) reach 1.0e-13 in double on
-#: the RM-10 (measured), beyond the verify vectors' 3.4e-14 that verify.TOLERANCE holds.
-SEQUENCE_TOLERANCE = {"double": 1e-12, "float": verify.TOLERANCE["float"]}
+#: the RM-10 (measured), beyond the verify vectors' 3.4e-14 that compare.TOLERANCE holds.
+SEQUENCE_TOLERANCE = {"double": 1e-12, "float": TOLERANCE["float"]}
 
 
 def _compare_with_reference(robot, ctrl, sequence, tolerance):
@@ -217,8 +220,8 @@ def _compare_with_reference(robot, ctrl, sequence, tolerance):
         code, tau = ctrl.step(*arrays)
         want_code, want_tau = ref.step(*(a.astype(float) for a in arrays))
         assert code == want_code
-        assert verify.relative_errors(tau[None], want_tau[None])[0] <= tolerance
-        assert verify.relative_errors(ctrl.ei[None], ref.ei[None])[0] <= tolerance
+        assert relative_errors(tau[None], want_tau[None])[0] <= tolerance
+        assert relative_errors(ctrl.ei[None], ref.ei[None])[0] <= tolerance
     ctrl.reset()
 
 
@@ -247,7 +250,7 @@ def test_matches_the_step_reference_on_faulting_sequences_long(controllers, case
 def sanitizer_vectors(robot, precision):
     """The usual vectors plus states full of extreme and non-finite values (control_law, M, C, G
     are pure, so every entry reaches the arithmetic)."""
-    base = verify.make_vectors(robot, 40, 300, seed=5)
+    base = make_vectors(robot, 40, 300, seed=5)
     rng = np.random.default_rng(9)
     extremes = np.array([x for x in EXTREMES if precision == "double" or abs(x) < 3.5e38 or not np.isfinite(x)])
     if precision == "float":
@@ -256,7 +259,7 @@ def sanitizer_vectors(robot, precision):
     fields = {}
     for k, name in enumerate(("q", "qd", "qr", "qdr", "qddr", "ei")):
         fields[name] = np.concatenate([getattr(base.states, name), pick[k]])
-    return verify.Vectors(verify.StateSet(**fields), base.steps, base.seed, base.dt)
+    return Vectors(StateSet(**fields), base.steps, base.seed, base.dt)
 
 
 def _sanitized_run(directory, robot, precision, tmp_path):
@@ -264,12 +267,12 @@ def _sanitized_run(directory, robot, precision, tmp_path):
     assert not missing, missing
     build = driver.build_driver(directory, tmp_path, toolchain.sanitizer_toolchain())
     vectors = sanitizer_vectors(robot, precision)
-    out = verify.driver_outputs(build, vectors)  # raises on any sanitizer report (stderr) or exit status
-    same = verify.controller_outputs(load_controller(directory), vectors)
+    out = driver_outputs(build, vectors)  # raises on any sanitizer report (stderr) or exit status
+    same = controller_outputs(load_controller(directory), vectors)
     # double: the same arithmetic; float: the C89 driver calls (float)sin((double)x) where the C99
     # cffi build calls sinf(x), an ulp apart now and then
-    tolerance = 1e-12 if precision == "double" else verify.PPC_HOST_TOLERANCE["float"]
-    for row in verify.compare(out, same, build="asan+ubsan", against="cffi", tolerance=tolerance):
+    tolerance = 1e-12 if precision == "double" else PPC_HOST_TOLERANCE["float"]
+    for row in compare(out, same, build="asan+ubsan", against="cffi", tolerance=tolerance):
         assert row.passed, row
 
 

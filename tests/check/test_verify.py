@@ -1,7 +1,7 @@
 """Generated C vs the independent NumPy reference (hinfgen.check.verify, hinfgen.check.stepref, ``hinfgen verify``).
 
 Every comparison is ``‖got − ref‖₂ / max(1, ‖ref‖₂)`` per sample, worst sample against
-``verify.TOLERANCE`` (1e-13 double, 1e-5 float, a few times the README's figures); step return
+``TOLERANCE`` (1e-13 double, 1e-5 float, a few times the README's figures); step return
 codes and saturated counts must agree exactly.
 """
 from __future__ import annotations
@@ -21,7 +21,11 @@ from hinfgen.design.general import general_design
 from hinfgen.design.law import law_matrices
 from hinfgen.design.pd import pd_design
 from hinfgen.dynamics import reference
-from hinfgen.check import stepref, verify
+from hinfgen.check import stepref
+from hinfgen.check.compare import Report, TOLERANCE, relative_errors
+from hinfgen.check.outputs import decode_results, encode_vectors
+from hinfgen.check.testvectors import make_vectors
+from hinfgen.check.verify import verify_controller
 from hinfgen.commands.cli import main
 from hinfgen.robot.robotfile import load_robot, parse_robot
 
@@ -44,7 +48,7 @@ def with_torque_limits(robot, limits):
     return dataclasses.replace(robot, joints=tuple(joints))
 
 
-def assert_passed(report: verify.Report) -> None:
+def assert_passed(report: Report) -> None:
     assert report.passed, report.table()
     builds = {r.build for r in report.rows}
     for build in builds:
@@ -56,17 +60,17 @@ def assert_passed(report: verify.Report) -> None:
 def test_relative_error_is_the_stated_norm():
     ref = np.array([[3.0, 4.0], [0.1, 0.0], [np.nan, 1.0], [np.inf, 1.0]])
     got = np.array([[3.0, 4.5], [0.1, 0.2], [np.nan, 1.0], [1.0, 1.0]])
-    err = verify.relative_errors(got, ref)
+    err = relative_errors(got, ref)
     np.testing.assert_allclose(err[:2], [0.5 / 5.0, 0.2 / 1.0])  # ‖Δ‖₂ / max(1, ‖ref‖₂)
     assert err[2] == 0.0 and err[3] == np.inf  # identical NaNs agree; a lost infinity does not
-    matrices = verify.relative_errors(np.ones((1, 2, 2)) * 2, np.ones((1, 2, 2)))
+    matrices = relative_errors(np.ones((1, 2, 2)) * 2, np.ones((1, 2, 2)))
     assert matrices[0] == pytest.approx(2.0 / 2.0)  # Frobenius
 
 
 def test_vectors_are_reproducible_and_representable_in_float():
     robot = load_robot("rm10")
-    a, b = verify.make_vectors(robot, 20, 150, seed=7), verify.make_vectors(robot, 20, 150, seed=7)
-    c = verify.make_vectors(robot, 20, 150, seed=8)
+    a, b = make_vectors(robot, 20, 150, seed=7), make_vectors(robot, 20, 150, seed=7)
+    c = make_vectors(robot, 20, 150, seed=8)
     for field in ("q", "qd", "qr", "qdr", "qddr", "ei"):
         x = getattr(a.states, field)
         assert np.array_equal(x, getattr(b.states, field)) and not np.array_equal(x, getattr(c.states, field))
@@ -78,8 +82,8 @@ def test_vectors_are_reproducible_and_representable_in_float():
 
 
 def test_driver_protocol_round_trip():
-    vectors = verify.make_vectors(load_robot("planar2"), 3, 120, seed=1)
-    text = verify.encode_vectors(vectors)
+    vectors = make_vectors(load_robot("planar2"), 3, 120, seed=1)
+    text = encode_vectors(vectors)
     lines = text.splitlines()
     assert lines[0] == "hinfgen-vectors 1 2 3 120" and len(lines) == 1 + 3 + 120
     assert "nan" in lines[1 + 3 + 119] and "nan" not in text.replace(lines[1 + 3 + 119], "")
@@ -88,7 +92,7 @@ def test_driver_protocol_round_trip():
     n = 2
     out = ["hinfgen-results 1 2 1 1", "S " + " ".join(str(float(i)) for i in range(2 * n * n + 2 * n)),
            "T 2 1 " + " ".join(["nan", "-inf", "1.5", "0.25"])]
-    decoded = verify.decode_results("\n".join(out) + "\n", n, 1, 1)
+    decoded = decode_results("\n".join(out) + "\n", n, 1, 1)
     assert decoded.M[0].tolist() == [[0, 1], [2, 3]] and decoded.law[0].tolist() == [10, 11]
     assert decoded.code.tolist() == [2] and decoded.saturated.tolist() == [1]
     assert np.isnan(decoded.tau[0, 0]) and decoded.tau[0, 1] == -np.inf and decoded.ei[0].tolist() == [1.5, 0.25]
@@ -150,7 +154,7 @@ def test_step_reference_uses_only_the_numpy_path():
 @pytest.fixture(scope="module")
 def planar2_report():
     robot = load_robot("planar2")
-    return verify.verify_controller(robot, table2(robot), states=100, steps=1000, precision="float", jobs=2)
+    return verify_controller(robot, table2(robot), states=100, steps=1000, precision="float", jobs=2)
 
 
 def test_planar2_double_and_float(planar2_report):
@@ -172,7 +176,7 @@ def test_planar2_double_and_float(planar2_report):
 
 def test_rm10_double():
     robot = load_robot("rm10")
-    report = verify.verify_controller(robot, table2(robot), states=30, steps=150, jobs=2)
+    report = verify_controller(robot, table2(robot), states=30, steps=150, jobs=2)
     assert_passed(report)
     assert report.sequence["saturated_steps"] > 0 and report.sequence["held_joint_steps"] > 0
 
@@ -185,7 +189,7 @@ def test_constants_with_12_digits_fail(monkeypatch):
     monkeypatch.setattr(cprinter, "repr", lambda value: format(value, ".12g"), raising=False)
     with tempfile.TemporaryDirectory() as cache, pytest.MonkeyPatch.context() as mp:
         mp.setenv("HINFGEN_CACHE", cache)
-        report = verify.verify_controller(robot, table2(robot), states=30, steps=150, jobs=1, flags=FAST_FLAGS)
+        report = verify_controller(robot, table2(robot), states=30, steps=150, jobs=1, flags=FAST_FLAGS)
     assert not report.passed
     failed = {r.quantity for r in report.failures()}
     assert {"M", "G", "control_law"} <= failed, report.table()
@@ -196,7 +200,7 @@ def test_constants_with_12_digits_fail(monkeypatch):
 @pytest.mark.parametrize("name", BUILTINS)
 def test_builtin_models_full(name):
     robot = load_robot(name)
-    report = verify.verify_controller(robot, table2(robot), states=1000, steps=1000, precision="float", jobs=2,
+    report = verify_controller(robot, table2(robot), states=1000, steps=1000, precision="float", jobs=2,
                                       sizes=True)
     print(report.table())
     assert_passed(report)
@@ -206,7 +210,7 @@ def test_builtin_models_full(name):
 @pytest.mark.slow
 def test_pd_law():
     robot = load_robot("puma560")
-    report = verify.verify_controller(robot, table2(robot, "pd"), states=200, steps=1000, precision="float", jobs=2)
+    report = verify_controller(robot, table2(robot, "pd"), states=200, steps=1000, precision="float", jobs=2)
     assert_passed(report)
 
 
@@ -228,7 +232,7 @@ def test_prismatic_joint():
     """A revolute-prismatic arm: every built-in model is all-revolute, so this is the fixed witness
     for prismatic joints (random robots below cover the rest)."""
     robot = parse_robot(PRISMATIC, "<slide_arm>")
-    report = verify.verify_controller(robot, table2(robot), states=30, steps=150, jobs=1, flags=FAST_FLAGS)
+    report = verify_controller(robot, table2(robot), states=30, steps=150, jobs=1, flags=FAST_FLAGS)
     assert_passed(report)
 
 
@@ -242,7 +246,7 @@ limits_strategy = st.one_of(st.none(), st.lists(st.floats(1.0, 200.0), min_size=
 RANDOM_TOLERANCE = {"double": 1e-10, "float": 1e-5}
 
 
-def assert_within(report: verify.Report, tolerance: dict[str, float]) -> None:
+def assert_within(report: Report, tolerance: dict[str, float]) -> None:
     """Every row within ``tolerance`` of its build's precision; step codes exactly equal."""
     for r in report.rows:
         limit = 0.0 if r.quantity == "step code" else tolerance[r.build.split()[0]]
@@ -255,7 +259,7 @@ def _check_random(robot, limits, precision, states, steps, flags):
         robot = with_torque_limits(robot, limits[:robot.ndof])
     with tempfile.TemporaryDirectory() as cache, pytest.MonkeyPatch.context() as mp:
         mp.setenv("HINFGEN_CACHE", cache)  # one-off robots: do not fill the user's build cache
-        report = verify.verify_controller(robot, table2(robot), states=states, steps=steps, precision=precision,
+        report = verify_controller(robot, table2(robot), states=states, steps=steps, precision=precision,
                                           flags=flags, jobs=1)
     assert_within(report, RANDOM_TOLERANCE)
 
@@ -304,7 +308,7 @@ def test_cli_table_and_json(capsys, tmp_path):
 
 
 def test_cli_exits_nonzero_on_a_failed_check(capsys, monkeypatch):
-    monkeypatch.setitem(verify.TOLERANCE, "double", 0.0)  # nothing but bitwise equality passes
+    monkeypatch.setitem(TOLERANCE, "double", 0.0)  # nothing but bitwise equality passes
     assert main(["verify", "planar2", "--states", "5", "--steps", "10", "--jobs", "1"]) == 1
     assert "FAIL" in capsys.readouterr().out
 
@@ -371,7 +375,7 @@ def test_general_design_with_cross_terms_generated_and_verified(name, tmp_path, 
                  "--jobs", "1", "--json", "--out", str(kept)]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["passed"] and {r["quantity"] for r in data["rows"]} == set(QUANTITIES)
-    assert all(r["worst"] <= verify.TOLERANCE["double"] for r in data["rows"] if r["quantity"] != "step code")
+    assert all(r["worst"] <= TOLERANCE["double"] for r in data["rows"] if r["quantity"] != "step code")
     # what verify compiled is byte for byte what generate wrote
     verified = kept / f"{name}_double" / f"{name}_hinf.c"
     assert verified.read_text() == (out / f"{name}_hinf.c").read_text()

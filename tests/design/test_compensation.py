@@ -14,7 +14,8 @@ import pytest
 from hinfgen.codegen import render as codegen
 from hinfgen.design.closed_form import particular_design
 from hinfgen.design.gains import TABLE2
-from hinfgen.check import stepref, verify
+from hinfgen.check import stepref
+from hinfgen.check.verify import verify_controller
 from hinfgen.check.binding import load_controller
 from hinfgen.commands.cli import main
 from hinfgen.design.compensation import DEFAULT_VELOCITY, FrictionCompensation, smooth_sign
@@ -98,7 +99,7 @@ def test_c_equals_reference_with_compensation(tmp_path):
     the law differs from the uncompensated one by exactly tau_c."""
     robot = planar2_with_friction()
     comp = FrictionCompensation.from_robot(robot, 0.8)
-    report = verify.verify_controller(robot, design(2), states=200, steps=300, out=tmp_path, compensation=comp)
+    report = verify_controller(robot, design(2), states=200, steps=300, out=tmp_path, compensation=comp)
     assert report.passed, report.table()
     ctrl = load_controller(tmp_path / "planar2_double")
     rng = np.random.default_rng(3)

@@ -14,7 +14,10 @@ from hinfgen.codegen import render as codegen
 from hinfgen.targets import elf, toolchain
 from hinfgen.check import driver
 from hinfgen.design.closed_form import particular_design
-from hinfgen.check import verify
+from hinfgen.check.compare import compare
+from hinfgen.check.outputs import controller_outputs, driver_outputs, reference_outputs
+from hinfgen.check.testvectors import make_vectors
+from hinfgen.check.verify import verify_controller
 from hinfgen.check.binding import load_controller
 from hinfgen.robot.robotfile import load_robot
 from hinfgen.codegen.spec import ControllerSpec
@@ -118,14 +121,14 @@ def test_elf_reader_agrees_with_nm(tmp_path):
 @pytest.fixture(scope="module")
 def planar2_case():
     robot = load_robot("planar2")
-    vectors = verify.make_vectors(robot, 30, 200, seed=11)
-    return robot, vectors, verify.reference_outputs(robot, table2(robot), vectors, jobs=2)
+    vectors = make_vectors(robot, 30, 200, seed=11)
+    return robot, vectors, reference_outputs(robot, table2(robot), vectors, jobs=2)
 
 
 def test_planar2_on_ppc750_matches_host_and_reference(planar2_case):
     require_toolchain()
     robot, vectors, ref = planar2_case
-    report = verify.verify_controller(robot, table2(robot), target="ppc750", vectors=vectors, reference=ref)
+    report = verify_controller(robot, table2(robot), target="ppc750", vectors=vectors, reference=ref)
     assert report.passed, report.table()
     ppc_host = [r for r in report.rows if r.build == "double ppc750" and r.against.endswith(" build")]
     assert len(ppc_host) == 7 and all(r.worst <= 1e-12 for r in ppc_host)
@@ -141,18 +144,18 @@ def test_native_driver_equals_cffi_build(planar2_case, tmp_path):
     """The C89 vector driver on the host gives what the cffi binding gives (double, same source)."""
     robot, vectors, _ = planar2_case
     directory = generate(tmp_path, "planar2")
-    native = verify.driver_outputs(driver.build_driver(directory, tmp_path / "host", toolchain.HOST), vectors)
-    binding = verify.controller_outputs(load_controller(directory), vectors)
-    for row in verify.compare(native, binding, build="driver", against="cffi", tolerance=1e-12):
+    native = driver_outputs(driver.build_driver(directory, tmp_path / "host", toolchain.HOST), vectors)
+    binding = controller_outputs(load_controller(directory), vectors)
+    for row in compare(native, binding, build="driver", against="cffi", tolerance=1e-12):
         assert row.passed, row
 
 
 def test_driver_rejects_a_wrong_robot(tmp_path):
     directory = generate(tmp_path, "planar2")
     build = driver.build_driver(directory, tmp_path / "host", toolchain.HOST)
-    wrong = verify.make_vectors(load_robot("rm10"), 1, 1)
+    wrong = make_vectors(load_robot("rm10"), 1, 1)
     with pytest.raises(Exception, match="6 joints"):
-        verify.driver_outputs(build, wrong)
+        driver_outputs(build, wrong)
 
 
 @pytest.mark.slow
@@ -160,7 +163,7 @@ def test_driver_rejects_a_wrong_robot(tmp_path):
 def test_models_on_ppc750_double_and_float(name):
     require_toolchain()
     robot = load_robot(name)
-    report = verify.verify_controller(robot, table2(robot), states=300, steps=1000, precision="float",
+    report = verify_controller(robot, table2(robot), states=300, steps=1000, precision="float",
                                       target="ppc750", jobs=2)
     print(report.table())
     assert report.passed, report.table()
