@@ -18,6 +18,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 import scipy.optimize
+from threadpoolctl import threadpool_limits
 
 from . import baseparams
 from .errors import HinfgenError
@@ -107,6 +108,7 @@ def margins_of(robot: Robot, fourier: Fourier, limits: ExcitationLimits, regress
     return out
 
 
+@threadpool_limits.wrap(limits=1, user_api="blas")  # small SVDs: BLAS threads only cost (15x on 2 loaded cores)
 def optimise(robot: Robot, limits: ExcitationLimits, period: float = 10.0, harmonics: int = 5,
              seeds: int = 3, max_iterations: int = 50, progress: Callable[[str], None] = lambda _: None) -> Excitation:
     start = time.perf_counter()

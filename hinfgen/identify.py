@@ -14,6 +14,7 @@ import time
 from typing import Callable
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import baseparams, estimation
 from .errors import HinfgenError
@@ -87,6 +88,7 @@ def _predict(reg: Regressor, samples: Samples, phi: np.ndarray) -> np.ndarray:
     return _rows_of(reg, samples) @ phi
 
 
+@threadpool_limits.wrap(limits=1, user_api="blas")  # tall-thin least squares: BLAS threads only cost
 def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: list[Measurement] = (),
              progress: Callable[[str], None] = lambda _: None) -> Identification:
     start = time.perf_counter()
