@@ -54,6 +54,11 @@ FILES = (
     ("ds1103/ds1103_main.c.j2", "{p}_ds1103_main.c", ("ds1103",)),
     ("ds1103/rtlib_decl.h.j2", "ds1103_rtlib_decl.h", ("ds1103",)),
 )
+#: The excitation reference (``--reference``), for every target.
+EXCITE_FILES = (
+    ("c/excite.h.j2", "{p}_excite.h", ("host", "ds1103")),
+    ("c/excite.c.j2", "{p}_excite.c", ("host", "ds1103")),
+)
 
 #: Digital incremental-encoder channels of the DS1103 (1-6; channel 7 is the analogue sin/cos interface).
 DS1103_ENCODERS = 6
@@ -204,6 +209,28 @@ def _compensation_context(compensation) -> dict | None:
                                                           compensation.velocity))]}
 
 
+def _excite_context(reference, lit: str, precision: str) -> dict | None:
+    """Constants of ``<p>_excite.c``: the excitation file's values, each rounded once (``excitation.py``)."""
+    if reference is None:
+        return None
+
+    def text(value: float) -> str:
+        return literal(value, lit, precision)
+
+    harmonics = reference.harmonics
+    period = exact.to_float(2 * exact.pi() / exact.rational(reference.omega_f))
+    return {
+        "harmonics": harmonics,
+        "omega": text(reference.omega_f), "omega_text": f"{reference.omega_f:.6g}",
+        "period": text(period), "period_text": f"{period:.6g}",
+        "recurrence_error": f"{2 * harmonics * 2.0 ** -52:.1g}",
+        "q0": [text(v) for v in reference.q0],
+        "a": [[text(v) for v in row] for row in reference.a],
+        "b": [[text(v) for v in row] for row in reference.b],
+        "one": [text(1.0)] * len(reference.q0),
+    }
+
+
 def _horner(coefficients: list[str]) -> str:
     """c0 + z * (c1 + z * (...)) as C text."""
     text = coefficients[-1]
@@ -274,13 +301,15 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
                   "T_literal": literal(PAPER_T, lit)},
         "target": spec.target,
         "rt": _realtime_context(spec, lit),
+        "excite": _excite_context(spec.reference, lit, spec.precision),
         "ppc750": None,
     }
     env = _environment()
 
     def render_files() -> dict[str, str]:
         return {output.format(p=p): env.get_template(template).render(context)
-                for template, output, targets in FILES if spec.target in targets}
+                for template, output, targets in FILES + (EXCITE_FILES if spec.reference is not None else ())
+                if spec.target in targets}
 
     files = render_files()
     if spec.target == "ds1103":  # the size is a comment: the measured code is the final code

@@ -32,6 +32,7 @@ class ControllerSpec:
     precision: Precision = "double"
     target: Target = "host"
     friction_compensation: object = None  # compensation.FrictionCompensation, or None for none
+    reference: object = None  # excitation.Fourier the real-time program follows, or None for the quintic
 
     @property
     def prefix(self) -> str:
@@ -48,6 +49,11 @@ class ControllerSpec:
         }
         if self.friction_compensation is not None:  # absent, not null: F = 0 keeps every hash
             data["friction_compensation"] = self.friction_compensation.to_dict()
+        if self.reference is not None:  # absent, not null: without --reference every hash stays
+            ref = self.reference
+            data["reference"] = {"omega_f": float(ref.omega_f), "q0": [float(v) for v in ref.q0],
+                                 "a": [[float(v) for v in row] for row in ref.a],
+                                 "b": [[float(v) for v in row] for row in ref.b]}
         return data
 
     def digest(self) -> str:

@@ -8,6 +8,7 @@ from pathlib import Path
 from ..codegen import render as codegen
 from ..util.errors import HinfgenError
 from ..codegen.spec import ControllerSpec
+from ..ident.excitation import read_excitation
 from . import common
 from .gains import add_design_arguments, design_from_args
 
@@ -22,6 +23,9 @@ def register(subparsers) -> None:
     parser.add_argument("--precision", choices=["double", "float"], default="double")
     parser.add_argument("--target", choices=["host", "ds1103"], default="host",
                         help="ds1103 adds the real-time main and its board adapter")
+    parser.add_argument("--reference", type=Path, default=None, metavar="EXCITE.yaml",
+                        help="the real-time program follows this excitation file (hinfgen excite), ramped in "
+                             "from the starting posture, instead of the quintic")
     common.add_compensation_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -31,8 +35,9 @@ def spec_from_args(args: argparse.Namespace) -> ControllerSpec:
     if not (args.dt > 0 and args.dt < 1.0):
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {args.dt}")
     design = design_from_args(args, robot.ndof)
+    reference = None if args.reference is None else read_excitation(args.reference, robot.ndof, robot.name)
     return ControllerSpec(robot=robot, design=design, dt=args.dt, precision=args.precision, target=args.target,
-                          friction_compensation=common.compensation_from_args(args, robot))
+                          friction_compensation=common.compensation_from_args(args, robot), reference=reference)
 
 
 def run(args: argparse.Namespace) -> int:

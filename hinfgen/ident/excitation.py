@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..util.errors import InputFileError
+from ..util.errors import HinfgenError, InputFileError
 from ..util.yamlsource import LocatedYaml
 
 
@@ -78,8 +78,10 @@ def write_excitation(path: Path, robot_name: str, fourier: Fourier, condition_nu
     tmp.replace(path)
 
 
-def read_excitation(path: Path, ndof: int) -> Fourier:
-    """Read and check an excitation file for a robot with ``ndof`` joints."""
+def read_excitation(path: Path, ndof: int, robot_name: str | None = None) -> Fourier:
+    """Read and check an excitation file for a robot with ``ndof`` joints (and, given, that name)."""
+    if not Path(path).is_file():
+        raise HinfgenError(f"{path}: no such excitation file (write one with 'hinfgen excite')")
     doc = LocatedYaml(Path(path).read_text(), str(path))
     data = doc.data
     problems = []
@@ -92,6 +94,9 @@ def read_excitation(path: Path, ndof: int) -> Fourier:
     for key in ("omega_f", "q0", "a", "b"):
         if key not in data:
             bad("", f"missing required field '{key}'")
+    if robot_name is not None and data.get("robot") != robot_name:
+        bad("robot" if "robot" in data else "", f"the excitation is for robot {data.get('robot')!r}, "
+            f"not {robot_name!r}")
     if problems:
         raise InputFileError(problems)
     omega = data["omega_f"]
