@@ -223,7 +223,6 @@ def _excite_context(reference, lit: str, precision: str) -> dict | None:
         "harmonics": harmonics,
         "omega": text(reference.omega_f), "omega_text": f"{reference.omega_f:.6g}",
         "period": text(period), "period_text": f"{period:.6g}",
-        "recurrence_error": f"{2 * harmonics * 2.0 ** -52:.1g}",
         "q0": [text(v) for v in reference.q0],
         "a": [[text(v) for v in row] for row in reference.a],
         "b": [[text(v) for v in row] for row in reference.b],
