@@ -133,11 +133,16 @@ def test_the_sil_program_follows_the_excitation(generated, tmp_path):
     assert np.max(np.abs(qr[-1] - qs)) > 1e-3  # it moved
 
 
-def test_without_reference_nothing_changes(tmp_path):
+def spec_hash(directory):
+    return next(line for line in (directory / "rm10_hinf.h").read_text().splitlines() if "Spec hash" in line)
+
+
+def test_without_reference_nothing_changes(generated, tmp_path):
     assert main(["generate", "rm10", "--out", str(tmp_path / "c")]) == 0
     names = sorted(p.name for p in (tmp_path / "c").iterdir())
     assert not any("excite" in name for name in names)
     assert "excite" not in (tmp_path / "c" / "rm10_rt.c").read_text()
+    assert spec_hash(tmp_path / "c") != spec_hash(generated[1])  # the reference is part of the spec
 
 
 @pytest.mark.parametrize("kind", ["robot", "ndof", "missing"])
