@@ -5,13 +5,16 @@ import argparse
 import importlib.resources
 import sys
 from pathlib import Path
+from typing import Callable
 
 from ..util.errors import HinfgenError
 from ..ident.identfile import identified_yaml, write_together
 from ..ident.identify import identify
+from ..ident.identurdf import identified_urdf
 from ..ident.identreport import FIGURE, figure, table
 from ..ident.measurements import read_measurement
 from ..robot.robotfile import BUILTIN_ALIASES, parse_robot
+from ..robot.urdf import load_urdf
 from . import common
 
 DESCRIPTION = """\
@@ -19,14 +22,16 @@ Identify the link masses, centres of mass and inertias and the joints' armature 
 (viscous, asymmetric Coulomb) from measurement CSV files (columns time, q1..qn, tau1..taun,
 optional qd1..qdn, qdd1..qddn): zero-phase filtering and differentiation with parallel filtering
 of the torques, OLS and WLS of the base parameters with relative standard deviations, then the
-physically consistent robot (an SDP). Writes the identified robot file (YAML) and, beside it,
-identify_report.png. URDF robots are refused (URDF output is not implemented).
+physically consistent robot (an SDP). Writes the identified robot file (YAML in, YAML out; URDF in,
+URDF out: <inertial>, <dynamics> and hinfgen's extension elements replaced, docs/urdf.md) and,
+beside it, identify_report.png.
 """
 
 EPILOG = """\
 examples:
   hinfgen identify rm10 build/excite.csv --out rm10_identified.yaml --validate other.csv
   hinfgen identify my_robot.yaml run1.csv run2.csv --out my_robot_identified.yaml --cutoff 5
+  hinfgen identify ur5.urdf --base base_link --tip tool0 run1.csv --out ur5_identified.urdf
 """
 METHOD = ("zero-phase Butterworth (order 4) at {cutoff:g} Hz, 4th-order central differences, parallel "
           "filtering of tau and the Coulomb columns; base parameters by Gautier's QR; WLS; physically "
@@ -39,7 +44,7 @@ def register(subparsers) -> None:
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
     common.add_robot_argument(parser)
     parser.add_argument("data", nargs="+", metavar="CSV", help="measurement file(s), one per experiment")
-    parser.add_argument("--out", required=True, metavar="FILE.yaml", help="the identified robot file")
+    parser.add_argument("--out", required=True, metavar="FILE", help="the identified robot file (.yaml for a YAML or built-in robot, .urdf for a URDF)")
     parser.add_argument("--validate", nargs="+", default=[], metavar="CSV",
                         help="other measurement file(s) whose torques the identified robot predicts")
     parser.add_argument("--cutoff", type=float, default=10.0, metavar="HZ",
@@ -50,21 +55,39 @@ def register(subparsers) -> None:
 
 def _source_text(spec: str) -> tuple[str, str]:
     path = Path(spec)
-    if path.suffix.lower() == ".urdf":
-        raise HinfgenError(f"{spec}: identify writes YAML robot files only; URDF in, URDF out is not "
-                           "implemented (convert the robot to a YAML robot file first)")
     if path.is_file():
         return path.read_text(), spec
     name = BUILTIN_ALIASES.get(spec, (spec,))[0]
     return (importlib.resources.files("hinfgen.robot.builtin") / f"{name}.yaml").read_text(), f"<built-in {name}>"
 
 
+def _is_urdf(spec: str) -> bool:
+    return Path(spec).suffix.lower() == ".urdf"
+
+
+def _identified_file(args, result, method: str) -> Callable[[Path], None]:
+    """The identified robot file's text and its writer, which checks that it loads as a robot file
+    (on the staged copy, before anything is renamed into place)."""
+    if _is_urdf(args.robot):
+        data = identified_urdf(args.robot, args.base, args.tip, result, method)
+
+        def write_urdf(path: Path) -> None:
+            path.write_bytes(data)
+            load_urdf(path, args.base, args.tip)  # it must be a normal robot file
+        return write_urdf
+    text, source = _source_text(args.robot)
+    yaml_text = identified_yaml(text, source, result, method)
+    parse_robot(yaml_text, args.out)  # it must be a normal robot file
+    return lambda path: path.write_text(yaml_text)
+
+
 def run(args) -> int:
     out = Path(args.out)
-    if out.suffix.lower() not in (".yaml", ".yml"):
-        raise HinfgenError(f"--out {out}: the identified robot file must be .yaml or .yml")
+    allowed = (".urdf",) if _is_urdf(args.robot) else (".yaml", ".yml")
+    if out.suffix.lower() not in allowed:
+        raise HinfgenError(f"--out {out}: the identified robot file of {args.robot} must be "
+                           f"{' or '.join(allowed)} (the same format as the input)")
     robot = common.robot_from_args(args)
-    text, source = _source_text(args.robot)
     data = [read_measurement(f, robot.ndof) for f in args.data]
     checks = [read_measurement(f, robot.ndof) for f in args.validate]
 
@@ -74,13 +97,12 @@ def run(args) -> int:
     result = identify(robot, data, args.cutoff, checks, progress)
     for note in result.notes:
         progress(note)
-    yaml_text = identified_yaml(text, source, result, METHOD.format(cutoff=args.cutoff))
-    parse_robot(yaml_text, str(out))  # it must be a normal robot file
+    write_robot = _identified_file(args, result, METHOD.format(cutoff=args.cutoff))
     shown = result.validations[0] if result.validations else None
     measured, predicted = (shown.measured, shown.predicted) if shown else (result.measured, result.predicted)
     title = f"validation on {shown.file}" if shown else "fit on the identification data (no --validate)"
     write_together({out.with_name(FIGURE): lambda path: figure(result, measured, predicted, title, path),
-                    out: lambda path: path.write_text(yaml_text)})
+                    out: write_robot})
     print(table(result))
     unexcited = result.unexcited()
     if unexcited:

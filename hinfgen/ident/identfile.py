@@ -51,6 +51,16 @@ def _numbers(values) -> list:
     return [float(v) for v in values]
 
 
+def consistent_values(joint) -> dict:
+    """One joint's identified values as written to a robot file: mass, armature and friction
+    clipped at 0 and the inertia made positive semidefinite (the SDP's round-off removed);
+    ``com`` and ``inertia`` in the model's link frame."""
+    return {"mass": max(float(joint.mass), 0.0), "com": np.array(joint.com, dtype=float),
+            "inertia": _cone(np.array(joint.inertia, dtype=float)), "armature": max(float(joint.armature), 0.0),
+            "viscous": max(float(joint.friction.viscous), 0.0),
+            "coulomb": [max(float(joint.friction.coulomb[0]), 0.0), min(float(joint.friction.coulomb[1]), 0.0)]}
+
+
 def identified_yaml(source_text: str, source_name: str, result: Identification, method: str) -> str:
     data = yaml.safe_load(source_text)
     if not isinstance(data, dict) or not isinstance(data.get("links"), list):
@@ -59,16 +69,17 @@ def identified_yaml(source_text: str, source_name: str, result: Identification, 
     if data.pop("payload", None) is not None:
         notes.append("the payload of the input file is part of the identified last link")
     for i, (link, joint) in enumerate(zip(data["links"], result.robot.joints)):
-        com, inertia = _to_dh_frame(link, data.get("convention"), joint.com, joint.inertia)
-        link["mass"] = max(float(joint.mass), 0.0)
+        values = consistent_values(joint)
+        com, inertia = _to_dh_frame(link, data.get("convention"), values["com"], values["inertia"])
+        link["mass"] = values["mass"]
         link["com"] = _numbers(com)
         link["inertia"] = [_numbers(row) for row in _cone(inertia)]
-        link["armature"] = max(float(joint.armature), 0.0)
+        link["armature"] = values["armature"]
         if isinstance(link.get("drive"), dict):
             link["drive"].pop("rotor_inertia", None)  # the identified armature replaces it
         friction = dict(link.get("friction") or {})
-        friction["viscous"] = max(float(joint.friction.viscous), 0.0)
-        coulomb = [max(float(joint.friction.coulomb[0]), 0.0), min(float(joint.friction.coulomb[1]), 0.0)]
+        friction["viscous"] = values["viscous"]
+        coulomb = values["coulomb"]
         friction["coulomb"] = coulomb
         if "static" in friction and friction["static"] < max(coulomb[0], -coulomb[1]):
             friction["static"] = max(coulomb[0], -coulomb[1])

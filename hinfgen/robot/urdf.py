@@ -468,7 +468,8 @@ class _Extraction:
         return Limits(position=position, **values)
 
     def _friction(self, joint) -> Friction:
-        """``<dynamics damping friction>``: viscous (N m s/rad or N s/m) and symmetric Coulomb friction."""
+        """``<dynamics damping friction>``: viscous (N m s/rad or N s/m) and symmetric Coulomb friction;
+        ``<hinfgen:coulomb positive=... negative=...>`` gives an asymmetric pair instead."""
         dynamics = joint.dynamics
         if dynamics is None:
             return Friction()
@@ -488,7 +489,33 @@ class _Extraction:
             else:
                 values[attribute] = float(value)
         coulomb = values.get("friction", 0.0)
-        return Friction(viscous=values.get("damping", 0.0), coulomb=(coulomb, -coulomb))
+        coulomb = (coulomb, -coulomb)
+        pair = self.xml.extension(joint.name, "coulomb")
+        if pair is not None:  # asymmetric Coulomb friction (Tc+, Tc-): replaces the symmetric value
+            coulomb = (self._extension_number(joint, "coulomb", "positive", 1.0),
+                       self._extension_number(joint, "coulomb", "negative", -1.0))
+        return Friction(viscous=values.get("damping", 0.0), coulomb=coulomb)
+
+    def _extension_number(self, joint, tag: str, attribute: str, sign: float = 1.0) -> float:
+        """``<hinfgen:tag attribute=...>`` under the joint: a finite number with the given sign (0 allowed)."""
+        element = self.xml.extension(joint.name, tag)
+        text = element.get(attribute)
+        try:
+            value = float(text)
+        except (TypeError, ValueError):
+            value = float("nan")
+        if not math.isfinite(value) or sign * value < 0:
+            self.problems.append(Problem(self.file, element.sourceline, f"joint[name={joint.name}].hinfgen:{tag}",
+                                         f"{attribute} must be a finite number {'>=' if sign > 0 else '<='} 0, "
+                                         f"got {text!r}"))
+            return 0.0
+        return value
+
+    def _armature(self, joint) -> float:
+        """``<hinfgen:armature value=.../>``: the link-side drive inertia (kg m^2 or kg), 0 when absent."""
+        if self.xml.extension(joint.name, "armature") is None:
+            return 0.0
+        return self._extension_number(joint, "armature", "value")
 
     def _gravity(self) -> np.ndarray:
         """Gravity, -z of the root link, in the base frame (at q = 0 above the base)."""
@@ -524,7 +551,7 @@ class _Extraction:
                                 mass=exact.to_float(body.mass), com=exact.to_array(body.com),
                                 inertia=exact.to_array(exact.scale(Fraction(1, 2), exact.add(
                                     body.inertia, exact.transpose(body.inertia)))), limits=limits,
-                                friction=self._friction(joint)))
+                                friction=self._friction(joint), armature=self._armature(joint)))
         gravity = self._gravity()
         if self.problems:
             raise InputFileError(self.problems)

@@ -14,6 +14,10 @@ from ..util.errors import InputFileError, Problem
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 URDF_TYPES = MOVING_TYPES + ("fixed", "floating", "planar")
 INERTIA_ATTRIBUTES = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+#: The namespace of hinfgen's URDF extension elements (``docs/urdf.md``): ``<hinfgen:armature
+#: value=.../>`` and ``<hinfgen:coulomb positive=... negative=.../>`` under a ``<joint>``, and
+#: ``<hinfgen:identification>`` under ``<robot>``.
+EXTENSION_NS = "urn:hinfgen:urdf"
 
 
 class XmlIndex:
@@ -104,6 +108,10 @@ class XmlIndex:
                 out.append(Problem(self.file, element.sourceline, f"{field}.{attribute}",
                                    f"must be three finite numbers, got {text!r}"))
         return out
+
+    def extension(self, joint: str, tag: str):
+        """The ``<hinfgen:tag>`` element under ``<joint name=joint>`` (None when absent)."""
+        return self.joints[joint].find(f"{{{EXTENSION_NS}}}{tag}")
 
     def line(self, kind: str, name: str, *path: str) -> int | None:
         """Line of ``<kind name=...>`` or of its deepest sub-element along ``path`` found."""
