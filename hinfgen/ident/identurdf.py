@@ -106,7 +106,8 @@ def identified_urdf(path: str | Path, base: str | None, tip: str | None, result:
     block = etree.Element(ns + "identification", {"format": "yaml"}, nsmap={"hinfgen": EXTENSION_NS})
     block.text = "\n" + yaml.safe_dump(record(result, method), sort_keys=False, width=110)
     _replace(root, ns + "identification", block)
-    etree.cleanup_namespaces(tree, top_nsmap={"hinfgen": EXTENSION_NS})
+    kept = [prefix for prefix in root.nsmap if prefix]  # the file's own declarations stay, used or not
+    etree.cleanup_namespaces(tree, top_nsmap={"hinfgen": EXTENSION_NS}, keep_ns_prefixes=kept)
     header = etree.Comment(
         f"{HEADER}from {Path(path).name}, chain {chain.base} -> {chain.tip}: every moving link's <inertial> "
         "and its joint's <dynamics damping friction> are the physically consistent estimate (links fixed to "

@@ -471,12 +471,10 @@ class _Extraction:
         """``<dynamics damping friction>``: viscous (N m s/rad or N s/m) and symmetric Coulomb friction;
         ``<hinfgen:coulomb positive=... negative=...>`` gives an asymmetric pair instead."""
         dynamics = joint.dynamics
-        if dynamics is None:
-            return Friction()
         values = {}
         for attribute, unit in (("damping", "N s/m" if joint.type == "prismatic" else "N m s/rad"),
                                 ("friction", "N" if joint.type == "prismatic" else "N m")):
-            text = getattr(dynamics, attribute, None)
+            text = None if dynamics is None else getattr(dynamics, attribute, None)
             if text is None:
                 continue
             try:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from importlib.resources import files
+import re
 from pathlib import Path
 
 import numpy as np
@@ -14,8 +15,10 @@ from hinfgen.ident.excite import limits_of, margins_of
 from hinfgen.ident.measurements import write_measurement
 from hinfgen.ident.regressor import standard_parameters
 from hinfgen.robot.robotfile import load_robot
+from hinfgen.robot.urdf import load_urdf
 from support.ident_data import experiment, plant_torque, random_fourier
 from support.ident_robots import with_drives
+from support.urdf_data import UR5, robot_data
 
 
 def log(path, robot, seed, periods=2, rate=200.0):
@@ -91,13 +94,67 @@ def test_identify_bad_inputs(tmp_path, capsys, kind):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
-def test_identify_refuses_urdf_and_other_outputs(tmp_path, capsys):
+def test_identify_refuses_an_output_of_another_format(tmp_path, capsys):
     assert main(["identify", "planar2", "x.csv", "--out", str(tmp_path / "x.urdf")]) == 2
-    assert "must be .yaml" in capsys.readouterr().err
+    assert "must be .yaml or .yml" in capsys.readouterr().err
     urdf = tmp_path / "r.urdf"
     urdf.write_text((Path(__file__).parents[1] / "fixtures" / "planar2.urdf").read_text())
     assert main(["identify", str(urdf), "--base", "base_link", "x.csv", "--out", str(tmp_path / "o.yaml")]) == 2
-    assert "URDF in, URDF out is not implemented" in capsys.readouterr().err
+    assert "must be .urdf (the same format as the input)" in capsys.readouterr().err
+    assert not (tmp_path / "o.yaml").exists()
+
+
+def identify_ur5(tmp_path, source, out):
+    return main(["identify", str(source), "--base", "base_link", "--tip", "tool0", str(tmp_path / "fit.csv"),
+                 "--out", str(out), "--validate", str(tmp_path / "check.csv"), "--cutoff", "40"])
+
+
+def test_identify_urdf_in_urdf_out_loads_everywhere_and_predicts_the_torques(tmp_path, capsys):
+    import yourdfpy
+    from lxml import etree
+
+    ur5 = robot_data(UR5)
+    true = with_drives(load_urdf(ur5, "base_link", "tool0"))
+    log(tmp_path / "fit.csv", true, 1, periods=1)
+    log(tmp_path / "check.csv", true, 2, periods=1)
+    out = tmp_path / "out" / "ur5_identified.urdf"
+    assert identify_ur5(tmp_path, ur5, out) == 0
+    capsys.readouterr()
+    identified = load_urdf(out, "base_link", "tool0")  # our front end, armature and Coulomb pair included
+    t, q, qd, qdd, tau = experiment(true, random_fourier(true, 3), rate=50.0, periods=1)
+    assert np.linalg.norm(plant_torque(identified, q, qd, qdd) - tau) < 1e-6 * np.linalg.norm(tau)
+    for got, want in zip(identified.joints[2:], true.joints[2:]):  # joints 1, 2: armature not separable
+        assert got.armature == pytest.approx(want.armature, rel=1e-6)
+        assert got.friction.coulomb == pytest.approx(want.friction.coulomb, rel=1e-5)
+    library = yourdfpy.URDF.load(str(out), load_meshes=False, build_scene_graph=False).robot
+    joint = {j.name: j for j in library.joints}["wrist_3_joint"]
+    tc_plus, tc_minus = identified.joints[5].friction.coulomb
+    assert float(joint.dynamics.friction) == pytest.approx((tc_plus - tc_minus) / 2, rel=1e-15)
+    assert float(joint.dynamics.damping) == identified.joints[5].friction.viscous
+    # the whole body is on the moving link; the links fixed to it carry a zero inertial
+    links = {link.name: link for link in library.links}
+    assert links["ee_link"].inertial.mass == 0 and not np.any(links["ee_link"].inertial.inertia)
+    assert links["wrist_3_link"].inertial.mass == pytest.approx(identified.joints[5].mass, rel=1e-15)
+    # the rest of the document is kept: the base's inertial, the meshes, the transmissions
+    original = etree.parse(str(ur5)).getroot()
+    written = etree.parse(str(out)).getroot()
+    def serialised(root, path):  # without the namespace declarations an element inherits from <robot>
+        return [re.sub(rb' xmlns:\w+="[^"]*"', b"", etree.tostring(e)) for e in root.findall(path)]
+
+    for path in ("link[@name='base_link']/inertial", "link/visual", "transmission", "gazebo"):
+        assert serialised(written, path) == serialised(original, path) != []
+    block = yaml.safe_load(written.find("{urn:hinfgen:urdf}identification").text)
+    assert [d["file"] for d in block["data"]] == [str(tmp_path / "fit.csv")]
+    assert max(block["validation"][0]["relative_rms"]) < 1e-6
+    text = out.read_text()
+    assert text.count("<!-- Identified by hinfgen identify from ur5_robot.urdf") == 1
+    # identified again, the file keeps one of each element and one header
+    again = tmp_path / "again.urdf"
+    assert identify_ur5(tmp_path, out, again) == 0
+    text = again.read_text()
+    assert text.count("Identified by hinfgen identify") == 1 and text.count("<hinfgen:identification format") == 1
+    assert text.count("<hinfgen:armature value") == 6 and text.count("<hinfgen:coulomb positive") == 6
+    assert text.count("<inertial>") == out.read_text().count("<inertial>")
 
 
 def test_excite_writes_a_trajectory_within_the_limits_starting_at_rest(tmp_path, capsys):

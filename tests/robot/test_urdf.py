@@ -266,6 +266,39 @@ def test_dynamics_damping_and_friction_are_viscous_and_coulomb(tmp_path):
     assert second.friction.is_zero and first.armature == 0.0
 
 
+EXTENSION = 'xmlns:hinfgen="urn:hinfgen:urdf"'
+
+
+def test_hinfgen_extension_gives_armature_and_asymmetric_coulomb(tmp_path):
+    path = write_urdf(tmp_path, f"""
+        {link("b")}{link("l1")}{link("l2")}
+        {joint("j1", "b", "l1", extra=f'<axis xyz="0 0 1"/><dynamics damping="0.5" friction="1.0"/>'
+               f'<hinfgen:armature {EXTENSION} value="0.25"/>'
+               f'<hinfgen:coulomb {EXTENSION} positive="1.5" negative="-0.5"/>')}
+        {joint("j2", "l1", "l2", extra=f'<axis xyz="0 0 1"/><hinfgen:armature {EXTENSION} value="0.125"/>')}
+    """)
+    first, second = load_urdf(path).joints
+    assert first.armature == 0.25 and first.friction.coulomb == (1.5, -0.5) and first.friction.viscous == 0.5
+    assert second.armature == 0.125 and second.friction.is_zero
+    import yourdfpy  # the extension elements are tolerated by yourdfpy
+    assert yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False).robot.joints[0].name == "j1"
+
+
+@pytest.mark.parametrize("extra, tag, message", [
+    (f'<hinfgen:armature {EXTENSION} value="-1"/>', "armature", "value must be a finite number >= 0, got '-1'"),
+    (f'<hinfgen:armature {EXTENSION}/>', "armature", "value must be a finite number >= 0, got None"),
+    (f'<hinfgen:coulomb {EXTENSION} positive="1" negative="0.5"/>', "coulomb",
+     "negative must be a finite number <= 0, got '0.5'"),
+])
+def test_bad_hinfgen_extension_is_refused_with_its_line(tmp_path, extra, tag, message):
+    path = write_urdf(tmp_path, f"""
+        {link("b")}{link("l1")}
+        {joint("j1", "b", "l1", extra='<axis xyz="0 0 1"/>' + extra)}
+    """)
+    (problem,) = problems_of(path)
+    assert problem.message == message and problem.line == 4 and problem.field == f"joint[name=j1].hinfgen:{tag}"
+
+
 def test_negative_damping_is_refused(tmp_path):
     path = write_urdf(tmp_path, f"""
         {link("b")}{link("l1")}
