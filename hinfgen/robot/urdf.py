@@ -24,6 +24,10 @@ URDF and ``model.py`` use the same convention, so the mapping is direct:
 * the fixed joints after the last moving joint, up to ``tip``, are the ``tool``;
 * gravity is ``[0, 0, -9.81]`` in the root link's frame, expressed in the
   ``base`` frame (the same vector when ``base`` is the root).
+* ``<dynamics damping friction>`` is viscous and symmetric Coulomb friction;
+  hinfgen's extension elements ``<hinfgen:armature value>`` and
+  ``<hinfgen:coulomb positive negative>`` (``urdfxml.EXTENSION_NS``) under a joint give
+  its armature and an asymmetric Coulomb pair (``docs/urdf.md``).
 
 Every moving link needs an ``<inertial>`` on itself or on a link fixed to it
 (an explicit ``<mass value="0"/>`` is accepted): without one the joint would
