@@ -44,7 +44,8 @@ def register(subparsers) -> None:
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
     common.add_robot_argument(parser)
     parser.add_argument("data", nargs="+", metavar="CSV", help="measurement file(s), one per experiment")
-    parser.add_argument("--out", required=True, metavar="FILE", help="the identified robot file (.yaml for a YAML or built-in robot, .urdf for a URDF)")
+    parser.add_argument("--out", required=True, metavar="FILE",
+                        help="the identified robot file (.yaml for a YAML or built-in robot, .urdf for a URDF)")
     parser.add_argument("--validate", nargs="+", default=[], metavar="CSV",
                         help="other measurement file(s) whose torques the identified robot predicts")
     parser.add_argument("--cutoff", type=float, default=10.0, metavar="HZ",

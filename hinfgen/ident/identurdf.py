@@ -27,7 +27,6 @@ import yaml
 
 from ..robot.urdf import read_chain
 from ..robot.urdfxml import EXTENSION_NS
-from ..util.errors import HinfgenError
 from .identfile import consistent_values, record
 from .identify import Identification
 
@@ -70,14 +69,15 @@ def _replace(parent, tag: str, new) -> None:
         siblings[-1].tail = parent.text
 
 
+def _in_comment(name: str) -> str:
+    return name.replace("--", "- -")  # an XML comment must not hold "--"
+
+
 def identified_urdf(path: str | Path, base: str | None, tip: str | None, result: Identification,
                     method: str) -> bytes:
     from lxml import etree
 
     chain = read_chain(path, base, tip)
-    if len(chain.joints) != result.robot.ndof:
-        raise HinfgenError(f"{path}: the chain has {len(chain.joints)} moving joints, the identified robot "
-                           f"{result.robot.ndof}")
     tree = etree.parse(str(path))
     root = tree.getroot()
     links = {e.get("name"): e for e in root.findall("link")}
@@ -109,11 +109,12 @@ def identified_urdf(path: str | Path, base: str | None, tip: str | None, result:
     kept = [prefix for prefix in root.nsmap if prefix]  # the file's own declarations stay, used or not
     etree.cleanup_namespaces(tree, top_nsmap={"hinfgen": EXTENSION_NS}, keep_ns_prefixes=kept)
     header = etree.Comment(
-        f"{HEADER}from {Path(path).name}, chain {chain.base} -> {chain.tip}: every moving link's <inertial> "
-        "and its joint's <dynamics damping friction> are the physically consistent estimate (links fixed to "
-        "a moving link carry a zero <inertial>: the whole body is on the moving link); <hinfgen:armature> "
-        "and <hinfgen:coulomb> (the Coulomb pair; friction= is its mean) and <hinfgen:identification> "
-        "(data hashes, method, base parameters, RMS) are hinfgen's extension elements (docs/urdf.md). ")
+        f"{HEADER}from {_in_comment(Path(path).name)}, chain {_in_comment(chain.base)} -> "
+        f"{_in_comment(chain.tip)}: every moving link's <inertial> and its joint's <dynamics damping "
+        "friction> are the physically consistent estimate (links fixed to a moving link carry a zero "
+        "<inertial>: the whole body is on the moving link); <hinfgen:armature> and <hinfgen:coulomb> "
+        "(the Coulomb pair; friction= is its mean) and <hinfgen:identification> (data hashes, method, "
+        "base parameters, RMS) are hinfgen's extension elements (docs/urdf.md). ")
     # the comments before <robot> are kept, except the header of an earlier identification
     before = [e for e in reversed(list(root.itersiblings(preceding=True)))
               if not (isinstance(e, etree._Comment) and (e.text or "").startswith(HEADER))]
