@@ -5,8 +5,8 @@ moving joint of the chain between ``--base`` and ``--tip`` (``robot/urdf.py``):
 
 * the moving link's ``<inertial>`` holds the whole identified body: mass, ``<origin xyz>`` = the
   centre of mass and ``rpy="0 0 0"``, the inertia about it in the link's own URDF frame. The
-  front end expresses every body in that frame (``urdf._Extraction._walk`` attaches the moving link at the identity),
-  so no transform has to be inverted for it;
+  front end expresses every body in that frame (``urdf._Extraction._walk`` attaches the moving
+  link at the identity), so no transform has to be inverted for it;
 * links merged into it through fixed joints (``ChainJoint.merged``; the tool links after the last
   joint too) get a zero ``<inertial>``: the data identify only the rigid body they form together,
   not how it is shared out among them;
