@@ -17,9 +17,9 @@ import hinfgen
 
 PACKAGE = Path(hinfgen.__file__).resolve().parent
 
-#: The pipeline, first stage first: util <- robot <- dynamics <- ... <- commands.
+#: The pipeline, first stage first: util <- robot <- dynamics <- ... <- api (the public functions) <- commands.
 STAGES = ("util", "robot", "dynamics", "ident", "export", "design", "targets", "codegen", "check", "sim",
-          "bench", "commands")
+          "bench", "api", "commands")
 #: Modules of the root package besides ``__init__``.
 ROOT_MODULES = {"__main__"}
 

@@ -1,4 +1,5 @@
-"""Sub-commands of ``hinfgen``; each module has ``register(subparsers)``."""
-from . import model, gains, generate, verify, bench, simulate, export, excite, identify
+"""Sub-commands of ``hinfgen``; each module has ``register(subparsers)``.
 
-COMMANDS = [model, gains, generate, verify, bench, simulate, export, excite, identify]
+``cli.COMMANDS`` names them (with their one-line help) so that ``hinfgen --help`` imports none of
+them; ``cli.main`` imports only the module of the command that runs.
+"""

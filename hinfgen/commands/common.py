@@ -30,6 +30,14 @@ def robot_from_args(args: argparse.Namespace, *, show_warnings: bool = True) -> 
     return robot
 
 
+def design_options(args: argparse.Namespace) -> dict:
+    """The keyword arguments of ``hinfgen.api.gains`` from the options of ``gains.add_design_arguments``."""
+    search = "min-gamma" if args.min_gamma else "min-gamma-rho" if args.min_gamma_rho else None
+    return {"weights": args.weights, "w1": args.w1, "w2": args.w2, "w3": args.w3, "wu": args.wu,
+            "gamma": args.gamma, "law": args.law, "inflate": args.inflate, "search": search, "tol": args.tol,
+            "gamma_hi": args.gamma_hi}
+
+
 def add_compensation_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--friction-compensation", type=float, default=0.0, metavar="F",
                         help="add F (0 <= F <= 1) times the robot file's viscous and Coulomb friction at the "

@@ -5,8 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from .. import api
 from ..util.errors import HinfgenError
-from ..util.outdir import write_file
 from . import common
 
 EPILOG = """\
@@ -30,20 +30,8 @@ def register(subparsers) -> None:
 def run_command(args: argparse.Namespace) -> int:
     if args.mjcf is None and args.urdf is None:
         raise HinfgenError("give --mjcf FILE and/or --urdf FILE")
-    robot = common.robot_from_args(args)
-    documents = []
-    if args.mjcf is not None:
-        from ..export.mjcf import write_mjcf
-
-        mjcf = write_mjcf(robot)  # compiled by MuJoCo before anything is written
-        documents.append((args.mjcf, mjcf.text, mjcf.notes))
-    if args.urdf is not None:
-        from ..export.urdf import write_urdf
-
-        documents.append((args.urdf, *write_urdf(robot)))
-    for path, text, notes in documents:
-        for note in notes:
+    for exported in api.export_robot(common.robot_from_args(args), mjcf=args.mjcf, urdf=args.urdf):
+        for note in exported.notes:
             print(f"note: {note}", file=sys.stderr)
-        write_file(path, text)
-        print(f"wrote {path}")
+        print(f"wrote {exported.path}")
     return 0

@@ -1,14 +1,16 @@
 """``hinfgen model``: derive a robot's dynamics and print a summary, or ``--check`` a robot file."""
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 from pathlib import Path
 
+from .. import api
 from ..util import outdir
-from ..dynamics.symbolic import BACKENDS, derive
 from .common import add_robot_argument, robot_from_args
+
+#: The symbolic back ends (``dynamics.symbolic.BACKENDS``, not imported here: it loads CasADi).
+BACKENDS = ("casadi", "sympy")
 
 
 def register(subparsers) -> None:
@@ -29,26 +31,12 @@ def run(args) -> int:
         print(f"{args.robot}: valid ({robot.ndof} joints, {len(robot.warnings)} warnings)")
         return 0
     backend = "sympy" if args.latex else args.backend
-    dyn = derive(robot, backend)
-    ops = dyn.op_counts()
-    summary = {
-        "name": robot.name,
-        "dof": robot.ndof,
-        "joints": [j.kind for j in robot.joints],
-        "masses_kg": list(robot.masses),
-        "model_reduction": robot.model_reduction,
-        "backend": backend,
-        "derivation_seconds": round(dyn.seconds, 3),
-        "op_counts_after_cse": ops,
-        "digest": robot.digest(),
-        "armature": list(robot.armatures),
-        "drives": [dataclasses.asdict(j.drive) for j in robot.joints],
-        "friction": [dataclasses.asdict(j.friction) for j in robot.joints],
-    }
+    model = api.model(robot, backend=backend)
+    dyn, ops = model.dynamics, model.op_counts
     if args.json:
-        print(json.dumps(summary, indent=2, sort_keys=True))
+        print(json.dumps(model.to_dict(), indent=2, sort_keys=True))
     else:
-        print(f"robot {robot.name}: {robot.ndof} DOF ({', '.join(summary['joints'])}), "
+        print(f"robot {robot.name}: {robot.ndof} DOF ({', '.join(model.joints)}), "
               f"model {robot.model_reduction}")
         if robot.description:
             print(f"  {robot.description}")

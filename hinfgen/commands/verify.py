@@ -8,10 +8,9 @@ import sys
 import time
 from pathlib import Path
 
-from ..check.verify import verify_controller
-from ..util.errors import HinfgenError
+from .. import api
 from . import common
-from .gains import add_design_arguments, design_from_args
+from .gains import add_design_arguments
 
 DESCRIPTION = """\
 Generate the controller into a temporary directory (or --out), build it with cffi and compare
@@ -80,20 +79,14 @@ def _progress_printer():
 
 
 def run(args: argparse.Namespace) -> int:
-    for option, count in (("--states", args.states), ("--steps", args.steps), ("--jobs", args.jobs)):
-        if count is not None and count < 1:
-            raise HinfgenError(f"{option} must be a count >= 1 (nothing would be compared), got {count}")
-    if not (0 < args.dt < 1.0):
-        raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {args.dt}")
     robot = common.robot_from_args(args, show_warnings=not args.json)
-    design = design_from_args(args, robot.ndof)
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    report = verify_controller(robot, design, states=args.states, steps=args.steps,
-                                      precision=args.precision, target=args.target, seed=args.seed, dt=args.dt,
-                                      out=args.out, jobs=jobs, sizes=args.sizes,
-                                      progress=_progress_printer(),
-                                      compensation=common.compensation_from_args(args, robot),
-                                      tolerance=args.tolerance)
+    common.compensation_from_args(args, robot)  # its warning when there is no friction to compensate
+    report = api.verify(robot, api.gains(robot, **common.design_options(args)), states=args.states,
+                        steps=args.steps, precision=args.precision, target=args.target, seed=args.seed, dt=args.dt,
+                        out=args.out, jobs=jobs, sizes=args.sizes, progress=_progress_printer(),
+                        friction_compensation=args.friction_compensation,
+                        friction_velocity=args.friction_velocity, tolerance=args.tolerance)
     if args.json:
         sys.stdout.write(json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n")
     else:

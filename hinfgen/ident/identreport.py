@@ -10,8 +10,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from .identify import Identification
 
@@ -41,6 +39,9 @@ def figure(result: Identification, measured: np.ndarray, predicted: np.ndarray, 
     n = measured.shape[1]
     cols = min(3, n)
     rows = math.ceil(n / cols) + 1
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # here: matplotlib takes a second to import
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(4.2 * cols, 2.6 * rows))
     FigureCanvasAgg(fig)
     for i in range(n):

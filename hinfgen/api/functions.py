@@ -1,0 +1,265 @@
+"""The public API's functions: one per step of the pipeline, each what the command of the same name does
+(``gains`` and ``export_robot`` for ``hinfgen gains`` and ``hinfgen export``: ``hinfgen.design`` and
+``hinfgen.export`` are the names of stages).
+
+Every function takes a robot as a :class:`~hinfgen.robot.model.Robot` or as what ``load_robot``
+reads (a built-in name, a ``.yaml`` or ``.urdf`` path), raises
+:class:`~hinfgen.util.errors.HinfgenError` with the command line's message on bad input, and
+imports the stage it needs when it is called (``import hinfgen`` stays cheap).
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable, Literal
+
+from ..util.errors import HinfgenError
+from .results import Exported, Generated, ModelSummary, SimulationResult
+
+if TYPE_CHECKING:
+    from ..check.compare import Report
+    from ..design.gains import Design
+    from ..robot.model import Robot
+
+def load_robot(source, *, base: str | None = None, tip: str | None = None,
+               reduction: Literal["full", "diagonal"] | None = None) -> Robot:
+    """A robot from a built-in name (``rm10``, ``puma560``, …), a robot file (``.yaml``) or a URDF.
+
+    ``base``/``tip``: the URDF links the chain runs between; ``reduction='diagonal'`` keeps only
+    the diagonals of M and C (the paper's section 5). A :class:`Robot` is returned as it is (with
+    ``reduction`` applied). The robot's ``warnings`` say what the file leaves unusual.
+    """
+    from ..robot.model import Robot
+    from ..robot.robotfile import load_robot as _load
+
+    robot = source if isinstance(source, Robot) else _load(source, base=base, tip=tip)
+    return robot.with_reduction(reduction) if reduction else robot
+
+
+def _robot(robot) -> Robot:
+    from ..robot.model import Robot
+
+    return robot if isinstance(robot, Robot) else load_robot(robot)
+
+
+def model(robot, *, backend: Literal["casadi", "sympy"] = "casadi") -> ModelSummary:
+    """Derive M, G, Ṁ (eq. 9), N (eq. 10) and C = Ṁ/2 + N and summarise them (``hinfgen model``)."""
+    from ..dynamics.symbolic import derive
+
+    robot = _robot(robot)
+    dyn = derive(robot, backend)
+    return ModelSummary(
+        name=robot.name, dof=robot.ndof, joints=tuple(j.kind for j in robot.joints),
+        masses_kg=tuple(float(m) for m in robot.masses), model_reduction=robot.model_reduction, backend=backend,
+        derivation_seconds=dyn.seconds, op_counts=dyn.op_counts(), digest=robot.digest(),
+        armature=tuple(float(a) for a in robot.armatures),
+        drives=tuple(dataclasses.asdict(j.drive) for j in robot.joints),
+        friction=tuple(dataclasses.asdict(j.friction) for j in robot.joints), dynamics=dyn)
+
+
+def gains(robot, *, weights: str | Path | None = None, w1: float | None = None, w2: float | None = None,
+           w3: float | None = None, wu: float | None = None, gamma: float | None = None,
+           law: Literal["pid", "pd"] | None = None, inflate: bool = False,
+           search: Literal["min-gamma", "min-gamma-rho"] | None = None, tol: float = 1e-4,
+           gamma_hi: float | None = None, progress: Callable[[str], None] | None = None) -> Design:
+    """Synthesise and certify the gains (``hinfgen gains``); a design that fails a check is refused.
+
+    With no weights: the paper's Table 2 (particular case, γ = √2·wu). ``w1, w2, w3, wu``: the
+    particular case (docs/theory.md §1; ``law='pd'``, §7, has no ``w3``). ``weights``: a weights
+    file, particular or general (full Q, R, C̄: §2; it needs ``gamma``, in the file or here,
+    unless ``search``). ``inflate``: at a fixed γ, raise Q1 by the inflation rule (§2(c)).
+    ``search='min-gamma'``: the smallest certified γ; ``'min-gamma-rho'``: the γ minimising γ·ρ
+    (§2(d)), to ``tol`` on γ, below ``gamma_hi``. Returns the frozen
+    :class:`~hinfgen.design.gains.Design` (gains, storage, ``certificate``).
+    """
+    from ..design.closed_form import particular_design, particular_matrices
+    from ..design.general import general_design
+    from ..design.pd import pd_design
+    from ..design.search import min_gamma_design, min_gamma_rho_design
+    from ..design.weights import GeneralWeights, ParticularWeights, load_weights, table2
+
+    n = _robot(robot).ndof
+    given = {k: v for k, v in (("w1", w1), ("w2", w2), ("w3", w3), ("wu", wu)) if v is not None}
+    if weights is not None and given:
+        raise HinfgenError(f"give either --weights or --{', --'.join(given)}, not both")
+    if search not in (None, "min-gamma", "min-gamma-rho"):
+        raise HinfgenError(f"search must be 'min-gamma' or 'min-gamma-rho', got {search!r}")
+    if weights is not None:
+        chosen = load_weights(weights, n, law=law)
+        if isinstance(chosen, GeneralWeights) and law == "pd":
+            raise HinfgenError("the PD law is available with the particular weights (w1, w2, wu) only")
+    else:
+        law_ = law or "pid"
+        if law_ == "pd" and "w3" in given:
+            raise HinfgenError("--w3 weights the integral error, which the PD law does not have")
+        base = table2(law_)
+        chosen = ParticularWeights(given.get("w1", base.w1), given.get("w2", base.w2),
+                                   given.get("w3", base.w3) if law_ == "pid" else None, given.get("wu", base.wu),
+                                   law=law_, source="command line" if given else base.source)
+    if inflate and not isinstance(chosen, GeneralWeights):
+        raise HinfgenError("--inflate applies to a general weights file (Q, R, Cbar); the particular case "
+                           "satisfies the (1,1) block exactly for every gamma > wu")
+    if search is not None:
+        if chosen.law == "pd":
+            raise HinfgenError(f"--{search} uses the general PID algorithm; the PD law is certified for every "
+                               "gamma > wu")
+        if isinstance(chosen, ParticularWeights):
+            Q, R, Cbar = particular_matrices(n, chosen.w1, chosen.w2, chosen.w3, chosen.wu)
+        else:
+            Q, R, Cbar = chosen.Q, chosen.R, chosen.Cbar
+        find = min_gamma_design if search == "min-gamma" else min_gamma_rho_design
+        return find(Q, R, Cbar, tol=tol, gamma_hi=gamma_hi, progress=progress)
+    gamma = gamma if gamma is not None else chosen.gamma
+    if isinstance(chosen, ParticularWeights):
+        if chosen.law == "pd":
+            return pd_design(n, chosen.w1, chosen.w2, chosen.wu, gamma)
+        return particular_design(n, chosen.w1, chosen.w2, chosen.w3, chosen.wu, gamma)
+    if gamma is None:
+        raise HinfgenError(f"{chosen.source}: the general case needs gamma: give --gamma, a 'gamma:' field in "
+                           f"the weights file, or --min-gamma")
+    return general_design(chosen.Q, chosen.R, chosen.Cbar, gamma, inflate=inflate)
+
+
+def _compensation(robot: Robot, fraction: float, velocity: float | None):
+    from ..design.compensation import FrictionCompensation
+
+    return FrictionCompensation.from_robot(robot, fraction, velocity)
+
+
+def generate(robot, design: Design | None = None, out: str | Path | None = None, *, dt: float = 1e-3,
+             precision: Literal["double", "float"] = "double", target: Literal["host", "ds1103"] = "host",
+             friction_compensation: float = 0.0, friction_velocity: float | None = None,
+             reference: str | Path | None = None, on_compile: Callable[[str], None] | None = None) -> Generated:
+    """Render the C controller and write it to ``out`` (default ``generated/<name>``; ``hinfgen generate``).
+
+    ``design``: a :func:`gains` result (default: Table 2). ``dt``: the sample time (s). ``target='ds1103'``
+    adds the DS1103 main and measures the PowerPC 750 object size (``on_compile`` is told when
+    that compiler runs). ``friction_compensation``: the fraction F of the robot file's friction
+    fed forward (docs/theory.md §6). ``reference``: an excitation file the real-time program
+    follows. The directory is replaced as a whole, never half-written.
+    """
+    from ..codegen import render as codegen
+    from ..codegen.spec import ControllerSpec
+    from ..ident.excitation import read_excitation
+
+    robot = _robot(robot)
+    if not (dt > 0 and dt < 1.0):
+        raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {dt}")
+    design = gains(robot) if design is None else design
+    fourier = None if reference is None else read_excitation(Path(reference), robot.ndof, robot.name)
+    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision, target=target,
+                          friction_compensation=_compensation(robot, friction_compensation, friction_velocity),
+                          reference=fourier)
+    rendered = codegen.render(spec, on_compile=on_compile)
+    directory = codegen.write(rendered, Path(out) if out is not None else Path("generated") / spec.prefix)
+    return Generated(directory=Path(directory), prefix=spec.prefix,
+                     files=tuple(sorted(n for n in rendered.files if not n.startswith("."))),
+                     digest=rendered.digest, operations=dict(sorted(rendered.ops.items())),
+                     ppc750=rendered.ppc750, warnings=tuple(codegen.warnings(spec)))
+
+
+def verify(robot, design: Design | None = None, *, states: int = 1000, steps: int = 1000,
+           precision: Literal["double", "float"] = "double", target: Literal["host", "ppc750"] = "host",
+           seed: int = 0, dt: float = 1e-3, out: str | Path | None = None, jobs: int = 1, sizes: bool = False,
+           friction_compensation: float = 0.0, friction_velocity: float | None = None,
+           tolerance: float | None = None, progress: Callable[[str], None] | None = None) -> Report:
+    """Generate, compile and compare the C with the independent NumPy reference (``hinfgen verify``).
+
+    ``states`` random states for M, C, G and the law, ``steps`` consecutive step calls, from
+    ``seed``. Returns the :class:`~hinfgen.check.compare.Report` (``passed``, ``table()``,
+    ``worst(quantity)``); a mismatch is reported there, not raised.
+    """
+    from ..check.verify import verify_controller
+
+    for option, count in (("--states", states), ("--steps", steps), ("--jobs", jobs)):
+        if count < 1:
+            raise HinfgenError(f"{option} must be a count >= 1 (nothing would be compared), got {count}")
+    if not (0 < dt < 1.0):
+        raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {dt}")
+    robot = _robot(robot)
+    design = gains(robot) if design is None else design
+    extra = {} if progress is None else {"progress": progress}
+    return verify_controller(robot, design, states=states, steps=steps, precision=precision, target=target,
+                             seed=seed, dt=dt, out=out, jobs=jobs, sizes=sizes,
+                             compensation=_compensation(robot, friction_compensation, friction_velocity),
+                             tolerance=tolerance, **extra)
+
+
+def simulate(robot, *, laws: tuple[str, ...] = ("pid",), w1: float = 0.5, w2: float = 1.0, w3: float = 3.0,
+             wu: float = 0.4, gamma: float | None = None, out: str | Path | None = None, plots: bool = True,
+             friction: str = "none", friction_compensation: float = 0.0,
+             progress: Callable[[str, int, int], None] | None = None,
+             warn: Callable[[str], None] | None = None, **scenario) -> SimulationResult:
+    """The generated C controller in closed loop with the robot's dynamics (``hinfgen simulate``).
+
+    ``laws``: any of ``pid`` (this paper's), ``pd`` (Feng–Postlethwaite), ``ct`` (computed torque),
+    each designed from the particular weights ``w1, w2, w3, wu`` (default Table 2). ``friction``:
+    the plant's friction (``none``, ``viscous``, ``coulomb``, ``robot``). ``scenario``: the fields of
+    :class:`hinfgen.sim.scenario.Scenario` (``duration`` (default 6 s), ``dt``, ``payload``,
+    ``mismatch``, ``noise``, ``delay``, ``qf``, …). ``out``: also write the figures, ``summary.md``
+    and ``data.csv`` there.
+    """
+    from ..sim.experiment import simulate as _simulate
+    from ..sim.friction import friction_model
+    from ..sim.loop import make_design
+    from ..sim.scenario import Scenario
+
+    robot = _robot(robot)
+    if out is not None:
+        from ..sim.results import check_destination
+
+        check_destination(out)  # fail before the run, not after it
+    try:
+        setting = Scenario(friction=friction_model(robot, friction, 1.0),
+                           compensation=_compensation(robot, friction_compensation, None), **scenario)
+    except TypeError as err:
+        raise HinfgenError(f"simulate: {err}") from None
+    designs = {law: make_design(law, robot.ndof, w1=w1, w2=w2, w3=w3, wu=wu, gamma=gamma)
+               for law in dict.fromkeys(laws)}
+    sim = _simulate(robot, designs, setting, progress=progress, warn=warn)
+    directory = None
+    if out is not None:
+        from ..sim.results import write_results
+
+        directory = Path(write_results(sim, out, plots=plots))
+    return SimulationResult(metrics=sim.metrics(), simulation=sim, directory=directory,
+                            warnings=tuple(sim.warnings))
+
+
+def export_robot(robot, *, mjcf: str | Path | None = None, urdf: str | Path | None = None) -> tuple[Exported, ...]:
+    """Write the robot model as MJCF (MuJoCo) and/or URDF (ROS, Pinocchio, Drake; ``hinfgen export``).
+
+    Both documents are made before either is written (an MJCF is compiled by MuJoCo first), so a
+    refusal leaves nothing behind. Each :class:`Exported` has the ``notes`` on what its format
+    could not hold (e.g. asymmetric Coulomb friction), in the order MJCF, URDF.
+    """
+    from ..util.outdir import write_file
+
+    if mjcf is None and urdf is None:
+        raise HinfgenError("give --mjcf FILE and/or --urdf FILE")
+    robot = _robot(robot)
+    documents = []
+    if mjcf is not None:
+        from ..export.mjcf import write_mjcf
+
+        model = write_mjcf(robot)
+        documents.append((Path(mjcf), "mjcf", model.text, model.notes))
+    if urdf is not None:
+        from ..export.urdf import write_urdf
+
+        documents.append((Path(urdf), "urdf", *write_urdf(robot)))
+    for path, _, _, _ in documents:
+        if path.is_dir():
+            raise HinfgenError(f"{path} is a directory; give a file name")
+    for path, _, text, _ in documents:
+        write_file(path, text)
+    return tuple(Exported(path=path, format=kind, notes=tuple(notes)) for path, kind, _, notes in documents)
+
+
+def load_controller(path, **kwargs):
+    """Build (cached) and load a generated controller directory with cffi: a
+    :class:`~hinfgen.check.binding.Controller` (``step``, ``control_law``, ``mass_matrix``,
+    ``trajectory``, …, NumPy arrays in and out). ``path`` may be relative to the working directory."""
+    from ..check.binding import load_controller as _load
+
+    return _load(Path(path).resolve(), **kwargs)  # absolute: cffi compiles in a directory of its own
