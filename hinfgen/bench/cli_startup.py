@@ -31,7 +31,7 @@ COMMANDS = (
     ("model rm10", ("model", "rm10"), None),
     ("gains rm10", ("gains", "rm10"), None),
     ("export rm10 --urdf", ("export", "rm10", "--urdf", "{tmp}/rm10.urdf"), None),
-    ("generate rm10", ("generate", "rm10", "--out", "{tmp}/rm10"), None),
+    ("generate rm10", ("generate", "rm10", "--out", "{tmp}/generated-rm10"), None),
 )
 
 
@@ -55,10 +55,11 @@ def time_command(args: tuple[str, ...], repeats: int, source: Path | None, tmp: 
     return wall[1:], cpu[1:]
 
 
-def table(results: list[dict], repeats: int, source: str) -> str:
+def table(results: list[dict], repeats: int, source: str, load: tuple[float, float]) -> str:
     lines = ["# Start-up time of the hinfgen command (`python -m hinfgen.bench.cli_startup`)", "",
              f"One fresh `python -m hinfgen ...` process, {repeats} runs each ({source}): wall time (the "
-             "machine's other load shows in it) and CPU time (user + system, less sensitive to that load).", "",
+             "machine's other load shows in it) and CPU time (user + system, less sensitive to that load). "
+             f"Load average (1 min) {load[0]:.1f} at the start, {load[1]:.1f} at the end, on {os.cpu_count()} CPUs.", "",
              "| command | wall median s | wall min s | CPU median s | goal s (wall) |", "|---|---|---|---|---|"]
     for r in results:
         goal = "" if r["goal"] is None else f"{r['goal']:g}" + ("" if r["min"] <= r["goal"] else " (missed)")
@@ -75,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "bench", help="directory of the tables (default bench/)")
     args = parser.parse_args(argv)
     results = []
+    load_start = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="hinfgen-clibench-") as tmp:
         for label, command, goal in COMMANDS:
             print(f"timing hinfgen {label}", file=sys.stderr, flush=True)
@@ -82,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             results.append({"label": label, "wall": wall, "cpu": cpu, "median": statistics.median(wall),
                             "min": min(wall), "cpu_median": statistics.median(cpu), "goal": goal})
     source = f"the package in {args.source}" if args.source else "the installed package"
-    text = table(results, args.repeats, source)
+    text = table(results, args.repeats, source, (load_start, os.getloadavg()[0]))
     write_files(args.out, {"cli.md": text, "cli.json": json.dumps(results, indent=2, sort_keys=True) + "\n"})
     sys.stdout.write(text)
     return 0
