@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 HINFGEN := $(VENV)/bin/hinfgen
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-fast bench check-generated regenerate sil clean
+.PHONY: demo test test-fast bench check-generated regenerate sil lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -64,6 +64,18 @@ bench: $(BENCH_STAMP)
 	$(PY) -m hinfgen.bench
 	$(PY) -m hinfgen.bench.identification
 	$(PY) -m hinfgen.bench.cli_startup
+
+LINT_STAMP := $(VENV)/.installed-lint
+
+$(LINT_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[lint]'
+	touch $(LINT_STAMP)
+
+# ruff (rules and format in pyproject.toml's [tool.ruff]) and mypy ([tool.mypy]) on hinfgen/
+lint: $(LINT_STAMP)
+	$(VENV)/bin/ruff check hinfgen
+	$(VENV)/bin/ruff format --check hinfgen
+	$(VENV)/bin/mypy
 
 # The host SIL: the generated real-time step at a fixed DT against the simulated RM-10 (SIL_ARGS="-h").
 sil: $(STAMP)

@@ -12,11 +12,24 @@ when first used, so that ``import hinfgen`` (and ``hinfgen --version``) loads no
     out = hinfgen.generate(robot, design, "build/rm10")
     controller = hinfgen.load_controller(out.directory)
 """
+
 __version__ = "0.1.0"
 
 #: The names of :mod:`hinfgen.api` that ``hinfgen`` re-exports.
-__all__ = ["load_robot", "model", "gains", "generate", "verify", "simulate", "export_robot", "load_controller",
-           "ModelSummary", "Generated", "SimulationResult", "Exported"]
+__all__ = [
+    "load_robot",
+    "model",
+    "gains",
+    "generate",
+    "verify",
+    "simulate",
+    "export_robot",
+    "load_controller",
+    "ModelSummary",
+    "Generated",
+    "SimulationResult",
+    "Exported",
+]
 
 
 def __getattr__(name: str):

@@ -7,6 +7,7 @@ reads (a built-in name, a ``.yaml`` or ``.urdf`` path), raises
 :class:`~hinfgen.util.errors.HinfgenError` with the command line's message on bad input, and
 imports the stage it needs when it is called (``import hinfgen`` stays cheap).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -21,8 +22,10 @@ if TYPE_CHECKING:
     from ..design.gains import Design
     from ..robot.model import Robot
 
-def load_robot(source, *, base: str | None = None, tip: str | None = None,
-               reduction: Literal["full", "diagonal"] | None = None) -> Robot:
+
+def load_robot(
+    source, *, base: str | None = None, tip: str | None = None, reduction: Literal["full", "diagonal"] | None = None
+) -> Robot:
     """A robot from a built-in name (``rm10``, ``puma560``, …), a robot file (``.yaml``) or a URDF.
 
     ``base``/``tip``: the URDF links the chain runs between; ``reduction='diagonal'`` keeps only
@@ -42,26 +45,46 @@ def _robot(robot) -> Robot:
     return robot if isinstance(robot, Robot) else load_robot(robot)
 
 
-def model(robot, *, backend: Literal["casadi", "sympy"] = "casadi") -> ModelSummary:
-    """Derive M, G, Ṁ (eq. 9), N (eq. 10) and C = Ṁ/2 + N and summarise them (``hinfgen model``)."""
+def model(robot, *, backend: str = "casadi") -> ModelSummary:
+    """Derive M, G, Ṁ (eq. 9), N (eq. 10) and C = Ṁ/2 + N and summarise them (``hinfgen model``);
+    ``backend``: ``'casadi'`` (fast, what code generation reads) or ``'sympy'`` (readable, LaTeX)."""
     from ..dynamics.symbolic import derive
 
     robot = _robot(robot)
     dyn = derive(robot, backend)
     return ModelSummary(
-        name=robot.name, dof=robot.ndof, joints=tuple(j.kind for j in robot.joints),
-        masses_kg=tuple(float(m) for m in robot.masses), model_reduction=robot.model_reduction, backend=backend,
-        derivation_seconds=dyn.seconds, op_counts=dyn.op_counts(), digest=robot.digest(),
+        name=robot.name,
+        dof=robot.ndof,
+        joints=tuple(j.kind for j in robot.joints),
+        masses_kg=tuple(float(m) for m in robot.masses),
+        model_reduction=robot.model_reduction,
+        backend=backend,
+        derivation_seconds=dyn.seconds,
+        op_counts=dyn.op_counts(),
+        digest=robot.digest(),
         armature=tuple(float(a) for a in robot.armatures),
         drives=tuple(dataclasses.asdict(j.drive) for j in robot.joints),
-        friction=tuple(dataclasses.asdict(j.friction) for j in robot.joints), dynamics=dyn)
+        friction=tuple(dataclasses.asdict(j.friction) for j in robot.joints),
+        dynamics=dyn,
+    )
 
 
-def gains(robot, *, weights: str | Path | None = None, w1: float | None = None, w2: float | None = None,
-           w3: float | None = None, wu: float | None = None, gamma: float | None = None,
-           law: Literal["pid", "pd"] | None = None, inflate: bool = False,
-           search: Literal["min-gamma", "min-gamma-rho"] | None = None, tol: float = 1e-4,
-           gamma_hi: float | None = None, progress: Callable[[str], None] | None = None) -> Design:
+def gains(
+    robot,
+    *,
+    weights: str | Path | None = None,
+    w1: float | None = None,
+    w2: float | None = None,
+    w3: float | None = None,
+    wu: float | None = None,
+    gamma: float | None = None,
+    law: Literal["pid", "pd"] | None = None,
+    inflate: bool = False,
+    search: Literal["min-gamma", "min-gamma-rho"] | None = None,
+    tol: float = 1e-4,
+    gamma_hi: float | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Design:
     """Synthesise and certify the gains (``hinfgen gains``); a design that fails a check is refused.
 
     With no weights: the paper's Table 2 (particular case, γ = √2·wu). ``w1, w2, w3, wu``: the
@@ -93,17 +116,26 @@ def gains(robot, *, weights: str | Path | None = None, w1: float | None = None, 
         if law_ == "pd" and "w3" in given:
             raise HinfgenError("--w3 weights the integral error, which the PD law does not have")
         base = table2(law_)
-        chosen = ParticularWeights(given.get("w1", base.w1), given.get("w2", base.w2),
-                                   given.get("w3", base.w3) if law_ == "pid" else None, given.get("wu", base.wu),
-                                   law=law_, source="command line" if given else base.source)
+        chosen = ParticularWeights(
+            given.get("w1", base.w1),
+            given.get("w2", base.w2),
+            given.get("w3", base.w3) if law_ == "pid" else None,
+            given.get("wu", base.wu),
+            law=law_,
+            source="command line" if given else base.source,
+        )
     if inflate and not isinstance(chosen, GeneralWeights):
-        raise HinfgenError("--inflate applies to a general weights file (Q, R, Cbar); the particular case "
-                           "satisfies the (1,1) block exactly for every gamma > wu")
+        raise HinfgenError(
+            "--inflate applies to a general weights file (Q, R, Cbar); the particular case "
+            "satisfies the (1,1) block exactly for every gamma > wu"
+        )
     if search is not None:
         if chosen.law == "pd":
-            raise HinfgenError(f"--{search} uses the general PID algorithm; the PD law is certified for every "
-                               "gamma > wu")
+            raise HinfgenError(
+                f"--{search} uses the general PID algorithm; the PD law is certified for every gamma > wu"
+            )
         if isinstance(chosen, ParticularWeights):
+            assert chosen.w3 is not None  # the PID law's weights (the PD law was refused above)
             Q, R, Cbar = particular_matrices(n, chosen.w1, chosen.w2, chosen.w3, chosen.wu)
         else:
             Q, R, Cbar = chosen.Q, chosen.R, chosen.Cbar
@@ -115,8 +147,10 @@ def gains(robot, *, weights: str | Path | None = None, w1: float | None = None, 
             return pd_design(n, chosen.w1, chosen.w2, chosen.wu, gamma)
         return particular_design(n, chosen.w1, chosen.w2, chosen.w3, chosen.wu, gamma)
     if gamma is None:
-        raise HinfgenError(f"{chosen.source}: the general case needs gamma: give --gamma, a 'gamma:' field in "
-                           f"the weights file, or --min-gamma")
+        raise HinfgenError(
+            f"{chosen.source}: the general case needs gamma: give --gamma, a 'gamma:' field in "
+            f"the weights file, or --min-gamma"
+        )
     return general_design(chosen.Q, chosen.R, chosen.Cbar, gamma, inflate=inflate)
 
 
@@ -126,10 +160,19 @@ def _compensation(robot: Robot, fraction: float, velocity: float | None):
     return FrictionCompensation.from_robot(robot, fraction, velocity)
 
 
-def generate(robot, design: Design | None = None, out: str | Path | None = None, *, dt: float = 1e-3,
-             precision: Literal["double", "float"] = "double", target: Literal["host", "ds1103"] = "host",
-             friction_compensation: float = 0.0, friction_velocity: float | None = None,
-             reference: str | Path | None = None, on_compile: Callable[[str], None] | None = None) -> Generated:
+def generate(
+    robot,
+    design: Design | None = None,
+    out: str | Path | None = None,
+    *,
+    dt: float = 1e-3,
+    precision: Literal["double", "float"] = "double",
+    target: Literal["host", "ds1103"] = "host",
+    friction_compensation: float = 0.0,
+    friction_velocity: float | None = None,
+    reference: str | Path | None = None,
+    on_compile: Callable[[str], None] | None = None,
+) -> Generated:
     """Render the C controller and write it to ``out`` (default ``generated/<name>``; ``hinfgen generate``).
 
     ``design``: a :func:`gains` result (default: Table 2). ``dt``: the sample time (s). ``target='ds1103'``
@@ -147,22 +190,46 @@ def generate(robot, design: Design | None = None, out: str | Path | None = None,
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {dt}")
     design = gains(robot) if design is None else design
     fourier = None if reference is None else read_excitation(Path(reference), robot.ndof, robot.name)
-    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision, target=target,
-                          friction_compensation=_compensation(robot, friction_compensation, friction_velocity),
-                          reference=fourier)
+    spec = ControllerSpec(
+        robot=robot,
+        design=design,
+        dt=dt,
+        precision=precision,
+        target=target,
+        friction_compensation=_compensation(robot, friction_compensation, friction_velocity),
+        reference=fourier,
+    )
     rendered = codegen.render(spec, on_compile=on_compile)
     directory = codegen.write(rendered, Path(out) if out is not None else Path("generated") / spec.prefix)
-    return Generated(directory=Path(directory), prefix=spec.prefix,
-                     files=tuple(sorted(n for n in rendered.files if not n.startswith("."))),
-                     digest=rendered.digest, operations=dict(sorted(rendered.ops.items())),
-                     ppc750=rendered.ppc750, warnings=tuple(codegen.warnings(spec)))
+    return Generated(
+        directory=Path(directory),
+        prefix=spec.prefix,
+        files=tuple(sorted(n for n in rendered.files if not n.startswith("."))),
+        digest=rendered.digest,
+        operations=dict(sorted(rendered.ops.items())),
+        ppc750=rendered.ppc750,
+        warnings=tuple(codegen.warnings(spec)),
+    )
 
 
-def verify(robot, design: Design | None = None, *, states: int = 1000, steps: int = 1000,
-           precision: Literal["double", "float"] = "double", target: Literal["host", "ppc750"] = "host",
-           seed: int = 0, dt: float = 1e-3, out: str | Path | None = None, jobs: int = 1, sizes: bool = False,
-           friction_compensation: float = 0.0, friction_velocity: float | None = None,
-           tolerance: float | None = None, progress: Callable[[str], None] | None = None) -> Report:
+def verify(
+    robot,
+    design: Design | None = None,
+    *,
+    states: int = 1000,
+    steps: int = 1000,
+    precision: Literal["double", "float"] = "double",
+    target: Literal["host", "ppc750"] = "host",
+    seed: int = 0,
+    dt: float = 1e-3,
+    out: str | Path | None = None,
+    jobs: int = 1,
+    sizes: bool = False,
+    friction_compensation: float = 0.0,
+    friction_velocity: float | None = None,
+    tolerance: float | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Report:
     """Generate, compile and compare the C with the independent NumPy reference (``hinfgen verify``).
 
     ``states`` random states for M, C, G and the law, ``steps`` consecutive step calls, from
@@ -178,18 +245,45 @@ def verify(robot, design: Design | None = None, *, states: int = 1000, steps: in
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {dt}")
     robot = _robot(robot)
     design = gains(robot) if design is None else design
-    extra = {} if progress is None else {"progress": progress}
-    return verify_controller(robot, design, states=states, steps=steps, precision=precision, target=target,
-                             seed=seed, dt=dt, out=out, jobs=jobs, sizes=sizes,
-                             compensation=_compensation(robot, friction_compensation, friction_velocity),
-                             tolerance=tolerance, **extra)
+    return verify_controller(
+        robot,
+        design,
+        states=states,
+        steps=steps,
+        precision=precision,
+        target=target,
+        seed=seed,
+        dt=dt,
+        out=out,
+        jobs=jobs,
+        sizes=sizes,
+        progress=progress if progress is not None else _silent,
+        compensation=_compensation(robot, friction_compensation, friction_velocity),
+        tolerance=tolerance,
+    )
 
 
-def simulate(robot, *, laws: tuple[str, ...] = ("pid",), w1: float = 0.5, w2: float = 1.0, w3: float = 3.0,
-             wu: float = 0.4, gamma: float | None = None, out: str | Path | None = None, plots: bool = True,
-             friction: str = "none", friction_compensation: float = 0.0,
-             progress: Callable[[str, int, int], None] | None = None,
-             warn: Callable[[str], None] | None = None, **scenario) -> SimulationResult:
+def _silent(message: str) -> None:
+    """A progress callback that says nothing."""
+
+
+def simulate(
+    robot,
+    *,
+    laws: tuple[str, ...] = ("pid",),
+    w1: float = 0.5,
+    w2: float = 1.0,
+    w3: float = 3.0,
+    wu: float = 0.4,
+    gamma: float | None = None,
+    out: str | Path | None = None,
+    plots: bool = True,
+    friction: str = "none",
+    friction_compensation: float = 0.0,
+    progress: Callable[[str, int, int], None] | None = None,
+    warn: Callable[[str], None] | None = None,
+    **scenario,
+) -> SimulationResult:
     """The generated C controller in closed loop with the robot's dynamics (``hinfgen simulate``).
 
     ``laws``: any of ``pid`` (this paper's), ``pd`` (Feng–Postlethwaite), ``ct`` (computed torque),
@@ -210,20 +304,23 @@ def simulate(robot, *, laws: tuple[str, ...] = ("pid",), w1: float = 0.5, w2: fl
 
         check_destination(out)  # fail before the run, not after it
     try:
-        setting = Scenario(friction=friction_model(robot, friction, 1.0),
-                           compensation=_compensation(robot, friction_compensation, None), **scenario)
+        setting = Scenario(
+            friction=friction_model(robot, friction, 1.0),
+            compensation=_compensation(robot, friction_compensation, None),
+            **scenario,
+        )
     except TypeError as err:
         raise HinfgenError(f"simulate: {err}") from None
-    designs = {law: make_design(law, robot.ndof, w1=w1, w2=w2, w3=w3, wu=wu, gamma=gamma)
-               for law in dict.fromkeys(laws)}
+    designs = {
+        law: make_design(law, robot.ndof, w1=w1, w2=w2, w3=w3, wu=wu, gamma=gamma) for law in dict.fromkeys(laws)
+    }
     sim = _simulate(robot, designs, setting, progress=progress, warn=warn)
     directory = None
     if out is not None:
         from ..sim.results import write_results
 
         directory = Path(write_results(sim, out, plots=plots))
-    return SimulationResult(metrics=sim.metrics(), simulation=sim, directory=directory,
-                            warnings=tuple(sim.warnings))
+    return SimulationResult(metrics=sim.metrics(), simulation=sim, directory=directory, warnings=tuple(sim.warnings))
 
 
 def export_robot(robot, *, mjcf: str | Path | None = None, urdf: str | Path | None = None) -> tuple[Exported, ...]:

@@ -4,6 +4,7 @@ A design is :class:`hinfgen.design.gains.Design` and a verification
 :class:`hinfgen.check.compare.Report`; these hold what ``model``, ``generate``, ``simulate`` and
 ``export`` return.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -35,11 +36,20 @@ class ModelSummary:
 
     def to_dict(self) -> dict:
         """The summary as JSON-ready data (``hinfgen model --json``), without ``dynamics``."""
-        return {"name": self.name, "dof": self.dof, "joints": list(self.joints), "masses_kg": list(self.masses_kg),
-                "model_reduction": self.model_reduction, "backend": self.backend,
-                "derivation_seconds": round(self.derivation_seconds, 3), "op_counts_after_cse": dict(self.op_counts),
-                "digest": self.digest, "armature": list(self.armature), "drives": [dict(d) for d in self.drives],
-                "friction": [dict(f) for f in self.friction]}
+        return {
+            "name": self.name,
+            "dof": self.dof,
+            "joints": list(self.joints),
+            "masses_kg": list(self.masses_kg),
+            "model_reduction": self.model_reduction,
+            "backend": self.backend,
+            "derivation_seconds": round(self.derivation_seconds, 3),
+            "op_counts_after_cse": dict(self.op_counts),
+            "digest": self.digest,
+            "armature": list(self.armature),
+            "drives": [dict(d) for d in self.drives],
+            "friction": [dict(f) for f in self.friction],
+        }
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,4 +1,5 @@
 """The ``hinfgen`` command: thin wiring of the stages, one module per sub-command."""
+
 from __future__ import annotations
 
 import argparse
