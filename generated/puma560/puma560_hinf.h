@@ -5,6 +5,14 @@
  * Spec hash (robot file, weights, dt, precision): 745934d1ce26a20882f3975a210449d91b95412e9a7454e601399fa8f32c7b0d
  * Robot: 6 joints (revolute), model: full
  * Design: law=pid, case=particular, gamma=0.565685424949238, rho=0.282842712474619, weights={'form': 'particular', 'w1': 0.5, 'w2': 1.0, 'w3': 3.0, 'wu': 0.4}
+ * weights: Table 2 of the paper (w1 = 0.5, w2 = 1, w3 = 3, wu = 0.4): stable sampled at dt = 0.001 s
+ *   with margin 49.3 >= 1.5
+ * sampled-data check at dt = 0.001 s: stable for dt < 0.0493 s, margin dt_limit/dt = 49.3 (ok)
+ *     spectral radius of the zero-order-hold sampled loop in [e, ed, ei], frozen M and the skew part
+ *     of C at (q, qd), exact discretisation;
+ *     worst case over 128 states (seed 0; a quarter at rest): postures inside the position limits,
+ *     velocities inside +-(3.14, 3.14, 3.14, 3.14, 3.14, 3.14), then a local search around the 4 worst
+ *     (512 more)
  *
  * Control law (paper section 4, factored as in notes section 4):
  *   tau = M(q) (qdd_r - A2 ed - A3 e) + C(q,qd) (qd_r - A2 e - A3 ei) + G(q) - Ku [ed; e; ei]

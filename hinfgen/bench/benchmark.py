@@ -46,7 +46,7 @@ from .. import __version__
 from ..robot.model import Robot
 from ..robot.robotfile import load_robot
 from ..util.errors import HinfgenError
-from .config import (BenchError, CFLAGS, Config, DEFAULT_ROBOTS, PPC, ROOT, TABLE2, TOLERANCE, _run, _say,
+from .config import (BenchError, CFLAGS, Config, DEFAULT_ROBOTS, PPC, ROOT, TOLERANCE, _run, _say,
     _timed, _timed_cpu, _version)
 from .harness import (PIN_DEFINES, find_pinocchio, harness_sources, input_text, object_sizes, parse_check,
     parse_output, pinocchio_harness, random_states)
@@ -67,9 +67,11 @@ print(json.dumps({"seconds": derive(robot, "sympy").seconds}))
 
 
 def table2_design(n: int):
-    from ..design.closed_form import particular_design
+    """The Table 2 design for every robot, so that the op counts compare (``synthesis.design_of_weights``)."""
+    from ..design.synthesis import design_of_weights
+    from ..design.weights import table2
 
-    return particular_design(n, *TABLE2)
+    return design_of_weights(n, table2())
 
 
 def saturation_share(robot: Robot, design, states: np.ndarray) -> float | None:

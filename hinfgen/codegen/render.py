@@ -12,6 +12,7 @@ import dataclasses
 import functools
 import importlib.resources
 import math
+import textwrap
 from pathlib import Path
 from typing import Callable
 
@@ -22,7 +23,6 @@ from .. import __version__
 from ..util import exact
 from ..targets import footprint
 from . import lawgraph, sincos
-from ..design import sampling
 from ..design.law import law_matrices
 from ..dynamics.graphs import coriolis_matrix_function, gravity_function, mass_matrix_function
 from ..util.cache import cache_root
@@ -145,6 +145,17 @@ def design_summary(design) -> str:
     data = design.to_dict()
     keys = [k for k in ("law", "case", "gamma", "rho", "weights") if k in data]
     return ", ".join(f"{k}={data[k]}" for k in keys)
+
+
+def synthesis_lines(synthesis) -> list[str]:
+    """The header's lines on the weights' choice and the sampled-data check (none without a synthesis)."""
+    if synthesis is None:
+        return []
+    out = []
+    for line in synthesis.lines():
+        indent = len(line) - len(line.lstrip())
+        out += textwrap.wrap(line, width=100, initial_indent=" " * indent, subsequent_indent=" " * (indent + 2))
+    return out
 
 
 def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
@@ -287,6 +298,7 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "joint_kinds": ", ".join(kinds),
         "reduction": robot.model_reduction,
         "design_summary": design_summary(spec.design),
+        "synthesis_lines": synthesis_lines(spec.synthesis),
         "compensation": _compensation_context(spec.friction_compensation),
         "precision": spec.precision,
         "dt_literal": literal(spec.dt, lit),
@@ -344,12 +356,5 @@ def write(rendered: Rendered, out: Path) -> Path:
 
 
 def warnings(spec: ControllerSpec) -> list[str]:
-    """What a user should know before running the generated controller."""
-    out = []
-    limit = sampling.dt_limit(spec.robot, spec.design)
-    if spec.dt >= limit:
-        out.append(f"dt = {spec.dt:g} s is above the estimated zero-order-hold stability limit "
-                   f"{limit:.3g} s of the fast s-loop (notes section 6); expect an unstable closed loop")
-    elif spec.dt > 0.5 * limit:
-        out.append(f"dt = {spec.dt:g} s is more than half the estimated stability limit {limit:.3g} s")
-    return out
+    """What a user should know before running the generated controller (the synthesis's warnings)."""
+    return [] if spec.synthesis is None else list(spec.synthesis.warnings)

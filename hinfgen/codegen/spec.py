@@ -33,6 +33,9 @@ class ControllerSpec:
     target: Target = "host"
     friction_compensation: object = None  # compensation.FrictionCompensation, or None for none
     reference: object = None  # excitation.Fourier the real-time program follows, or None for the quintic
+    # design.synthesis.Synthesis: the weights' choice and the sampled-data check, recorded in the header.
+    # Not hashed: a function of the robot, the design and dt, which are.
+    synthesis: object = None
 
     @property
     def prefix(self) -> str:

@@ -6,12 +6,9 @@ import json
 import sys
 import time
 
-from ..design.closed_form import particular_design, particular_matrices
 from ..design.gains import Design
-from ..design.general import general_design
-from ..design.pd import pd_design
-from ..design.search import min_gamma_design
-from ..design.search import min_gamma_rho_design
+from ..design.synthesis import Synthesis, synthesise
+from ..design.synthesis import design_of_weights
 from ..util.errors import HinfgenError
 from ..design.report import format_design
 from ..design.weights import GeneralWeights, ParticularWeights, load_weights, table2
@@ -44,6 +41,7 @@ def register(subparsers) -> None:
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     common.add_robot_argument(parser)
     add_design_arguments(parser)
+    add_sampling_arguments(parser)
     parser.add_argument("--json", action="store_true", help="machine-readable output")
     parser.set_defaults(func=run)
 
@@ -102,31 +100,45 @@ def _progress_printer():
     return say
 
 
+def _search(args) -> str | None:
+    return "min-gamma" if args.min_gamma else ("min-gamma-rho" if args.min_gamma_rho else None)
+
+
+def add_sampling_arguments(parser: argparse.ArgumentParser, dt: bool = True) -> None:
+    """``--dt`` (if asked) and ``--allow-unstable``, shared with ``generate`` and ``simulate``."""
+    if dt:
+        parser.add_argument("--dt", type=float, default=1e-3, help="sample time in seconds (default 1e-3): the "
+                            "design is checked for the zero-order-hold loop at it")
+    parser.add_argument("--allow-unstable", action="store_true",
+                        help="go on with weights or a dt that the sampled-data check finds unstable (for a study "
+                             "of the failure; the outputs say so)")
+
+
+def synthesis_from_args(args, robot, dt: float) -> Synthesis:
+    """The design for ``robot`` at ``dt`` from the command line (``design.synthesis.synthesise``)."""
+    weights = _weights_from_args(args, robot.ndof)
+    given = args.weights or any(getattr(args, k) is not None for k in ("w1", "w2", "w3", "wu"))
+    return synthesise(robot, dt, weights if given else None, law=args.law, gamma=args.gamma, search=_search(args),
+                      tol=args.tol, gamma_hi=args.gamma_hi, inflate=args.inflate,
+                      allow_unstable=getattr(args, "allow_unstable", False), progress=_progress_printer())
+
+
 def design_from_args(args, n: int) -> Design:
+    """The design of the weights options alone, without the sampled-data check (``verify``)."""
     weights = _weights_from_args(args, n)
     if args.inflate and not isinstance(weights, GeneralWeights):
         raise HinfgenError("--inflate applies to a general weights file (Q, R, Cbar); the particular case "
                            "satisfies the (1,1) block exactly for every gamma > wu")
-    if args.min_gamma or args.min_gamma_rho:
-        option = "--min-gamma" if args.min_gamma else "--min-gamma-rho"
-        if weights.law == "pd":
-            raise HinfgenError(f"{option} uses the general PID algorithm; the PD law is certified for every "
-                               "gamma > wu")
-        if isinstance(weights, ParticularWeights):
-            Q, R, Cbar = particular_matrices(n, weights.w1, weights.w2, weights.w3, weights.wu)
-        else:
-            Q, R, Cbar = weights.Q, weights.R, weights.Cbar
-        search = min_gamma_design if args.min_gamma else min_gamma_rho_design
-        return search(Q, R, Cbar, tol=args.tol, gamma_hi=args.gamma_hi, progress=_progress_printer())
-    gamma = args.gamma if args.gamma is not None else weights.gamma
-    if isinstance(weights, ParticularWeights):
-        if weights.law == "pd":
-            return pd_design(n, weights.w1, weights.w2, weights.wu, gamma)
-        return particular_design(n, weights.w1, weights.w2, weights.w3, weights.wu, gamma)
-    if gamma is None:
-        raise HinfgenError(f"{weights.source}: the general case needs gamma: give --gamma, a 'gamma:' field in "
-                           f"the weights file, or --min-gamma")
-    return general_design(weights.Q, weights.R, weights.Cbar, gamma, inflate=args.inflate)
+    return design_of_weights(n, weights, args.gamma, _search(args), args.tol, args.gamma_hi, args.inflate,
+                            _progress_printer())
+
+
+def print_notes(synthesis: Synthesis) -> None:
+    """The synthesis's notes and warnings on stderr."""
+    for note in synthesis.notes:
+        print(f"note: {note}", file=sys.stderr)
+    for warning in synthesis.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
 
 
 def dumps(obj, indent: int = 0) -> str:
@@ -146,11 +158,15 @@ def dumps(obj, indent: int = 0) -> str:
 
 def run(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args, show_warnings=not args.json)
-    design = design_from_args(args, robot.ndof)
+    synthesis = synthesis_from_args(args, robot, args.dt)
+    design = synthesis.design
     if args.json:
         out = design.to_dict()
         out["robot"] = {"name": robot.name, "ndof": robot.ndof, "digest": robot.digest()}
+        out["synthesis"] = synthesis.to_dict()
         sys.stdout.write(dumps(out) + "\n")
     else:
-        sys.stdout.write(format_design(design, robot.name))
+        print(f"weights: {synthesis.choice}")
+        sys.stdout.write(format_design(design, robot.name, synthesis.sampled))
+        print_notes(synthesis)
     return 0

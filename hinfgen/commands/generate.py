@@ -10,7 +10,7 @@ from ..util.errors import HinfgenError
 from ..codegen.spec import ControllerSpec
 from ..ident.excitation import read_excitation
 from . import common
-from .gains import add_design_arguments, design_from_args
+from .gains import add_design_arguments, add_sampling_arguments, print_notes, synthesis_from_args
 
 
 def register(subparsers) -> None:
@@ -19,7 +19,7 @@ def register(subparsers) -> None:
     common.add_robot_argument(parser)
     add_design_arguments(parser)
     parser.add_argument("--out", type=Path, default=None, help="output directory (default generated/<name>)")
-    parser.add_argument("--dt", type=float, default=1e-3, help="sample time in seconds (default 1e-3)")
+    add_sampling_arguments(parser)
     parser.add_argument("--precision", choices=["double", "float"], default="double")
     parser.add_argument("--target", choices=["host", "ds1103"], default="host",
                         help="ds1103 adds the real-time main and its board adapter")
@@ -34,10 +34,11 @@ def spec_from_args(args: argparse.Namespace) -> ControllerSpec:
     robot = common.robot_from_args(args)
     if not (args.dt > 0 and args.dt < 1.0):
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {args.dt}")
-    design = design_from_args(args, robot.ndof)
+    synthesis = synthesis_from_args(args, robot, args.dt)
     reference = None if args.reference is None else read_excitation(args.reference, robot.ndof, robot.name)
-    return ControllerSpec(robot=robot, design=design, dt=args.dt, precision=args.precision, target=args.target,
-                          friction_compensation=common.compensation_from_args(args, robot), reference=reference)
+    return ControllerSpec(robot=robot, design=synthesis.design, dt=args.dt, precision=args.precision,
+                          target=args.target, friction_compensation=common.compensation_from_args(args, robot),
+                          reference=reference, synthesis=synthesis)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -48,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     codegen.write(rendered, out)
     print(f"wrote {out}/ ({', '.join(sorted(n for n in rendered.files if not n.startswith('.')))})")
     print(f"  spec {rendered.digest[:16]}, {spec.precision}, dt = {spec.dt:g} s, law {spec.design.law}")
+    for line in spec.synthesis.lines():
+        print(f"  {line}")
     for name, ops in sorted(rendered.ops.items()):
         print(f"  {spec.prefix}_{'control_law' if name == 'law' else name}: {ops} operations")
     size = rendered.ppc750
@@ -56,6 +59,5 @@ def run(args: argparse.Namespace) -> int:
               f"{size.constants} bytes of constants")
     elif size is not None:
         print(f"warning: PowerPC 750 object size not measured: {size.missing}", file=sys.stderr)
-    for warning in codegen.warnings(spec):
-        print(f"warning: {warning}", file=sys.stderr)
+    print_notes(spec.synthesis)
     return 0

@@ -8,6 +8,8 @@ import time
 from pathlib import Path
 
 from ..design.gains import TABLE2
+from ..design.synthesis import synthesise
+from ..design.weights import ParticularWeights, table2
 from ..ident.excitation import read_excitation
 from ..sim.friction import FRICTION_KINDS, friction_model
 from ..ident.measurements import held_torque_at_samples, write_measurement
@@ -47,9 +49,13 @@ def register(subparsers) -> None:
                            "with a constant PID. Repeat to compare (default: pid)")
     for name, helptext in (("w1", "speed-error weight"), ("w2", "position-error weight"),
                            ("w3", "integral-error weight"), ("wu", "control-effort weight")):
-        laws.add_argument(f"--{name}", type=float, default=TABLE2[name], metavar="W",
-                          help=f"{helptext} (default {TABLE2[name]:g}, Table 2)")
+        laws.add_argument(f"--{name}", type=float, default=None, metavar="W",
+                          help=f"{helptext} (default: Table 2, {TABLE2[name]:g}, where it is stable sampled at "
+                               f"--dt, else the closest weights that are; ct: Table 2)")
     laws.add_argument("--gamma", type=float, default=None, help="attenuation level (default sqrt(2) wu)")
+    laws.add_argument("--allow-unstable", action="store_true",
+                      help="go on with weights or a dt that the sampled-data check finds unstable (a study of the "
+                           "failure; the summary says so)")
     laws.add_argument("--ct-bandwidth", type=float, default=None, metavar="RAD_S",
                       help="ct: pole of the critically damped triple (default sqrt(w3/w1), the H-inf filter's)")
     parser.add_argument("--paper", action="store_true",
@@ -159,6 +165,26 @@ def scenario_from_args(args, robot) -> Scenario:
                     seed=args.seed, precision=args.precision)
 
 
+def _design(args, robot, law: str):
+    """The design of one law: H-inf laws through ``synthesise`` (checked sampled at --dt), ct from the weights."""
+    flags = {k: getattr(args, k) for k in ("w1", "w2", "w3", "wu") if getattr(args, k) is not None}
+    if law == "ct":
+        weights = {**TABLE2, **flags}
+        return make_design("ct", robot.ndof, w1=weights["w1"], w3=weights["w3"], ct_bandwidth=args.ct_bandwidth)
+    weights = None
+    if flags or args.gamma is not None:
+        base = table2(law)
+        weights = ParticularWeights(flags.get("w1", base.w1), flags.get("w2", base.w2),
+                                    flags.get("w3", base.w3) if law == "pid" else None, flags.get("wu", base.wu),
+                                    law=law, source="command line" if flags else base.source)
+    synthesis = synthesise(robot, args.dt, weights, law=law, gamma=args.gamma, allow_unstable=args.allow_unstable)
+    if not args.quiet:
+        print(f"{LAW_TITLES[law]}: weights {synthesis.choice}", file=sys.stderr)
+        for note in synthesis.notes:  # the warnings on dt come with the run's own (experiment.simulate)
+            print(f"note: {note}", file=sys.stderr)
+    return synthesis.design
+
+
 def run_command(args: argparse.Namespace) -> int:
     if args.paper and args.reduction is None:
         args.reduction = "diagonal"  # section 5: "a very simplified model that only takes into account diagonal terms"
@@ -170,8 +196,7 @@ def run_command(args: argparse.Namespace) -> int:
         fourier = read_excitation(args.reference, robot.ndof)
         scenario = dataclasses.replace(scenario, reference=fourier.at, q0=tuple(fourier.at(0.0)[0]))
     laws = list(dict.fromkeys(args.law or ["pid"]))
-    designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
-                                gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
+    designs = {law: _design(args, robot, law) for law in laws}
     out = args.out or Path("results") / robot.name
     from ..sim.results import check_destination, plant_friction_notes, section5_lines, write_results
 

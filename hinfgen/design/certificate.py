@@ -187,3 +187,8 @@ def certify(*, law: Law, Q, R, Cbar, gamma: float, rho: float, T2, T3=None, Y, S
                        storage_eigenvalues=tuple(float(v) for v in storage),
                        filter_poles=tuple(complex(p) for p in poles),
                        gamma_rho=float(gamma * rho), hj_max_eig=hj)
+
+
+def sampled_data_check(margin: float) -> Check:
+    """The sampled-data check as a certificate row: ``dt_limit/dt > 1`` (``sampling.SampledCheck``)."""
+    return _check("sampled_data", "zero-order-hold loop stable at dt: margin dt_limit/dt", margin, ">", 1.0)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .certificate import sampled_data_check
 from .gains import Design
 
 
@@ -57,10 +58,11 @@ def _poles(poles) -> str:
     return _grouped(shown, fmt) if len(shown) else "none"
 
 
-def _certificate_lines(design: Design) -> list[str]:
+def _certificate_lines(design: Design, sampled=None) -> list[str]:
     cert = design.certificate
     rows = []
-    for c in cert.checks:
+    checks = cert.checks + (() if sampled is None else (sampled_data_check(sampled.margin),))
+    for c in checks:
         rows.append((c.description, f"{c.value:.6g}", f"{c.relation} {c.threshold:.3g}",
                      "ok" if c.passed else "FAIL"))
     w0 = max(len(r[0]) for r in rows)
@@ -76,12 +78,17 @@ def _certificate_lines(design: Design) -> list[str]:
     lines.append(f"  error-filter poles ({filt}): {_poles(cert.filter_poles)}")
     lines.append(f"  γ·ρ = {_g(cert.gamma_rho)}  (L2 gain bound from the torque disturbance d_τ to z, "
                  f"since d = ρ d_τ)")
-    lines.append("result: " + ("CERTIFIED" if cert.passed else "REFUSED"))
+    if sampled is not None:
+        lines.extend("  " + line for line in sampled.describe())
+    passed = cert.passed and (sampled is None or sampled.stable)
+    lines.append("result: " + ("CERTIFIED" if passed else "REFUSED") + (
+        "" if sampled is None or sampled.stable else " (unstable sampled; generated only with --allow-unstable)"))
     return lines
 
 
-def format_design(design: Design, robot_name: str) -> str:
-    """The whole report: weights, γ and ρ, T, the storage, the gains, the certificate."""
+def format_design(design: Design, robot_name: str, sampled=None) -> str:
+    """The whole report: weights, γ and ρ, T, the storage, the gains, the certificate (with the
+    sampled-data check ``sampled``, a ``sampling.SampledCheck``, if given)."""
     n = design.n
     law = "PID law (paper sections 3-4)" if design.law == "pid" else \
         "PD law (Feng-Postlethwaite predecessor, notes §7)"
@@ -187,5 +194,5 @@ def format_design(design: Design, robot_name: str) -> str:
                    f"{s['solves']} starts over O(n)×O(n); {s['admissible_roots']} with V > 0 and a "
                    f"Hurwitz filter)")
     out.append("")
-    out.extend(_certificate_lines(design))
+    out.extend(_certificate_lines(design, sampled))
     return "\n".join(line.rstrip() for line in "\n".join(out).splitlines()) + "\n"

@@ -5,11 +5,12 @@ reads the measured ``q, q̇`` and the reference of the C trajectory generator an
 which a zero-order hold applies to the plant until the next sample. Nothing of the controller is
 re-implemented in Python; torque saturation and conditional integration are the controller's own.
 :func:`make_design` and :func:`build_controller` make the law's design and its C;
-:func:`dt_limit` is the zero-order-hold bound of notes §6 (``design.sampling``).
+:func:`dt_limit` is the zero-order-hold bound of docs/theory.md §9 (``design.sampling``).
 """
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tempfile
 import time
@@ -20,10 +21,9 @@ import numpy as np
 
 from ..codegen import render as codegen
 from ..codegen.spec import ControllerSpec
-from ..design.closed_form import particular_design
-from ..design.pd import pd_design
+from ..design.synthesis import design_of_weights
+from ..design.weights import ParticularWeights
 from ..design.baseline import ComputedTorqueDesign, computed_torque_design
-from ..dynamics import reference
 from ..robot.model import Robot
 from ..util.errors import HinfgenError
 from .plant import Plant, default_substeps, make_plant
@@ -38,14 +38,12 @@ def make_design(law: str, n: int, *, w1: float = 0.5, w2: float = 1.0, w3: float
                 gamma: float | None = None, ct_bandwidth: float | None = None):
     """The design of one law from particular-case weights (defaults: the paper's Table 2).
 
-    ``'pid'``: :func:`particular_design`; ``'pd'``: :func:`pd_design`
-    (``w3`` unused); ``'ct'``: :func:`baseline.computed_torque_design` with the
+    ``'pid'``, ``'pd'`` (``w3`` unused): ``synthesis.design_of_weights``, without the
+    sampled-data check (``synthesis.synthesise`` picks weights for a robot and a dt); ``'ct'``: :func:`baseline.computed_torque_design` with the
     bandwidth of the H∞ filter of the same weights unless ``ct_bandwidth``.
     """
-    if law == "pid":
-        return particular_design(n, w1, w2, w3, wu, gamma)
-    if law == "pd":
-        return pd_design(n, w1, w2, wu, gamma)
+    if law in ("pid", "pd"):
+        return design_of_weights(n, ParticularWeights(w1, w2, w3 if law == "pid" else None, wu, gamma, law=law))
     if law == "ct":
         return computed_torque_design(n, bandwidth=ct_bandwidth, w1=w1, w3=w3)
     raise HinfgenError(f"law must be one of {', '.join(LAWS)}, got {law!r}")
@@ -71,28 +69,34 @@ def build_controller(robot: Robot, design, dt: float, precision: str = "double",
 def dt_limit(robot: Robot, design, delay: bool = False) -> float:
     """Zero-order-hold stability limit of ``design`` on ``robot`` (s).
 
-    H∞ laws: ``sampling.dt_limit`` (notes §6, frozen-model bound of the
-    s-loop, ``2/(r λmax(M⁻¹) + a)``), halved with a one-sample delay (for the
-    first-order s-loop ``z² − z + kT = 0`` is stable for ``kT < 1`` instead of
-    ``kT < 2``); computed torque: the exact bound of its sampled nominal error
-    loop (``baseline.zoh_dt_limit``), with the delay in the loop if asked.
+    H∞ laws: the sampled-data check (``sampling.check``, docs/theory.md §9: the
+    worst spectral radius of the sampled loop over postures and velocities
+    inside the limits), halved with a one-sample delay (for the first-order
+    s-loop ``z² − z + kT = 0`` is stable for ``kT < 1`` instead of ``kT < 2``);
+    computed torque: the exact bound of its sampled nominal error loop
+    (``baseline.zoh_dt_limit``), with the delay in the loop if asked.
     """
     if isinstance(design, ComputedTorqueDesign):
         return design.dt_limit(delay=delay)
+    limit = _sampled_limit(robot, design)
+    return limit / 2 if delay else limit
+
+
+@functools.lru_cache(maxsize=16)
+def _sampled_limit(robot: Robot, design) -> float:  # robots and designs hash by identity
     from ..design import sampling
 
-    limit = sampling.dt_limit(reference.full_model(robot), design)
-    return limit / 2 if delay else limit
+    return sampling.check(robot, design, 1e-3).dt_limit
 
 
 def dt_warnings(robot: Robot, design, dt: float, delay: bool = False) -> list[str]:
     """Warnings when ``dt`` is above (or above half) the stability limit of :func:`dt_limit`."""
     limit = dt_limit(robot, design, delay)
     name = LAW_TITLES.get(design.law, design.law)
-    what = "estimated zero-order-hold stability limit" + (" with the one-sample delay" if delay else "")
+    what = "sampled-data stability limit" + (" with the one-sample delay" if delay else "")
     if dt >= limit:
-        return [f"{name}: dt = {dt:g} s is above the {what} {limit:.3g} s (notes section 6); "
-                f"expect an unstable closed loop"]
+        return [f"{name}: dt = {dt:g} s is above the {what} {limit:.3g} s (docs/theory.md §9): the sampled "
+                f"closed loop is unstable; a shorter dt, a larger wu or the drives' armature fixes it"]
     if dt > 0.5 * limit:
         return [f"{name}: dt = {dt:g} s is more than half the {what} {limit:.3g} s"]
     return []
