@@ -185,10 +185,13 @@ def smallest_critical_dt(design, matrices) -> tuple[float, int]:
 
 
 def round_down(value: float, digits: int = DIGITS) -> float:
-    """``value`` rounded down to ``digits`` significant digits, in exact decimal arithmetic, as a float."""
+    """``value`` rounded down to ``digits`` significant digits, in exact decimal arithmetic, as a float.
+
+    The float is read as its shortest decimal (``repr``, as ``exact.rational`` does), so a limit
+    already rounded stays as it is."""
     if not value > 0 or not math.isfinite(value):
         return float(value)
-    d = Decimal(value)
+    d = Decimal(repr(float(value)))
     quantum = Decimal(1).scaleb(d.adjusted() - digits + 1)
     return float(d.quantize(quantum, rounding=ROUND_FLOOR))
 
