@@ -19,13 +19,19 @@ Synthesise and certify the nonlinear H-infinity PID (or PD) gains of the paper.
 Prints a, b, r (particular case) or T1 = rho I, T2, T3, S, Y, Z (general case),
 the gains K_D, K_P, K_I in terms of M and C, and a certificate: the residual of
 eq. (15), V > 0 (eq. 14), R > 0, Q - Cbar R^-1 Cbar^T > 0, gamma^2 > lambda_max(R),
-the error-filter poles and gamma*rho. A design that fails any check is refused
-(exit code 2). The weights file format is described in hinfgen/weights.py.
+the error-filter poles, gamma*rho and the sampled-data check at --dt (the
+zero-order-hold loop's worst spectral radius over postures and velocities inside
+the limits: the largest stable dt and the margin). A design that fails any check
+is refused (exit code 2). Without weight options the weights are Table 2 where
+it is stable sampled with margin, else Table 2's error weights with the smallest
+wu that is; the output says which and why. The weights file format is described
+in hinfgen/design/weights.py.
 """
 
 EPILOG = """\
 examples:
   hinfgen gains rm10                                   # the paper's Table 2 weights
+  hinfgen gains my_arm.yaml --dt 0.001                 # the default weights for that robot and sample time
   hinfgen gains rm10 --w1 0.5 --w2 1 --w3 3 --wu 0.4   # particular case (section 4)
   hinfgen gains rm10 --weights design.yaml --gamma 0.6 # general case: full Q, R, Cbar
   hinfgen gains rm10 --weights design.yaml --min-gamma # smallest certified gamma

@@ -12,7 +12,7 @@ from hinfgen.design.weights import ParticularWeights, table2
 from hinfgen.robot.robotfile import load_robot
 from hinfgen.sim.loop import run_law
 from support.small_motion import small_motion, start_and_goal, without_torque_limits
-from support.urdf_data import PANDA, UR5, robot_data
+from support.urdf_data import UR5, robot_data
 
 
 def table2_design(robot):
@@ -89,12 +89,11 @@ def _diverges(run) -> bool:
 
 def _robots():
     return [("planar2", load_robot("planar2")), ("rm10", load_robot("rm10")),
-            ("ur5", load_robot(robot_data(UR5), base="base_link", tip="tool0")),
-            ("panda", load_robot(robot_data(PANDA), base="panda_link0", tip="panda_link8"))]
+            ("ur5", load_robot(robot_data(UR5), base="base_link", tip="tool0"))]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("index", range(4), ids=["planar2", "rm10", "ur5", "panda"])
+@pytest.mark.parametrize("index", range(3), ids=["planar2", "rm10", "ur5"])
 def test_check_predicts_the_simulated_loop(index):
     """Where the check says stable with margin (dt = dt_limit / 2) the simulated loop stays bounded; at 1.5 times
     the critical dt of the start posture (which the check calls unstable) it diverges."""

@@ -97,3 +97,10 @@ def test_generate_refuses_unstable_and_writes_nothing(tmp_path, capsys):
     header = (out / "rm10_hinf.h").read_text()
     assert "UNSTABLE at this sample time, generated on request (--allow-unstable)" in header
     assert "unstable" in header and "sampled-data check at dt = 0.002 s" in header
+
+
+def test_simulate_refuses_unstable_before_running(tmp_path, capsys):
+    out = tmp_path / "results"
+    assert main(["simulate", "rm10", "--wu", "0.1", "--dt", "0.002", "--time", "0.05", "--quiet", "--no-plots",
+                 "--out", str(out)]) == 2
+    assert not out.exists() and "What works" in capsys.readouterr().err
