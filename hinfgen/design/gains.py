@@ -6,6 +6,8 @@ notes §1), ``general.general_design`` (section 3, the complete algorithm of not
 ``search.min_gamma_design`` bisecting on γ) and ``pd.pd_design`` (the Feng-Postlethwaite
 predecessor, notes §7). Every design is certified (``certificate.certify``) and refused with
 :class:`~hinfgen.util.errors.HinfgenError` naming the failed condition and its value.
+``synthesis.synthesise`` is the one place that picks among them for a robot and a sample time
+(default weights, γ searches) and adds the sampled-data check (``sampling``).
 
 The contract with code generation
 ---------------------------------
