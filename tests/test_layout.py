@@ -3,8 +3,8 @@
 Every module's ``import`` statements (module level and inside functions alike) are read with
 ``ast``. A module of one stage may import modules of its own stage and of the stages before it in
 ``STAGES``, never of a later one, and no chain of imports may come back to where it started. The
-root ``hinfgen/__init__.py`` (the version and the public ``hinfgen.load_controller``) is outside
-the stages: anything may import it and it imports nothing at module level.
+root ``hinfgen/__init__.py`` (the version, and the public API of the ``api`` stage re-exported when
+first used) is outside the stages: anything may import it and it imports nothing at module level.
 """
 from __future__ import annotations
 
