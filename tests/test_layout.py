@@ -1,4 +1,4 @@
-"""The package layout (issue 13): one sub-package per pipeline stage, imports that flow one way.
+"""The package layout: one sub-package per pipeline stage, imports that flow one way.
 
 Every module's ``import`` statements (module level and inside functions alike) are read with
 ``ast``. A module of one stage may import modules of its own stage and of the stages before it in
