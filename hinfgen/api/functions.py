@@ -12,19 +12,28 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Literal
+from typing import TYPE_CHECKING, Any, Callable, Literal, Union
 
 from ..util.errors import HinfgenError
 from .results import Exported, Generated, ModelSummary, SimulationResult
 
 if TYPE_CHECKING:
+    from ..check.binding import Controller
     from ..check.compare import Report
+    from ..design.compensation import FrictionCompensation
     from ..design.gains import Design
     from ..robot.model import Robot
 
+#: What a robot argument may be: a robot, or what :func:`load_robot` reads (a name or a path).
+RobotSource = Union["Robot", str, Path]
+
 
 def load_robot(
-    source, *, base: str | None = None, tip: str | None = None, reduction: Literal["full", "diagonal"] | None = None
+    source: RobotSource,
+    *,
+    base: str | None = None,
+    tip: str | None = None,
+    reduction: Literal["full", "diagonal"] | None = None,
 ) -> Robot:
     """A robot from a built-in name (``rm10``, ``puma560``, …), a robot file (``.yaml``) or a URDF.
 
@@ -39,13 +48,13 @@ def load_robot(
     return robot.with_reduction(reduction) if reduction else robot
 
 
-def _robot(robot) -> Robot:
+def _robot(robot: RobotSource) -> Robot:
     from ..robot.model import Robot
 
     return robot if isinstance(robot, Robot) else load_robot(robot)
 
 
-def model(robot, *, backend: str = "casadi") -> ModelSummary:
+def model(robot: RobotSource, *, backend: str = "casadi") -> ModelSummary:
     """Derive M, G, Ṁ (eq. 9), N (eq. 10) and C = Ṁ/2 + N and summarise them (``hinfgen model``);
     ``backend``: ``'casadi'`` (fast, what code generation reads) or ``'sympy'`` (readable, LaTeX)."""
     from ..dynamics.symbolic import derive
@@ -70,7 +79,7 @@ def model(robot, *, backend: str = "casadi") -> ModelSummary:
 
 
 def gains(
-    robot,
+    robot: RobotSource,
     *,
     weights: str | Path | None = None,
     w1: float | None = None,
@@ -154,14 +163,14 @@ def gains(
     return general_design(chosen.Q, chosen.R, chosen.Cbar, gamma, inflate=inflate)
 
 
-def _compensation(robot: Robot, fraction: float, velocity: float | None):
+def _compensation(robot: Robot, fraction: float, velocity: float | None) -> FrictionCompensation | None:
     from ..design.compensation import FrictionCompensation
 
     return FrictionCompensation.from_robot(robot, fraction, velocity)
 
 
 def generate(
-    robot,
+    robot: RobotSource,
     design: Design | None = None,
     out: str | Path | None = None,
     *,
@@ -213,7 +222,7 @@ def generate(
 
 
 def verify(
-    robot,
+    robot: RobotSource,
     design: Design | None = None,
     *,
     states: int = 1000,
@@ -268,7 +277,7 @@ def _silent(message: str) -> None:
 
 
 def simulate(
-    robot,
+    robot: RobotSource,
     *,
     laws: tuple[str, ...] = ("pid",),
     w1: float = 0.5,
@@ -282,7 +291,7 @@ def simulate(
     friction_compensation: float = 0.0,
     progress: Callable[[str, int, int], None] | None = None,
     warn: Callable[[str], None] | None = None,
-    **scenario,
+    **scenario: Any,
 ) -> SimulationResult:
     """The generated C controller in closed loop with the robot's dynamics (``hinfgen simulate``).
 
@@ -323,7 +332,9 @@ def simulate(
     return SimulationResult(metrics=sim.metrics(), simulation=sim, directory=directory, warnings=tuple(sim.warnings))
 
 
-def export_robot(robot, *, mjcf: str | Path | None = None, urdf: str | Path | None = None) -> tuple[Exported, ...]:
+def export_robot(
+    robot: RobotSource, *, mjcf: str | Path | None = None, urdf: str | Path | None = None
+) -> tuple[Exported, ...]:
     """Write the robot model as MJCF (MuJoCo) and/or URDF (ROS, Pinocchio, Drake; ``hinfgen export``).
 
     Both documents are made before either is written (an MJCF is compiled by MuJoCo first), so a
@@ -353,7 +364,7 @@ def export_robot(robot, *, mjcf: str | Path | None = None, urdf: str | Path | No
     return tuple(Exported(path=path, format=kind, notes=tuple(notes)) for path, kind, _, notes in documents)
 
 
-def load_controller(path, **kwargs):
+def load_controller(path: str | Path, **kwargs: Any) -> Controller:
     """Build (cached) and load a generated controller directory with cffi: a
     :class:`~hinfgen.check.binding.Controller` (``step``, ``control_law``, ``mass_matrix``,
     ``trajectory``, …, NumPy arrays in and out). ``path`` may be relative to the working directory."""
