@@ -88,7 +88,7 @@ def compare(got: Outputs, ref: Outputs, *, build: str, against: str, tolerance: 
     return rows
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Report:
     robot: str
     ndof: int

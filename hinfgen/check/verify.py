@@ -25,6 +25,7 @@ compared with the reference and with the same driver built for the host with the
 """
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 import time
 from pathlib import Path
@@ -130,5 +131,4 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
             for prec in builds:
                 obj = driver.compile_object(directories[prec], tmp / f"sizes-{prec}", toolchain.HOST)
                 report.sizes[f"{prec} {host}"] = elf.object_sizes(obj, toolchain.HOST)
-    report.seconds = time.perf_counter() - start
-    return report
+    return dataclasses.replace(report, seconds=time.perf_counter() - start)

@@ -58,8 +58,12 @@ def test_results_are_frozen(tmp_path):
     exported = api.Exported(path=tmp_path / "x.urdf", format="urdf", notes=())
     with pytest.raises(dataclasses.FrozenInstanceError):
         exported.format = "mjcf"  # type: ignore[misc]
-    for result in (api.ModelSummary, api.Generated, api.SimulationResult, api.Exported):
-        assert result.__dataclass_params__.frozen
+    from hinfgen.check.compare import Report
+    from hinfgen.design.gains import Design
+    from hinfgen.robot.model import Robot
+
+    for result in (api.ModelSummary, api.Generated, api.SimulationResult, api.Exported, Design, Report, Robot):
+        assert result.__dataclass_params__.frozen, result
 
 
 def test_export_robot_writes_urdf_that_loads_back_and_refuses_a_directory_before_writing(tmp_path):
