@@ -66,12 +66,14 @@ def _bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def workspace_states(robot: Robot, count: int = SAMPLES, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """``(q, q̇)`` drawn uniformly inside the position and velocity limits; the first quarter at rest."""
+    """``(q, q̇)`` drawn uniformly inside the position and velocity limits; the first quarter at rest, and
+    of those the first two at the middle of the ranges and at q = 0 (moved into the ranges)."""
     rng = np.random.default_rng(seed)
     low, high, speed = _bounds(robot)
     q = rng.uniform(low, high, size=(count, robot.ndof))
     qd = rng.uniform(-speed, speed, size=(count, robot.ndof))
     qd[: count // 4] = 0.0
+    q[0], q[1] = 0.5 * (low + high), np.clip(0.0, low, high)
     return q, qd
 
 
