@@ -77,15 +77,27 @@ def workspace_states(robot: Robot, count: int = SAMPLES, seed: int = 0) -> tuple
     return q, qd
 
 
+_FUNCTIONS: dict[str, tuple] = {}
+
+
+def _functions(robot: Robot) -> tuple:
+    """The CasADi M(q) and C(q, q̇) of a robot, built once per robot digest (building them is the slow part)."""
+    key = robot.digest()
+    if key not in _FUNCTIONS:
+        if len(_FUNCTIONS) >= 16:
+            _FUNCTIONS.pop(next(iter(_FUNCTIONS)))
+        _FUNCTIONS[key] = (mass_matrix_function(robot), coriolis_matrix_function(robot))
+    return _FUNCTIONS[key]
+
+
 class FrozenModel:
     """M and the skew part N of C, of the controller's model and of the full model (the plant), at states."""
 
     def __init__(self, robot: Robot):
         self.n = robot.ndof
         full = robot if robot.model_reduction == "full" else robot.with_reduction("full")
-        self._controller = (mass_matrix_function(robot), coriolis_matrix_function(robot))
-        self._plant = self._controller if full is robot else (mass_matrix_function(full),
-                                                              coriolis_matrix_function(full))
+        self._controller = _functions(robot)
+        self._plant = self._controller if full is robot else _functions(full)
         self.low, self.high, self.speed = _bounds(robot)
 
     def _at(self, functions, q, qd):
