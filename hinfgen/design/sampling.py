@@ -226,9 +226,13 @@ class SampledCheck:
     worst_q: tuple[float, ...]
     worst_qd: tuple[float, ...]
     velocities: tuple[float, ...]
+    law: str = "pid"
 
-    METHOD = ("spectral radius of the zero-order-hold sampled loop in [e, ed, ei], frozen M and the skew part "
-              "of C at (q, qd), exact discretisation")
+    @property
+    def method(self) -> str:
+        loop = "[e, ed]" if self.law == "pd" else "[e, ed, ei]"
+        return (f"spectral radius of the zero-order-hold sampled loop in {loop}, frozen M and the skew part "
+                f"of C at (q, qd), exact discretisation")
 
     @property
     def stable(self) -> bool:
@@ -250,13 +254,13 @@ class SampledCheck:
         """What the check did and found, in plain text (for ``gains``, the header and the summary)."""
         return [f"sampled-data check at dt = {_g(self.dt)} s: stable for dt < {_g(self.dt_limit)} s, "
                 f"margin dt_limit/dt = {_g(self.margin)} ({self.status})",
-                f"  {self.METHOD};",
+                f"  {self.method};",
                 f"  worst case over {self.states} states (seed 0; a quarter at rest): postures inside the position "
                 f"limits, velocities inside +-({', '.join(_g(v) for v in self.velocities)}), then a local search "
                 f"around the {REFINED} worst ({REFINED * CANDIDATES * STEPS} more)"]
 
     def to_dict(self) -> dict:
-        return {"dt": self.dt, "dt_limit": self.dt_limit, "margin": self.margin, "method": self.METHOD,
+        return {"dt": self.dt, "dt_limit": self.dt_limit, "margin": self.margin, "method": self.method,
                 "states": self.states, "status": self.status, "velocities": list(self.velocities),
                 "worst_q": list(self.worst_q), "worst_qd": list(self.worst_qd)}
 
@@ -320,7 +324,7 @@ class Workspace:
         margin = exact.to_float(exact.rational(limit) / exact.rational(dt))
         return SampledCheck(dt=float(dt), dt_limit=limit, margin=margin, states=len(self.q),
                             worst_q=tuple(float(v) for v in wq), worst_qd=tuple(float(v) for v in wqd),
-                            velocities=tuple(float(v) for v in self.model.speed))
+                            velocities=tuple(float(v) for v in self.model.speed), law=design.law)
 
 
 def check(robot: Robot, design, dt: float, samples: int = SAMPLES, seed: int = 0) -> SampledCheck:
