@@ -52,8 +52,9 @@ def storage_matrix(design: Design, M) -> np.ndarray:
 
 
 def law_matrices(design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(Ka, Kv, Ku) of a design: its own, or those of the H-infinity factored form."""
-    if hasattr(design, "ka"):
+    """(Ka, Kv, Ku) of a design: those of the H-infinity factored form (a :class:`Design`), or its own
+    (``baseline.ComputedTorqueDesign``)."""
+    if not isinstance(design, Design):
         return np.asarray(design.ka, float), np.asarray(design.kv, float), np.asarray(design.ku, float)
     a2, a3 = np.asarray(design.a2, float), np.asarray(design.a3, float)
     n = a2.shape[0]
