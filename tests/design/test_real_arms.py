@@ -8,7 +8,8 @@ from hinfgen.check.binding import load_controller
 from hinfgen.codegen import render as codegen
 from hinfgen.codegen.spec import ControllerSpec
 from hinfgen.design import sampling
-from hinfgen.design.synthesis import synthesise
+from hinfgen.design.synthesis import design_of_weights, synthesise
+from hinfgen.design.weights import table2
 from hinfgen.robot.robotfile import load_robot
 from hinfgen.sim.loop import run_law
 from support.small_motion import inside_ranges, small_motion
@@ -27,6 +28,11 @@ ARMS = {
 }
 
 
+#: docs/sampled_data.md, README: the Table 2 design's sampled-data limit (s) and the default wu at 1 ms.
+MEASURED = {"ur3": (2.49e-4, 1.2), "ur5": (5.01e-3, 0.4), "ur10": (1.61e-4, 1.5), "panda": (1.42e-3, 0.48),
+            "kinova": (2.82e-5, 3.4), "xarm7": (4.3e-5, 2.8), "z1": (1.43e-4, 1.5), "so100": (1.32e-5, 5.0)}
+
+
 def load_arm(name):
     path, base, tip = ARMS[name]
     return load_robot(robot_data(path), base=base, tip=tip)
@@ -40,13 +46,17 @@ def test_default_controller_is_stable_at_1ms_and_tracks(name, tmp_path):
     robot = load_arm(name)
     synthesis = synthesise(robot, 1e-3)
     assert synthesis.sampled.margin >= sampling.WARN_MARGIN and not synthesis.warnings
+    limit, wu = MEASURED[name]
+    assert synthesis.design.weights["wu"] == wu
+    table2_limit = sampling.check(robot, design_of_weights(robot.ndof, table2()), 1e-3).dt_limit
+    assert table2_limit == pytest.approx(limit, rel=0.02)
     assert synthesis.choice.startswith(("Table 2 of the paper", "Table 2's error weights"))
     assert any("J_m G^2" in note for note in synthesis.notes)  # example-robot-data gives no rotor inertia
     spec = ControllerSpec(robot=robot, design=synthesis.design, dt=1e-3, synthesis=synthesis)
     out = codegen.write(codegen.render(spec), tmp_path / robot.name)
     assert "sampled-data check at dt = 0.001 s" in (out / f"{robot.name}_hinf.h").read_text()
-    motion = small_motion(robot, 1e-3, duration=0.5, transition=0.35, fraction=0.02)
+    motion = small_motion(robot, 1e-3, duration=0.6, transition=0.4, fraction=0.02)
     run = run_law(robot, synthesis.design, motion, controller=load_controller(out))
     assert run.diverged_at is None and np.all(np.isfinite(run.e))
-    assert np.max(np.abs(run.e)) < 0.02 and not np.any(run.saturated)
+    assert np.max(np.abs(run.e)) < 1e-3 and not np.any(run.saturated)  # measured <= 8.5e-4 rad
     assert inside_ranges(robot, run.q)

@@ -95,8 +95,9 @@ def _robots():
 @pytest.mark.slow
 @pytest.mark.parametrize("index", range(3), ids=["planar2", "rm10", "ur5"])
 def test_check_predicts_the_simulated_loop(index):
-    """Where the check says stable with margin (dt = dt_limit / 2) the simulated loop stays bounded; at 1.5 times
-    the critical dt of the start posture (which the check calls unstable) it diverges."""
+    """Where the check says stable with margin (dt = dt_limit / 2) the simulated loop stays bounded; at 1.3 times
+    the critical dt of the start posture (which the check calls unstable) it diverges (docs/sampled_data.md:
+    the simulated limit is 0.98-1.18 times that prediction)."""
     name, robot = _robots()[index]
     design = table2_design(robot)
     check = sampling.check(robot, design, 1e-3)
@@ -105,7 +106,7 @@ def test_check_predicts_the_simulated_loop(index):
     q0, _ = start_and_goal(robot)
     at_start = sampling.critical_dt_at(robot, design, q0, np.zeros(robot.ndof))
     assert at_start >= check.dt_limit
-    assert _diverges(_run(robot, design, 1.5 * at_start)), name
+    assert _diverges(_run(robot, design, 1.3 * at_start)), name
 
 
 @pytest.mark.slow
