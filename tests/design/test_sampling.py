@@ -79,8 +79,10 @@ def test_skew_part_of_c_keeps_the_passive_loop_stable():
 
 
 def _run(robot, design, dt):
+    """A small motion, long enough (200 samples at least) for a slowly growing oscillation to show."""
     plant_robot = without_torque_limits(robot)
-    return run_law(plant_robot, design, small_motion(plant_robot, dt, duration=0.5, transition=0.3))
+    return run_law(plant_robot, design, small_motion(plant_robot, dt, duration=max(0.5, 200 * dt), transition=0.3,
+                                                        fraction=0.02))
 
 
 def _diverges(run) -> bool:
