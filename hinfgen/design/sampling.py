@@ -66,13 +66,28 @@ def _bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def workspace_states(robot: Robot, count: int = SAMPLES, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """``(q, q̇)`` drawn uniformly inside the position and velocity limits; the first quarter at rest."""
+    """``(q, q̇)`` drawn uniformly inside the position and velocity limits; the first quarter at rest, and
+    of those the first two at the middle of the ranges and at q = 0 (moved into the ranges)."""
     rng = np.random.default_rng(seed)
     low, high, speed = _bounds(robot)
     q = rng.uniform(low, high, size=(count, robot.ndof))
     qd = rng.uniform(-speed, speed, size=(count, robot.ndof))
     qd[: count // 4] = 0.0
+    q[0], q[1] = 0.5 * (low + high), np.clip(0.0, low, high)
     return q, qd
+
+
+_FUNCTIONS: dict[str, tuple] = {}
+
+
+def _functions(robot: Robot) -> tuple:
+    """The CasADi M(q) and C(q, q̇) of a robot, built once per robot digest (building them is the slow part)."""
+    key = robot.digest()
+    if key not in _FUNCTIONS:
+        if len(_FUNCTIONS) >= 16:
+            _FUNCTIONS.pop(next(iter(_FUNCTIONS)))
+        _FUNCTIONS[key] = (mass_matrix_function(robot), coriolis_matrix_function(robot))
+    return _FUNCTIONS[key]
 
 
 class FrozenModel:
@@ -81,9 +96,8 @@ class FrozenModel:
     def __init__(self, robot: Robot):
         self.n = robot.ndof
         full = robot if robot.model_reduction == "full" else robot.with_reduction("full")
-        self._controller = (mass_matrix_function(robot), coriolis_matrix_function(robot))
-        self._plant = self._controller if full is robot else (mass_matrix_function(full),
-                                                              coriolis_matrix_function(full))
+        self._controller = _functions(robot)
+        self._plant = self._controller if full is robot else _functions(full)
         self.low, self.high, self.speed = _bounds(robot)
 
     def _at(self, functions, q, qd):
@@ -212,9 +226,13 @@ class SampledCheck:
     worst_q: tuple[float, ...]
     worst_qd: tuple[float, ...]
     velocities: tuple[float, ...]
+    law: str = "pid"
 
-    METHOD = ("spectral radius of the zero-order-hold sampled loop in [e, ed, ei], frozen M and the skew part "
-              "of C at (q, qd), exact discretisation")
+    @property
+    def method(self) -> str:
+        loop = "[e, ed]" if self.law == "pd" else "[e, ed, ei]"
+        return (f"spectral radius of the zero-order-hold sampled loop in {loop}, frozen M and the skew part "
+                f"of C at (q, qd), exact discretisation")
 
     @property
     def stable(self) -> bool:
@@ -236,13 +254,13 @@ class SampledCheck:
         """What the check did and found, in plain text (for ``gains``, the header and the summary)."""
         return [f"sampled-data check at dt = {_g(self.dt)} s: stable for dt < {_g(self.dt_limit)} s, "
                 f"margin dt_limit/dt = {_g(self.margin)} ({self.status})",
-                f"  {self.METHOD};",
+                f"  {self.method};",
                 f"  worst case over {self.states} states (seed 0; a quarter at rest): postures inside the position "
                 f"limits, velocities inside +-({', '.join(_g(v) for v in self.velocities)}), then a local search "
                 f"around the {REFINED} worst ({REFINED * CANDIDATES * STEPS} more)"]
 
     def to_dict(self) -> dict:
-        return {"dt": self.dt, "dt_limit": self.dt_limit, "margin": self.margin, "method": self.METHOD,
+        return {"dt": self.dt, "dt_limit": self.dt_limit, "margin": self.margin, "method": self.method,
                 "states": self.states, "status": self.status, "velocities": list(self.velocities),
                 "worst_q": list(self.worst_q), "worst_qd": list(self.worst_qd)}
 
@@ -306,7 +324,7 @@ class Workspace:
         margin = exact.to_float(exact.rational(limit) / exact.rational(dt))
         return SampledCheck(dt=float(dt), dt_limit=limit, margin=margin, states=len(self.q),
                             worst_q=tuple(float(v) for v in wq), worst_qd=tuple(float(v) for v in wqd),
-                            velocities=tuple(float(v) for v in self.model.speed))
+                            velocities=tuple(float(v) for v in self.model.speed), law=design.law)
 
 
 def check(robot: Robot, design, dt: float, samples: int = SAMPLES, seed: int = 0) -> SampledCheck:

@@ -79,8 +79,10 @@ def test_skew_part_of_c_keeps_the_passive_loop_stable():
 
 
 def _run(robot, design, dt):
+    """A small motion, long enough (200 samples at least) for a slowly growing oscillation to show."""
     plant_robot = without_torque_limits(robot)
-    return run_law(plant_robot, design, small_motion(plant_robot, dt, duration=0.5, transition=0.3))
+    return run_law(plant_robot, design, small_motion(plant_robot, dt, duration=max(0.5, 200 * dt), transition=0.3,
+                                                        fraction=0.02))
 
 
 def _diverges(run) -> bool:
@@ -95,8 +97,9 @@ def _robots():
 @pytest.mark.slow
 @pytest.mark.parametrize("index", range(3), ids=["planar2", "rm10", "ur5"])
 def test_check_predicts_the_simulated_loop(index):
-    """Where the check says stable with margin (dt = dt_limit / 2) the simulated loop stays bounded; at 1.5 times
-    the critical dt of the start posture (which the check calls unstable) it diverges."""
+    """Where the check says stable with margin (dt = dt_limit / 2) the simulated loop stays bounded; at 1.3 times
+    the critical dt of the start posture (which the check calls unstable) it diverges (docs/sampled_data.md:
+    the simulated limit is 0.98-1.18 times that prediction)."""
     name, robot = _robots()[index]
     design = table2_design(robot)
     check = sampling.check(robot, design, 1e-3)
@@ -105,7 +108,7 @@ def test_check_predicts_the_simulated_loop(index):
     q0, _ = start_and_goal(robot)
     at_start = sampling.critical_dt_at(robot, design, q0, np.zeros(robot.ndof))
     assert at_start >= check.dt_limit
-    assert _diverges(_run(robot, design, 1.5 * at_start)), name
+    assert _diverges(_run(robot, design, 1.3 * at_start)), name
 
 
 @pytest.mark.slow
