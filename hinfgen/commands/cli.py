@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 from .. import __version__
@@ -9,8 +10,20 @@ from . import COMMANDS
 from ..util.errors import HinfgenError
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, with every negative number a value rather than an option: ``--dt -1e-3`` as well
+    as ``--dt -0.001`` (argparse's own pattern misses the exponent). Sub-command parsers are made
+    of the same class."""
+
+    NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self.NEGATIVE_NUMBER
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hinfgen", description=__doc__)
+    parser = Parser(prog="hinfgen", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hinfgen {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in COMMANDS:

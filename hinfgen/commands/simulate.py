@@ -14,6 +14,7 @@ from ..ident.measurements import held_torque_at_samples, write_measurement
 from ..sim.scenario import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario
 from ..sim.loop import make_design
 from ..sim.experiment import simulate
+from ..util.outdir import check_writable
 from . import common
 
 #: Simulated time of --paper (s): the 4.3-s reference, then long enough to see the dead zones.
@@ -176,6 +177,8 @@ def run_command(args: argparse.Namespace) -> int:
     from ..sim.results import check_destination, plant_friction_notes, section5_lines, write_results
 
     check_destination(out)  # fail before the run, not after it
+    if args.log is not None:
+        check_writable(args.log)
     for note in plant_friction_notes(scenario):  # what the plant leaves out of the friction (also in the summary)
         print(f"note: {note}", file=sys.stderr, flush=True)
     progress = None if args.quiet else Progress()

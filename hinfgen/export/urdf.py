@@ -5,18 +5,23 @@ stands: link ``i`` is the child of a ``revolute``/``prismatic`` joint whose
 ``<origin>`` is ``Joint.origin`` (``xyz`` and roll-pitch-yaw) and whose
 ``<axis>`` is ``Joint.axis``; its ``<inertial>`` has the COM as origin
 (``rpy = 0``: link-frame axes) and the inertia about the COM. ``<limit>`` holds
-the position, velocity and torque limits (URDF requires ``effort`` and
-``velocity``: 0 where the robot gives none, which ``urdf.py`` reads back as
-'no limit'; a revolute joint without position limits is ``continuous``);
-``<dynamics>`` the viscous and mean Coulomb friction (``exports``). The tool
-frame is a fixed joint to a link ``tool``.
+what the robot gives of the position, velocity and torque limits and nothing
+else: an unknown limit is left out, never written as 0 (ROS tools read
+``effort="0"`` as "no torque allowed"), a revolute joint without position
+limits is ``continuous``, and a joint with no limit at all has no ``<limit>``.
+``<dynamics>`` holds the viscous and mean Coulomb friction (``values``). The
+drives' armature and an asymmetric Coulomb pair go into hinfgen's extension
+elements ``<hinfgen:armature value>`` and ``<hinfgen:coulomb positive
+negative>`` (namespace ``urdfxml.EXTENSION_NS``, ``docs/urdf.md``), which
+``robot/urdf.py`` reads back and other readers skip. The tool frame is a fixed
+joint to a link ``tool``.
 
 URDF has no gravity: readers take ``-9.81`` along ``z`` of the root link. A
 robot whose gravity has that magnitude but another direction gets a root link
 ``world`` above its base, turned so that its ``-z`` is the robot's gravity
 (``urdf.py`` reads the chain from the root by default, so the base frame
 becomes ``world``'s and M, C, G stay the same); any other magnitude is
-refused. URDF has no armature either: a robot with armature is refused.
+refused.
 """
 from __future__ import annotations
 
@@ -27,6 +32,7 @@ import numpy as np
 from ..util.errors import HinfgenError
 from .values import joint_friction, num, nums
 from ..robot.model import Robot
+from ..robot.urdfxml import EXTENSION_NS
 from ..dynamics.reference import full_model
 
 STANDARD_GRAVITY = 9.81
@@ -67,6 +73,40 @@ def _inertial(mass, com, inertia, indent) -> list[str]:
             f"{indent}</inertial>"]
 
 
+def _limit(limits) -> list[str]:
+    """``<limit>`` with the limits the robot gives, none made up (module docstring)."""
+    attributes = []
+    if limits.position is not None:
+        attributes += [f'lower="{num(limits.position[0])}"', f'upper="{num(limits.position[1])}"']
+    if limits.torque is not None:
+        attributes.append(f'effort="{num(limits.torque)}"')
+    if limits.velocity is not None:
+        attributes.append(f'velocity="{num(limits.velocity)}"')
+    return [f"    <limit {' '.join(attributes)}/>"] if attributes else []
+
+
+def _limit_notes(robot: Robot) -> tuple[str, ...]:
+    notes = []
+    for i, joint in enumerate(robot.joints):
+        unknown = [name for name, value in (("effort", joint.limits.torque), ("velocity", joint.limits.velocity))
+                   if value is None]
+        if unknown:
+            notes.append(f"joint {i + 1} ({joint.name}): no {' and no '.join(unknown)} limit in the robot file; "
+                         f"left out of <limit> rather than written as 0 (which reads as 'none allowed')")
+    return tuple(notes)
+
+
+def _extensions(joint) -> list[str]:
+    """hinfgen's extension elements of one joint: the armature, an asymmetric Coulomb pair."""
+    out = []
+    if joint.armature:
+        out.append(f'    <hinfgen:armature value="{num(joint.armature)}"/>')
+    tc_plus, tc_minus = joint.friction.coulomb
+    if tc_plus != -tc_minus:
+        out.append(f'    <hinfgen:coulomb positive="{num(tc_plus)}" negative="{num(tc_minus)}"/>')
+    return out
+
+
 def write_urdf(robot: Robot) -> tuple[str, tuple[str, ...]]:
     """The URDF text of ``robot`` and the notes on what URDF could not hold (module docstring)."""
     robot = full_model(robot)
@@ -74,12 +114,10 @@ def write_urdf(robot: Robot) -> tuple[str, tuple[str, ...]]:
     if not math.isclose(float(np.linalg.norm(gravity)), STANDARD_GRAVITY, rel_tol=1e-12):
         raise HinfgenError(f"URDF has no gravity field (readers use {STANDARD_GRAVITY} m/s^2 along -z of the root "
                            f"link); this robot's gravity {gravity.tolist()} has another magnitude")
-    if any(j.armature for j in robot.joints):
-        raise HinfgenError("URDF has no field for the drives' armature (joints "
-                           f"{', '.join(j.name for j in robot.joints if j.armature)}); export MJCF (--mjcf) instead")
-    friction = joint_friction(robot, "URDF")
-    lines = ['<?xml version="1.0"?>', f'<robot name="{robot.name}">']
-    lines += [f"  <!-- {note} -->" for note in friction.notes]
+    friction = joint_friction(robot, "URDF", keeps_pair=True)
+    lines = ['<?xml version="1.0"?>', f'<robot name="{robot.name}" xmlns:hinfgen="{EXTENSION_NS}">']
+    notes = friction.notes + _limit_notes(robot)
+    lines += [f"  <!-- {note} -->" for note in notes]
     turn = _world_rotation(gravity)
     if turn is not None:
         lines += ['  <link name="world"/>', '  <joint name="world_to_base" type="fixed">',
@@ -91,19 +129,16 @@ def write_urdf(robot: Robot) -> tuple[str, tuple[str, ...]]:
     for i, joint in enumerate(robot.joints):
         link = f"link{i + 1}"
         kind = joint.kind if joint.kind == "prismatic" or joint.limits.position else "continuous"
-        limits = joint.limits
-        limit = [f'effort="{num(limits.torque or 0.0)}"', f'velocity="{num(limits.velocity or 0.0)}"']
-        if kind != "continuous" and limits.position is not None:
-            limit = [f'lower="{num(limits.position[0])}"', f'upper="{num(limits.position[1])}"'] + limit
         lines += [f'  <link name="{link}">', *_inertial(joint.mass, joint.com, joint.inertia, "    "), "  </link>",
                   f'  <joint name="{joint.name}" type="{kind}">',
                   f'    <parent link="{parent}"/>', f'    <child link="{link}"/>',
                   f"    {_origin(joint.origin)}", f'    <axis xyz="{nums(joint.axis)}"/>',
-                  f"    <limit {' '.join(limit)}/>",
+                  *_limit(joint.limits),
                   f'    <dynamics damping="{num(friction.viscous[i])}" friction="{num(friction.coulomb[i])}"/>',
+                  *_extensions(joint),
                   "  </joint>"]
         parent = link
     lines += ['  <link name="tool"/>', '  <joint name="tool_joint" type="fixed">',
               f'    <parent link="{parent}"/>', '    <child link="tool"/>', f"    {_origin(robot.tool)}",
               "  </joint>", "</robot>"]
-    return "\n".join(lines) + "\n", friction.notes
+    return "\n".join(lines) + "\n", notes

@@ -35,8 +35,9 @@ class JointFriction:
     notes: tuple[str, ...]
 
 
-def joint_friction(robot: Robot, fmt: str) -> JointFriction:
-    """The robot file's friction in the form ``fmt`` (``'MJCF'`` or ``'URDF'``) can hold (module docstring)."""
+def joint_friction(robot: Robot, fmt: str, keeps_pair: bool = False) -> JointFriction:
+    """The robot file's friction in the form ``fmt`` (``'MJCF'`` or ``'URDF'``) can hold (module docstring);
+    ``keeps_pair``: the writer keeps an asymmetric Coulomb pair in an extension element as well."""
     viscous, coulomb, notes = [], [], []
     for j in robot.joints:
         f = j.friction
@@ -45,8 +46,9 @@ def joint_friction(robot: Robot, fmt: str) -> JointFriction:
         viscous.append(float(f.viscous))
         coulomb.append(float(mean))
         if tc_plus != -tc_minus:
+            kept = " (hinfgen:coulomb keeps the pair)" if keeps_pair else ""
             notes.append(f"joint {j.name}: Coulomb friction ({tc_plus:g}, {tc_minus:g}) is asymmetric; {fmt} has "
-                         f"one symmetric level: written as the mean magnitude {mean:g}")
+                         f"one symmetric level: written as the mean magnitude {mean:g}{kept}")
         stiction = f.static if f.static and f.static > max(tc_plus, -tc_minus) else None
         lost = [name for name, value in (("static", stiction), ("stribeck_velocity", f.stribeck_velocity),
                                          ("dead_zone", f.dead_zone)) if value]

@@ -49,18 +49,28 @@ def builtin_names() -> list[str]:
 def load_robot(spec: str | Path, *, base: str | None = None, tip: str | None = None) -> Robot:
     """Load a built-in model by name (``rm10``) or a robot file by path.
 
-    ``base`` and ``tip`` pick the chain of a URDF file (``urdf.load_urdf``); YAML ignores them."""
+    ``base`` and ``tip`` pick the chain of a URDF file (``urdf.load_urdf``); a DH robot is a chain
+    already, and giving them for one is an error. A name that is both a built-in and a directory
+    (what ``hinfgen generate rm10 --out rm10`` leaves) is the built-in: a robot file is never a
+    directory."""
     text_spec = str(spec)
-    if text_spec in BUILTIN_ALIASES:
-        builtin, reduction = BUILTIN_ALIASES[text_spec]
-        return load_robot(builtin).with_reduction(reduction)
     path = Path(text_spec)
     if path.suffix.lower() == ".urdf":
         return load_urdf(path, base=base, tip=tip)
-    if not path.exists() and C_IDENTIFIER.match(text_spec):
+    if base is not None or tip is not None:
+        given = " and ".join(f"--{name} {value}" for name, value in (("base", base), ("tip", tip)) if value is not None)
+        raise InputFileError([Problem(text_spec, None, "", f"{given}: only a URDF robot has links to choose a chain "
+                                      "between; this is a DH robot (YAML), a chain already; leave out --base/--tip")])
+    if text_spec in BUILTIN_ALIASES:
+        builtin, reduction = BUILTIN_ALIASES[text_spec]
+        return load_robot(builtin).with_reduction(reduction)
+    if path.is_dir() and not C_IDENTIFIER.match(text_spec):
+        raise InputFileError([Problem(text_spec, None, "", "is a directory, not a robot file")])
+    if not path.is_file() and C_IDENTIFIER.match(text_spec):
         resource = importlib.resources.files("hinfgen.robot.builtin") / f"{text_spec}.yaml"
         if not resource.is_file():
-            raise InputFileError([Problem(text_spec, None, "", "no such file, and not a built-in model "
+            what = "a directory, not a robot file" if path.is_dir() else "no such file"
+            raise InputFileError([Problem(text_spec, None, "", f"{what}, and not a built-in model "
                                           f"(built-ins: {', '.join(builtin_names())})")])
         return parse_robot(resource.read_text(), f"<built-in {text_spec}>")
     if not path.is_file():
@@ -196,7 +206,7 @@ def parse_robot(text: str, filename: str) -> Robot:
 def _parse_link(check: _Checker, link, path: str) -> dict | None:
     if not check.keys(link, path, LINK_KEYS, {"joint", "alpha", "a", "d", "mass", "com", "inertia"}):
         return None
-    out = {"name": link.get("name", f"joint{path[6:-1]}")}
+    out = {"name": link.get("name", f"joint{int(path[6:-1]) + 1}")}  # joints are 1..n for users
     kind = link.get("joint")
     if kind is not None and kind not in ("revolute", "prismatic"):
         check.error(f"{path}.joint", f"must be 'revolute' or 'prismatic', got {kind!r}")

@@ -87,7 +87,7 @@ class UrdfChain:
                  f"{len(self.joints)} moving joint{'s' if len(self.joints) != 1 else ''}"]
         width = max(len(j.name) for j in self.joints)
         for i, joint in enumerate(self.joints):
-            line = f"  q{i}  {joint.name:<{width}}  {joint.type:<10}  {joint.parent} -> {joint.link}"
+            line = f"  q{i + 1}  {joint.name:<{width}}  {joint.type:<10}  {joint.parent} -> {joint.link}"
             if joint.fixed_before:
                 line += f"  (after fixed {', '.join(joint.fixed_before)})"
             if joint.merged:

@@ -188,7 +188,7 @@ def summary_markdown(sim: Simulation) -> str:
                        f"{_fmt(m['max_abs_ed'][i])} | {_fmt(m['rms_ed'][i])} | {_fmt(m['peak_tau'][i])} | "
                        f"{_fmt(None if limits is None else float(limits[i]))} | {_fmt(m['saturation_time'][i])} |")
         out += ["", f"Faults: {m['faults']}" + (f" (first at {m['first_fault']:.4g} s)" if m["first_fault"] else "")
-                + f". Host `<p>_step` time: mean {m['step_time_mean'] * 1e6:.1f} µs, max "
+                + f". Host `{sim.robot.name}_step` time: mean {m['step_time_mean'] * 1e6:.1f} µs, max "
                 f"{m['step_time_max'] * 1e6:.1f} µs, {m['overruns']} calls longer than dt (host timing, "
                 "includes the Python call). "
                 f"Spec {run.digest[:16] or '–'}.", ""]

@@ -71,11 +71,7 @@ def test_mjcf_file_loads_in_mujoco_with_the_same_m_c_g(name, tmp_path, capsys):
     assert not np.any(model.geom_contype) and not np.any(model.geom_conaffinity)
 
 
-#: URDF has no armature: the PUMA 560 (its drives' J_m G^2) cannot be written (test_urdf_refuses_what_it_cannot_hold).
-URDF_BUILTINS = [name for name in builtin_names() if not any(load_robot(name).armatures)]
-
-
-@pytest.mark.parametrize("name", URDF_BUILTINS)
+@pytest.mark.parametrize("name", builtin_names())
 def test_urdf_file_loads_back_with_the_same_m_c_g_and_yourdfpy_agrees(name, tmp_path):
     path = tmp_path / f"{name}.urdf"
     assert main(["export", name, "--urdf", str(path)]) == 0
@@ -104,17 +100,61 @@ def test_random_dh_robots_round_trip_through_urdf(tmp_path, robot):
     assert_same_mcg(robot, load_urdf(path))
 
 
-def test_urdf_refuses_what_it_cannot_hold(tmp_path, capsys):
-    assert URDF_BUILTINS == ["planar2", "rm10", "rm10_diagonal"]
-    assert main(["export", "puma560", "--urdf", str(tmp_path / "puma560.urdf")]) == 2
-    assert "URDF has no field for the drives' armature" in capsys.readouterr().err
+def test_urdf_refuses_what_it_cannot_hold():
     robot = load_robot("rm10")
     heavy = dataclasses.replace(robot, gravity=np.array([0.0, 0.0, -3.7]))
     with pytest.raises(Exception, match="URDF has no gravity field"):
         write_urdf(heavy)
-    joints = (dataclasses.replace(robot.joints[0], armature=0.5),) + robot.joints[1:]
-    with pytest.raises(Exception, match="URDF has no field for the drives' armature"):
-        write_urdf(dataclasses.replace(robot, joints=joints))
+
+
+def test_armature_and_the_coulomb_pair_round_trip_through_the_extension_elements(tmp_path):
+    """URDF has no armature: hinfgen writes ``<hinfgen:armature>`` (and ``<hinfgen:coulomb>`` for an
+    asymmetric pair); read back, M (which holds the armature on its diagonal) is the same."""
+    from hinfgen.robot.model import Friction
+
+    robot = load_robot("puma560")
+    assert all(robot.armatures)  # its drives' J_m G^2
+    joints = (dataclasses.replace(robot.joints[0], friction=Friction(viscous=1.5, coulomb=(2.9, -3.2))),) + \
+        robot.joints[1:]
+    robot = dataclasses.replace(robot, joints=joints)
+    text, notes = write_urdf(robot)
+    assert text.count("<hinfgen:armature value=") == robot.ndof and 'xmlns:hinfgen="urn:hinfgen:urdf"' in text
+    asymmetric = [j.friction.coulomb[0] != -j.friction.coulomb[1] for j in robot.joints]
+    assert '<hinfgen:coulomb positive="2.9" negative="-3.2"/>' in text
+    assert text.count("<hinfgen:coulomb") == sum(asymmetric) >= 1
+    assert any("asymmetric" in note and "hinfgen:coulomb keeps the pair" in note for note in notes)
+    path = tmp_path / "puma560.urdf"
+    path.write_text(text)
+    back = load_urdf(path)
+    assert back.armatures == robot.armatures
+    assert [j.friction.coulomb for j in back.joints] == [j.friction.coulomb for j in robot.joints]
+    assert_same_mcg(robot, back)
+    without = dataclasses.replace(robot, joints=tuple(dataclasses.replace(j, armature=0.0) for j in robot.joints))
+    q = states(robot, 1)[0][0]
+    assert np.max(np.abs(reference.mass_matrix(back, q, full=True)
+                         - reference.mass_matrix(without, q, full=True))) > 0.1  # the armature is really there
+
+
+def test_urdf_writes_no_made_up_limits(tmp_path):
+    """An unknown limit is left out, never 0 (ROS reads effort="0" as 'no torque allowed'); a revolute
+    joint without position limits is continuous and, with no limit at all, has no <limit>."""
+    from hinfgen.robot.model import Limits
+
+    robot = load_robot("planar2")
+    free = dataclasses.replace(robot.joints[0], limits=Limits())
+    speed_only = dataclasses.replace(robot.joints[1], limits=Limits(position=(-1.0, 2.0), velocity=3.0))
+    robot = dataclasses.replace(robot, joints=(free, speed_only))
+    text, notes = write_urdf(robot)
+    assert 'effort="0' not in text and 'velocity="0' not in text
+    first, second = (text.split(f'<joint name="{j.name}"')[1].split("</joint>")[0] for j in robot.joints)
+    assert 'type="continuous"' in first and "<limit" not in first
+    assert 'type="revolute"' in second and '<limit lower="-1.0" upper="2.0" velocity="3.0"/>' in second
+    assert [note.split(":")[0] for note in notes] == ["joint 1 (joint1)", "joint 2 (joint2)"]
+    path = tmp_path / "limits.urdf"
+    path.write_text(text)
+    back = load_urdf(path)
+    assert [dataclasses.astuple(j.limits) for j in back.joints] == [(None, None, None), ((-1.0, 2.0), 3.0, None)]
+    assert not back.warnings
 
 
 def test_friction_is_written_and_asymmetric_coulomb_as_its_mean(tmp_path, capsys):

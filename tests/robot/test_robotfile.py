@@ -221,3 +221,16 @@ def test_a_key_given_twice_names_both_lines():
     twice_top = GOOD + "name: other\n"
     assert problems_of(twice_top) == [f"robot.yaml:{GOOD.count(chr(10)) + 1}: name: key 'name' given twice, "
                                       f"on lines 1 and {GOOD.count(chr(10)) + 1}; give it once"]
+
+
+def test_a_directory_named_like_a_builtin_is_not_a_robot_file(tmp_path, monkeypatch):
+    """What ``hinfgen generate rm10 --out rm10`` leaves: ``rm10`` is the built-in, not a missing file."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "rm10").mkdir()
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "out.d").mkdir()
+    assert load_robot("rm10").name == "rm10" and load_robot("rm10").ndof == 6
+    with pytest.raises(InputFileError, match=r"mine: a directory, not a robot file, and not a built-in model"):
+        load_robot("mine")
+    with pytest.raises(InputFileError, match=r"out.d: is a directory, not a robot file"):
+        load_robot("out.d")

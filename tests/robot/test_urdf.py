@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import hinfgen.robot
+
 from support.urdf_data import PANDA, UR5, library_fk, robot_data
 from hinfgen.dynamics import reference
 from hinfgen.util.errors import InputFileError
@@ -179,6 +181,7 @@ def test_fixed_chain_description():
     text = describe_chain(FIXTURES / "arm_fixed.urdf")
     assert "chain world -> tool, 2 moving joints" in text
     assert "[merged: link1b]" in text and "tool: fixed tool_joint" in text
+    assert [line.split()[:2] for line in text.splitlines()[1:3]] == [["q1", "shoulder"], ["q2", "elbow"]]  # 1..n
 
 
 def test_links_fixed_beyond_the_tip_still_move_with_the_last_link():
@@ -521,7 +524,10 @@ def test_load_robot_and_the_command_line_options():
     robot = robot_from_args(args, show_warnings=False)
     assert robot.ndof == 2 and np.array_equal(robot.tool, np.eye(4))
     assert load_robot(FIXTURES / "puma560.urdf", base="base_link").ndof == 6
-    assert load_robot("planar2", base="ignored", tip="ignored").ndof == 2  # YAML ignores them
+    with pytest.raises(InputFileError, match=r"planar2: --base b and --tip t: only a URDF robot has links"):
+        load_robot("planar2", base="b", tip="t")  # a DH robot is a chain already: not silently ignored
+    with pytest.raises(InputFileError, match=r"--tip t: only a URDF robot"):
+        load_robot(Path(hinfgen.robot.__file__).parent / "builtin" / "rm10.yaml", tip="t")
     args = parser.parse_args(["planar2"])
     assert (args.base, args.tip) == (None, None)
 

@@ -90,7 +90,7 @@ def test_offsets_below_mujoco_resolution_are_named():
     last = dataclasses.replace(robot.joints[-1], com=np.array([4e-7, 0.0, 0.0]), inertia=np.diag([0.03, 0.02, 0.01]))
     robot = dataclasses.replace(robot, joints=robot.joints[:-1] + (last,))
     notes = write_mjcf(robot).notes
-    assert len(notes) == 1 and notes[0].startswith("link 6 (joint joint5): MuJoCo takes its inertial frame as the "
+    assert len(notes) == 1 and notes[0].startswith("link 6 (joint joint6): MuJoCo takes its inertial frame as the "
                                                    "link frame (offsets below about 1e-6 m or rad): COM off by 4e-07 m")
     q = np.full(6, 0.4)
     G = MujocoPlant(robot).terms(q, np.zeros(6))[1]
@@ -100,7 +100,7 @@ def test_offsets_below_mujoco_resolution_are_named():
 def test_refused_links_are_rewritten_with_the_same_base_parameters():
     robot = load_robot("puma560")
     equivalent, notes = mujoco_robot(robot)
-    assert [note.split(":")[0] for note in notes] == ["link 1 (joint joint0)", "link 3 (joint joint2)"]
+    assert [note.split(":")[0] for note in notes] == ["link 1 (joint joint1)", "link 3 (joint joint3)"]
     assert equivalent.joints[0].mass > 0 and equivalent.joints[2].mass == robot.joints[2].mass
     changed = [not np.array_equal(a.inertia, b.inertia) for a, b in zip(robot.joints, equivalent.joints)]
     assert changed == [True, True, True, False, False, False]  # link 2 lent link 3 its inertia
@@ -114,7 +114,7 @@ def test_refused_links_are_rewritten_with_the_same_base_parameters():
 def test_a_link_without_an_equivalent_is_refused_clearly():
     robot = load_robot("planar2")
     bad = dataclasses.replace(robot.joints[0], kind="prismatic", mass=0.0)
-    with pytest.raises(HinfgenError, match=r"link 1 \(joint joint0\): MuJoCo refuses .* no dynamically equivalent"):
+    with pytest.raises(HinfgenError, match=r"link 1 \(joint joint1\): MuJoCo refuses .* no dynamically equivalent"):
         write_mjcf(dataclasses.replace(robot, joints=(bad, robot.joints[1])))
 
 

@@ -375,6 +375,7 @@ def test_cli_writes_figures_summary_and_data(cli_output):
     assert summary["predictions"]["e_ss"]["pid"] == [0.0, 0.0]
     text = (cli_output / "summary.md").read_text()
     assert "H∞ PID (this paper)" in text and "computed torque + PID" in text and "d_τ" in text
+    assert "Host `planar2_step` time" in text and "<p>" not in text
 
 
 def test_csv_matches_summary(cli_output):
@@ -407,9 +408,12 @@ def test_refuses_foreign_directory_and_replaces_its_own(tmp_path, pid_design, pi
     assert main(["simulate", "planar2", "--time", "0.05", "--out", str(foreign), "--quiet"]) == 2
     own = tmp_path / "own"
     write_results(result, own, plots=False)
-    (own / "stale.txt").write_text("old")
+    (own / "stale.png").write_text("old")  # as if an earlier run had written a figure (it is in the manifest)
+    (own / MARKER).write_text((own / MARKER).read_text() + "stale.png\n")
+    (own / "notes.txt").write_text("the user's")  # not in the manifest: kept
     write_results(result, own, plots=False)
-    assert not (own / "stale.txt").exists() and (own / "summary.md").is_file()
+    assert not (own / "stale.png").exists() and (own / "summary.md").is_file()
+    assert (own / "notes.txt").read_text() == "the user's"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
