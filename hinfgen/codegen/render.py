@@ -27,7 +27,7 @@ from ..design.law import law_matrices
 from ..dynamics.graphs import coriolis_matrix_function, gravity_function, mass_matrix_function
 from ..util.cache import cache_root
 from .cprinter import OpCount, PrintedBody, literal, print_function
-from ..util.errors import HinfgenError
+from ..util.errors import HinfgenError, shown
 from ..util.outdir import replace_directory
 from .spec import ControllerSpec
 
@@ -161,7 +161,7 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
             value = getattr(drive, field)
             if not (math.isfinite(value) and value > 0):
                 raise HinfgenError(f"joint {i + 1} ({joint.name}): drive {field} must be a positive number, "
-                                   f"got {value!r}")
+                                   f"got {shown(value)}")
         lines = exact.to_float(exact.rational(drive.encoder_lines) * exact.rational(drive.gear_ratio)
                                / (2 * exact.pi()))
         unit = "rad" if joint.kind == "revolute" else "m"

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from ..util.errors import HinfgenError
+from ..util.errors import HinfgenError, shown
 
 __all__ = ["ComputedTorqueDesign", "computed_torque_design", "filter_bandwidth", "zoh_dt_limit"]
 
@@ -40,7 +40,7 @@ def _frozen(X) -> np.ndarray:
 def filter_bandwidth(w1: float, w3: float) -> float:
     """``ω = √b = √(w3/w1)``: natural frequency of the H∞ error filter ``λ² + aλ + b`` (notes §1)."""
     if not (w1 > 0 and w3 > 0):
-        raise HinfgenError(f"w1 and w3 must be positive, got w1 = {w1!r}, w3 = {w3!r}")
+        raise HinfgenError(f"w1 and w3 must be positive, got w1 = {shown(w1)}, w3 = {shown(w3)}")
     return math.sqrt(w3 / w1)
 
 
@@ -64,11 +64,11 @@ class ComputedTorqueDesign:
 
     def __post_init__(self):
         if not isinstance(self.n, (int, np.integer)) or isinstance(self.n, bool) or self.n < 1:
-            raise HinfgenError(f"n (number of joints) must be a positive integer, got {self.n!r}")
+            raise HinfgenError(f"n (number of joints) must be a positive integer, got {shown(self.n)}")
         for name in ("kp", "kd", "ki"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value >= 0):
-                raise HinfgenError(f"{name} must be a finite number >= 0, got {value!r}")
+                raise HinfgenError(f"{name} must be a finite number >= 0, got {shown(value)}")
             object.__setattr__(self, name, float(value))
         object.__setattr__(self, "n", int(self.n))
         # Routh-Hurwitz for λ³ + KD λ² + KP λ + KI: all positive and KD KP > KI
@@ -147,7 +147,7 @@ def computed_torque_design(n: int, *, bandwidth: float | None = None, w1: float 
     else:
         omega, source = float(bandwidth), "given bandwidth"
     if not (math.isfinite(omega) and omega > 0):
-        raise HinfgenError(f"the bandwidth must be a positive number (rad/s), got {bandwidth!r}")
+        raise HinfgenError(f"the bandwidth must be a positive number (rad/s), got {shown(bandwidth)}")
     return ComputedTorqueDesign(n=n, kp=3 * omega**2, kd=3 * omega, ki=omega**3, bandwidth=omega, source=source)
 
 

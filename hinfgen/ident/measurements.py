@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..util.errors import InputFileError, Problem
+from ..util.errors import InputFileError, Problem, shown
 
 JITTER_TOLERANCE = 1e-6  # relative spread of the time steps below which a log counts as uniform
 
@@ -92,7 +92,7 @@ def read_measurement(path: str | Path, ndof: int) -> Measurement:
     steps = np.diff(time)
     if np.any(steps <= 0):
         bad = int(np.flatnonzero(steps <= 0)[0])
-        _fail(file, bad + 3, "time", f"must be strictly increasing: {time[bad + 1]!r} after {time[bad]!r}")
+        _fail(file, bad + 3, "time", f"must be strictly increasing: {shown(time[bad + 1])} after {shown(time[bad])}")
     block = {name: data[:, k] for k, name in enumerate(columns)}
 
     def joints(prefix):

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from ..util.errors import HinfgenError
+from ..util.errors import HinfgenError, shown
 from ..robot.model import Robot
 
 __all__ = ["Friction", "FRICTION_KINDS", "FRICTION_FRACTIONS", "friction_model", "from_robot"]
@@ -86,7 +86,7 @@ class Friction:
             raise HinfgenError(f"static friction {self.static.tolist()} must be >= Coulomb friction "
                                f"{np.maximum(self.coulomb, self.coulomb_negative).tolist()}")
         if not (self.v_stick > 0 and math.isfinite(self.v_stick)):
-            raise HinfgenError(f"friction v_stick must be a positive velocity, got {self.v_stick!r}")
+            raise HinfgenError(f"friction v_stick must be a positive velocity, got {shown(self.v_stick)}")
 
     @property
     def n(self) -> int:
@@ -173,7 +173,7 @@ def friction_model(robot: Robot, kind: str, scale: float = 1.0, v_stick: float =
     if kind not in FRICTION_KINDS:
         raise HinfgenError(f"friction must be one of {', '.join(FRICTION_KINDS)}, got {kind!r}")
     if not (scale >= 0 and math.isfinite(scale)):
-        raise HinfgenError(f"the friction scale must be >= 0, got {scale!r}")
+        raise HinfgenError(f"the friction scale must be >= 0, got {shown(scale)}")
     if kind == "robot":
         if all(j.friction.is_zero for j in robot.joints):
             raise HinfgenError(f"--friction robot: the robot file of {robot.name} gives no friction (add "

@@ -20,7 +20,7 @@ from ..design.compensation import FrictionCompensation
 from ..dynamics import reference
 from ..robot.bodies import combine_bodies
 from ..robot.model import Robot
-from ..util.errors import HinfgenError
+from ..util.errors import HinfgenError, shown
 from .friction import Friction
 
 
@@ -88,20 +88,20 @@ class Scenario:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0
                     and (upper is None or value < upper)):
                 bound = f" and below {upper:g}" if upper is not None else ""
-                raise HinfgenError(f"{name} must be a positive number{bound}, got {value!r}")
+                raise HinfgenError(f"{name} must be a positive number{bound}, got {shown(value)}")
         positive("dt", self.dt, 1.0)
         positive("duration", self.duration)
         positive("transition", self.transition)
         if self.substeps is not None and not (isinstance(self.substeps, int) and self.substeps >= 1):
-            raise HinfgenError(f"substeps must be a positive integer, got {self.substeps!r}")
+            raise HinfgenError(f"substeps must be a positive integer, got {shown(self.substeps)}")
         if self.plant not in PLANTS:
             raise HinfgenError(f"plant must be one of {', '.join(PLANTS)}, got {self.plant!r}")
         for name in ("payload", "noise", "velocity_noise"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise HinfgenError(f"{name} must be a number >= 0, got {value!r}")
+                raise HinfgenError(f"{name} must be a number >= 0, got {shown(value)}")
         if not (math.isfinite(self.mismatch) and self.mismatch > -1):
-            raise HinfgenError(f"mismatch must be > -1 (plant masses x (1 + mismatch)), got {self.mismatch!r}")
+            raise HinfgenError(f"mismatch must be > -1 (plant masses x (1 + mismatch)), got {shown(self.mismatch)}")
         if self.precision not in ("double", "float"):
             raise HinfgenError(f"precision must be double or float, got {self.precision!r}")
 

@@ -2,6 +2,17 @@
 from __future__ import annotations
 
 import dataclasses
+import numbers
+
+
+def shown(value) -> str:
+    """``value`` as a message shows it: a number (NumPy's included) as Python writes it, ``0.5``,
+    never a NumPy repr ``np.float64(0.5)``; anything else as its repr (``'abc'``, ``None``)."""
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        return repr(int(value))
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        return repr(float(value))
+    return repr(value)
 
 
 class HinfgenError(Exception):

@@ -41,3 +41,11 @@ def test_partial_optional_columns_are_an_error(tmp_path):
     path.write_text("time,q1,q2,tau1,tau2,qd1\n0,0,0,0,0,0\n1,0,0,0,0,0\n2,0,0,0,0,0\n")
     with pytest.raises(InputFileError, match=r"p.csv:1: has qd1 but not all of qd1..qd2"):
         read_measurement(path, 2)
+
+
+def test_a_time_going_back_is_named_with_plain_numbers(tmp_path):
+    path = tmp_path / "back.csv"
+    path.write_text("time,q1,tau1\n0,0,0\n0.6,0,0\n0.5,0,0\n0.7,0,0\n")
+    with pytest.raises(InputFileError) as failed:
+        read_measurement(path, 1)
+    assert str(failed.value) == f"{path}:4: column 'time': must be strictly increasing: 0.5 after 0.6"  # not np.float64(0.5)
