@@ -6,7 +6,7 @@ import json
 import numpy as np
 
 from hinfgen.bench.benchmark import main, table2_design
-from hinfgen.bench.config import Config, TOLERANCE
+from hinfgen.bench.config import Config
 from hinfgen.bench.harness import input_text, parse_output, random_states
 from hinfgen.commands import cli
 from hinfgen.robot.robotfile import load_robot
@@ -26,7 +26,7 @@ def test_python_m_bench_writes_the_table_and_json(tmp_path):
         assert timing["samples"] == 20
     assert entry["ops"]["step"]["total"] >= entry["ops"]["law"]["total"] > 0
     assert entry["object_bytes"]["x86_64"]["control_law"] > 0
-    assert entry["check"]["hinfgen_vs_reference"] <= TOLERANCE
+    assert entry["check"]["hinfgen_vs_reference"] <= 1e-10  # the bound bench/README.md states
     assert entry["seconds"]["hinfgen_generate_cli"] > 0 and entry["seconds"]["sympy_derive"] is None
     table = (out / "results.md").read_text()
     assert "`<p>_control_law`" in table and "planar2 (2-DOF)" in table and "skipped" in table

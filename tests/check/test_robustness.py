@@ -20,7 +20,7 @@ from hinfgen.targets import toolchain
 from hinfgen.check import driver
 from hinfgen.design.closed_form import particular_design
 from hinfgen.check import stepref
-from hinfgen.check.compare import PPC_HOST_TOLERANCE, TOLERANCE, compare, relative_errors
+from hinfgen.check.compare import compare, relative_errors
 from hinfgen.check.outputs import controller_outputs, driver_outputs
 from hinfgen.check.testvectors import StateSet, Vectors, make_vectors
 from hinfgen.check.binding import load_controller
@@ -209,7 +209,7 @@ def test_fixed_adversarial_sequence(controllers):
 
 #: Drawn step sequences (saturating, faulting, extreme but finite inputs) reach 1.0e-13 in double on
 #: the RM-10 (measured), beyond the verify vectors' 3.4e-14 that compare.TOLERANCE holds.
-SEQUENCE_TOLERANCE = {"double": 1e-12, "float": TOLERANCE["float"]}
+SEQUENCE_TOLERANCE = {"double": 1e-12, "float": 1e-5}  # float: the README's bound against the reference
 
 
 def _compare_with_reference(robot, ctrl, sequence, tolerance):
@@ -271,7 +271,7 @@ def _sanitized_run(directory, robot, precision, tmp_path):
     same = controller_outputs(load_controller(directory), vectors)
     # double: the same arithmetic; float: the C89 driver calls (float)sin((double)x) where the C99
     # cffi build calls sinf(x), an ulp apart now and then
-    tolerance = 1e-12 if precision == "double" else PPC_HOST_TOLERANCE["float"]
+    tolerance = 1e-12 if precision == "double" else 1e-6  # float: one build against another
     for row in compare(out, same, build="asan+ubsan", against="cffi", tolerance=tolerance):
         assert row.passed, row
 

@@ -22,7 +22,8 @@ from hinfgen.design.law import law_matrices
 from hinfgen.design.pd import pd_design
 from hinfgen.dynamics import reference
 from hinfgen.check import stepref
-from hinfgen.check.compare import Report, TOLERANCE, relative_errors
+from hinfgen.check import compare as compare_module
+from hinfgen.check.compare import Report, relative_errors
 from hinfgen.check.outputs import decode_results, encode_vectors
 from hinfgen.check.testvectors import make_vectors
 from hinfgen.check.verify import verify_controller
@@ -196,6 +197,23 @@ def test_constants_with_12_digits_fail(monkeypatch):
     assert max(report.worst(q, "double x86-64") for q in ("M", "G", "control_law")) < 1e-10  # 1e-10 passed them
 
 
+def test_float_constants_with_5_digits_fail(monkeypatch):
+    """The float tolerance (1e-5, README) notices constants printed with 5 significant digits
+    instead of 17: the float build's errors against the reference grow from about 2e-7 to 3e-5–8e-5
+    (measured), which a tolerance 1000× looser would let through."""
+    from hinfgen.codegen import cprinter
+
+    robot = load_robot("rm10")
+    monkeypatch.setattr(cprinter, "repr", lambda value: format(value, ".5g"), raising=False)
+    with tempfile.TemporaryDirectory() as cache, pytest.MonkeyPatch.context() as mp:
+        mp.setenv("HINFGEN_CACHE", cache)
+        report = verify_controller(robot, table2(robot), states=30, steps=150, jobs=1, flags=FAST_FLAGS,
+                                   precision="float")
+    failed = {r.quantity for r in report.failures() if r.build == "float x86-64" and r.against == "reference"}
+    assert {"M", "G", "control_law"} <= failed, report.table()
+    assert max(report.worst(q, "float x86-64") for q in ("M", "G", "control_law")) < 1e-3  # 1e-2 passed them
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", BUILTINS)
 def test_builtin_models_full(name):
@@ -308,7 +326,7 @@ def test_cli_table_and_json(capsys, tmp_path):
 
 
 def test_cli_exits_nonzero_on_a_failed_check(capsys, monkeypatch):
-    monkeypatch.setitem(TOLERANCE, "double", 0.0)  # nothing but bitwise equality passes
+    monkeypatch.setitem(compare_module.TOLERANCE, "double", 0.0)  # nothing but bitwise equality passes
     assert main(["verify", "planar2", "--states", "5", "--steps", "10", "--jobs", "1"]) == 1
     assert "FAIL" in capsys.readouterr().out
 
@@ -375,7 +393,7 @@ def test_general_design_with_cross_terms_generated_and_verified(name, tmp_path, 
                  "--jobs", "1", "--json", "--out", str(kept)]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["passed"] and {r["quantity"] for r in data["rows"]} == set(QUANTITIES)
-    assert all(r["worst"] <= TOLERANCE["double"] for r in data["rows"] if r["quantity"] != "step code")
+    assert all(r["worst"] <= 1e-13 for r in data["rows"] if r["quantity"] != "step code")
     # what verify compiled is byte for byte what generate wrote
     verified = kept / f"{name}_double" / f"{name}_hinf.c"
     assert verified.read_text() == (out / f"{name}_hinf.c").read_text()
