@@ -7,7 +7,6 @@ import importlib.resources
 import json
 import math
 import os
-import shutil
 import tempfile
 from pathlib import Path
 
@@ -15,7 +14,7 @@ import numpy as np
 
 from ..robot.model import Robot
 from ..targets.footprint import NOT_CALLED_BY_STEP
-from ..util.cache import cache_root
+from ..util.cache import cached
 from .config import Config, _run, _say, _timed, _version
 
 
@@ -30,10 +29,6 @@ def harness_sources() -> dict[str, str]:
     """The C/C++ harness sources shipped as package data (``hinfgen/bench``)."""
     root = importlib.resources.files("hinfgen.bench")
     return {name: (root / name).read_text() for name in HARNESS}
-
-
-def cache_dir() -> Path:
-    return cache_root() / "bench"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,21 +79,19 @@ def pinocchio_harness(pin: Pinocchio, sources: dict[str, str], config: Config) -
     flags = _cxx_flags(pin)
     key_text = json.dumps([sources["pin_main.cpp"], sources["hb.h"], flags, _version(cxx), pin.version])
     key = hashlib.sha256(key_text.encode()).hexdigest()[:20]
-    target = cache_dir() / f"pin_main-{key}.o"
-    if target.is_file():
-        return target, None
-    target.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix="hinfgen-bench-pin-"))
-    try:
-        for name in ("pin_main.cpp", "hb.h"):
-            (work / name).write_text(sources[name])
-        _say(config, f"compiling the Pinocchio harness ({cxx} {' '.join(flags[:2])}; once, then cached)...")
-        seconds = _timed([cxx, *flags, "-I", str(work), "-c", str(work / "pin_main.cpp"), "-o",
-                          str(work / "pin_main.o")], what="compiling the Pinocchio harness")
-        os.replace(work / "pin_main.o", target)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-    return target, seconds
+    seconds: list[float] = []
+
+    def build(out: Path) -> None:
+        with tempfile.TemporaryDirectory(prefix="hinfgen-bench-pin-") as scratch:
+            work = Path(scratch)
+            for name in ("pin_main.cpp", "hb.h"):
+                (work / name).write_text(sources[name])
+            _say(config, f"compiling the Pinocchio harness ({cxx} {' '.join(flags[:2])}; once, then cached)...")
+            seconds.append(_timed([cxx, *flags, "-I", str(work), "-c", str(work / "pin_main.cpp"), "-o",
+                                   str(out / "pin_main.o")], what="compiling the Pinocchio harness"))
+
+    target = cached("bench-pinocchio", key, build) / "pin_main.o"
+    return target, (seconds[0] if seconds else None)
 
 
 def random_states(robot: Robot, count: int, seed: int) -> np.ndarray:

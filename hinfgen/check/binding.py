@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..util.cache import cache_root
+from ..util.cache import cached, forget
 from ..util.errors import HinfgenError
 
 DEFAULT_FLAGS = ("-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -76,25 +76,19 @@ def compile_objects(directory: Path, p: str, flags: tuple[str, ...], work: Path)
     return objects
 
 
-def _build(directory: Path, p: str, n: int, real: str, flags: tuple[str, ...], key: str, target: Path):
+def _build(directory: Path, p: str, n: int, real: str, flags: tuple[str, ...], module: str, out: Path) -> None:
+    """Compile the controller in ``directory`` and its cffi glue into ``out`` (a cache entry)."""
     import cffi
 
-    module = f"_hinfgen_{p}_{key[:16]}"
-    work = Path(tempfile.mkdtemp(prefix=f"hinfgen-cffi-{p}-"))
-    try:
+    with tempfile.TemporaryDirectory(prefix=f"hinfgen-cffi-{p}-") as scratch:
+        work = Path(scratch)
         ffi = cffi.FFI()
         ffi.cdef(_cdef(p, n, real))
         ffi.set_source(module, f'#include "{p}_hinf.h"\n#include "{p}_traj.h"\n',
                        include_dirs=[str(directory)], extra_objects=compile_objects(directory, p, flags, work),
                        libraries=["m"])
         library = Path(ffi.compile(tmpdir=str(work), verbose=False))
-        target.mkdir(parents=True, exist_ok=True)
-        staged = target / (library.name + ".part")
-        shutil.copy2(library, staged)
-        os.replace(staged, target / library.name)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-    return module
+        shutil.copy2(library, out / library.name)
 
 
 def _import(module: str, target: Path):
@@ -119,12 +113,15 @@ def load_controller(path, flags: tuple[str, ...] = DEFAULT_FLAGS) -> "Controller
         digest.update(name.encode() + b"\0" + (directory / name).read_bytes() + b"\0")
     digest.update(" ".join(flags).encode())
     key = digest.hexdigest()
-    target = cache_root() / "cffi" / key
     module = f"_hinfgen_{p}_{key[:16]}"
-    mod = _import(module, target)
-    if mod is None:
-        _build(directory, p, n, real, tuple(flags), key, target)
-        mod = _import(module, target)
+
+    def build(out: Path) -> None:
+        _build(directory, p, n, real, tuple(flags), module, out)
+
+    mod = _import(module, cached("cffi", key, build))
+    if mod is None:  # an entry without its library (damaged): build it again
+        forget("cffi", key)
+        mod = _import(module, cached("cffi", key, build))
     return Controller(mod.ffi, mod.lib, p, n, real)
 
 

@@ -20,7 +20,7 @@ import jinja2
 
 from .. import __version__
 from ..util import exact
-from ..targets import footprint
+from ..targets import ds1103, footprint
 from . import lawgraph, sincos
 from ..design import sampling
 from ..design.law import law_matrices
@@ -60,11 +60,6 @@ EXCITE_FILES = (
     ("c/excite.c.j2", "{p}_excite.c", ("host", "ds1103")),
 )
 
-#: Digital incremental-encoder channels of the DS1103 (1-6; channel 7 is the analogue sin/cos interface).
-DS1103_ENCODERS = 6
-#: Counter range in encoder lines (4 counts a line): channels 1-5 count 24 bits, channel 6 32 bits
-#: (the board adapter selects its 32-bit mode).
-DS1103_COUNTER_LINES = {ch: (2 ** 23 if ch <= 5 else 2 ** 31) / 4 for ch in range(1, DS1103_ENCODERS + 1)}
 #: Default velocity-filter cutoff as a fraction of the sample rate (see the rt header).
 VEL_CUTOFF_PER_RATE = 0.25
 #: Default pass bounds of the SIL program: max |q - qr| over the run and at its end (rad or m).
@@ -150,25 +145,22 @@ def design_summary(design) -> str:
 def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
     """Drive, limit and default-tuning data of the real-time step, the board adapters and the SIL."""
     robot, dt = spec.robot, spec.dt
-    if spec.target == "ds1103" and robot.ndof > DS1103_ENCODERS:
-        raise HinfgenError(f"{robot.name} has {robot.ndof} joints; the DS1103 has {DS1103_ENCODERS} digital "
-                           "incremental-encoder channels (1-6; channel 7 is the analogue sin/cos interface)")
-    big = 1e30  # 'no limit' in the C tables
-    joints = []
     for i, joint in enumerate(robot.joints):
-        drive, limits = joint.drive, joint.limits
         for field in ("encoder_lines", "gear_ratio", "torque_full_scale"):
-            value = getattr(drive, field)
+            value = getattr(joint.drive, field)
             if not (math.isfinite(value) and value > 0):
                 raise HinfgenError(f"joint {i + 1} ({joint.name}): drive {field} must be a positive number, "
                                    f"got {shown(value)}")
-        lines = exact.to_float(exact.rational(drive.encoder_lines) * exact.rational(drive.gear_ratio)
-                               / (2 * exact.pi()))
+    lines_per_unit = [exact.to_float(exact.rational(j.drive.encoder_lines) * exact.rational(j.drive.gear_ratio)
+                                     / (2 * exact.pi())) for j in robot.joints]
+    if spec.target == "ds1103":
+        ds1103.check(robot, lines_per_unit)
+    big = 1e30  # 'no limit' in the C tables
+    joints = []
+    for i, (joint, lines) in enumerate(zip(robot.joints, lines_per_unit)):
+        drive, limits = joint.drive, joint.limits
         unit = "rad" if joint.kind == "revolute" else "m"
-        span = DS1103_COUNTER_LINES[min(i + 1, DS1103_ENCODERS)] / lines
-        if spec.target == "ds1103" and limits.position is not None and max(map(abs, limits.position)) >= span:
-            raise HinfgenError(f"joint {i + 1} ({joint.name}): the DS1103 counter of channel {i + 1} covers "
-                               f"+-{span:.4g} {unit} of joint motion, less than the position limits")
+        span = ds1103.counter_span(i + 1, lines)
         q_min, q_max = limits.position if limits.position is not None else (-big, big)
         tau_ref = limits.torque if limits.torque is not None else drive.torque_full_scale
         joints.append({

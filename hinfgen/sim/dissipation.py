@@ -20,7 +20,7 @@ from ..design.pd import pd_design
 from ..dynamics import reference
 from ..robot.model import Robot
 from ..util.errors import HinfgenError
-from .plant import Plant
+from .plant import make_plant
 from .scenario import PAPER_TRANSITION, Scenario, joint_vector
 
 
@@ -86,7 +86,7 @@ def run_continuous(robot: Robot, design, controller, *, duration: float, h: floa
     """
     start = time.perf_counter()
     n = robot.ndof
-    plant = Plant(robot, backend)
+    plant = make_plant(robot, backend)
     qa, qb = Scenario(qf=qf, q0=q0).reference_postures(n)
     traj = controller.trajectory(qa.astype(controller.dtype), qb.astype(controller.dtype), transition)
     disturbance = disturbance or (lambda t, x: np.zeros(n))

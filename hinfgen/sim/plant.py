@@ -1,12 +1,13 @@
 """The simulated robot: eq. (6) of the paper, ``M(q) q̈ + V(q, q̇) + G(q) = τ + d_τ`` (+ friction), and RK4.
 
 The plant (:class:`Plant`) is the *true* robot (full physics, whatever model reduction the
-controller uses), integrated by classical RK4 (:class:`Integrator`) with ``substeps`` steps per
-sample. Two back ends evaluate it here:
+controller uses), integrated by classical RK4 (:func:`rk4_step`, :class:`Integrator`) with
+``substeps`` steps per sample. Two classes evaluate it here:
 
-* ``'reference'``: ``hinfgen.dynamics.reference`` (CRBA + recursive Newton-Euler in NumPy), the
-  project's independent yardstick; exact but about 5 ms per evaluation for a 6-DOF arm;
-* ``'casadi'`` (default): the same equations as CasADi SX graphs (``M`` from
+* :class:`ReferencePlant` (``'reference'``): ``hinfgen.dynamics.reference`` (CRBA + recursive
+  Newton-Euler in NumPy), the project's independent yardstick; exact but about 5 ms per
+  evaluation for a 6-DOF arm;
+* :class:`CasadiPlant` (``'casadi'``, default): the same equations as CasADi SX graphs (``M`` from
   ``graphs.mass_matrix_function``, ``V + G`` from the Newton-Euler graph of
   ``lawgraph.control_law_function`` with zero gains), solved symbolically, compiled to C (cached)
   and called through CasADi's zero-copy function buffers: about 20 µs per RK4 step of the RM-10.
@@ -24,7 +25,7 @@ import numpy as np
 
 from ..dynamics import reference
 from ..robot.model import Robot
-from ..util.errors import HinfgenError
+from ..util.errors import HinfgenError, shown
 from .friction import Friction
 
 
@@ -62,6 +63,17 @@ class _Buffered:
         return self.res
 
 
+def rk4_step(accel, q, qd, h):
+    """One classical RK4 step of ``q̈ = accel(q, q̇)`` of length ``h``, in the second-order form
+    (``q`` advanced with the stages' accelerations). The same arithmetic serves NumPy arrays
+    (:class:`ReferencePlant`) and CasADi symbols (:class:`CasadiPlant`'s compiled step)."""
+    k1 = accel(q, qd)
+    k2 = accel(q + h / 2 * qd, qd + h / 2 * k1)
+    k3 = accel(q + h / 2 * qd + h**2 / 4 * k1, qd + h / 2 * k2)
+    k4 = accel(q + h * qd + h**2 / 2 * k2, qd + h * k3)
+    return q + h * qd + h**2 / 6 * (k1 + k2 + k3), qd + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 class Plant:
     """Forward dynamics of the true robot, eq. (6): ``M q̈ = u − F_v q̇ − (V + G)``, with stuck joints.
 
@@ -71,27 +83,85 @@ class Plant:
     whose acceleration is held at 0 (the rows and columns of stuck joints are
     removed from ``M``: ``q̈_F = M_FF⁻¹ (u − F_v q̇ − V − G)_F``).
 
-    The ``'casadi'`` back end compiles its three functions (acceleration,
-    ``(M, V + G)``, one RK4 step) to C with CasADi's code generator and the
-    system C compiler, cached under the hash of the source (RM-10: 20 µs per
-    RK4 step against 87 µs in CasADi's virtual machine and 19 ms with the
-    reference); ``compiled='auto'`` falls back to the
-    virtual machine when that fails, ``False`` never compiles.
+    A back end gives :meth:`terms` and :meth:`accel`; the RK4 steps are :func:`rk4_step`'s.
+    """
+
+    compiled = False
+
+    def __init__(self, robot: Robot):
+        self.robot = reference.full_model(robot)
+        self.n = self.robot.ndof
+
+    def terms(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """``(M(q), V(q, q̇) + G(q))`` of the true robot."""
+        raise NotImplementedError
+
+    def accel(self, q, qd, u, fv=None, mask=None) -> np.ndarray:
+        """Joint accelerations ``q̈`` (stuck joints: 0)."""
+        raise NotImplementedError
+
+    def rk4(self, q, qd, u, fv, mask, h) -> tuple[np.ndarray, np.ndarray]:
+        """One classical RK4 step of length ``h`` with ``u``, ``fv``, ``mask`` held."""
+        return rk4_step(lambda p, v: self.accel(p, v, u, fv, mask), q, qd, h)
+
+    def rk4_steps(self, q, qd, U, fv, mask, h) -> tuple[np.ndarray, np.ndarray]:
+        """``len(U)`` RK4 steps with the i-th row of ``U`` held during step i."""
+        for row in np.asarray(U, dtype=float):
+            q, qd = self.rk4(q, qd, row, fv, mask, h)
+        return q, qd
+
+    def integrator(self, friction: Friction | None, dt: float, substeps: int) -> "Integrator":
+        return Integrator(self, friction, dt, substeps)
+
+
+class ReferencePlant(Plant):
+    """The plant evaluated by ``hinfgen.dynamics.reference`` (CRBA + recursive Newton-Euler in NumPy)."""
+
+    def terms(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        return (reference.mass_matrix(self.robot, q, full=True),
+                reference.rnea(self.robot, q, qd, np.zeros(self.n)))
+
+    def accel(self, q, qd, u, fv=None, mask=None) -> np.ndarray:
+        n = self.n
+        fv = np.zeros(n) if fv is None else fv
+        mask = np.ones(n) if mask is None else mask
+        rhs = np.asarray(u, dtype=float) - fv * qd
+        if np.all(mask == 1):
+            return reference.forward_dynamics(self.robot, q, qd, rhs)
+        M, bias = self.terms(q, qd)
+        free = mask == 1
+        out = np.zeros(n)
+        out[free] = np.linalg.solve(M[np.ix_(free, free)], (rhs - bias)[free])
+        return out
+
+
+class CasadiPlant(Plant):
+    """The plant as CasADi SX graphs: ``M`` from ``graphs.mass_matrix_function``, ``V + G`` from the
+    Newton-Euler graph of ``lawgraph.control_law_function`` with zero gains, the acceleration solved
+    symbolically and one :func:`rk4_step` of it as a graph of its own.
+
+    The three functions are compiled to C with CasADi's code generator and the system C compiler,
+    cached under the hash of the source (RM-10: 20 µs per RK4 step against 87 µs in CasADi's virtual
+    machine and 19 ms with the reference); ``compiled='auto'`` falls back to the virtual machine when
+    that fails, ``False`` never compiles.
     """
 
     FUNCTIONS = ("plant_accel", "plant_terms", "plant_rk4")
 
-    def __init__(self, robot: Robot, backend: str = "casadi", compiled: bool | str = "auto"):
-        if backend not in ("casadi", "reference"):
-            raise HinfgenError(f"plant back end must be 'casadi' or 'reference', got {backend!r}")
-        self.robot = reference.full_model(robot)
-        self.n = self.robot.ndof
-        self.backend = backend
-        self.compiled = False
-        if backend == "casadi":
-            self._build_casadi(compiled)
+    def __init__(self, robot: Robot, compiled: bool | str = "auto"):
+        super().__init__(robot)
+        functions = self._graphs()
+        if compiled:
+            try:
+                functions = _compile_functions(functions)
+                self.compiled = True
+            except (OSError, RuntimeError, HinfgenError):
+                if compiled is True:
+                    raise
+        self._accel = _Buffered(functions["plant_accel"])
+        self._terms = _Buffered(functions["plant_terms"])
+        self._step = _Buffered(functions["plant_rk4"])
 
-    # -- CasADi graphs ---------------------------------------------------------------------
     def _graphs(self) -> dict:
         import casadi as ca
 
@@ -112,121 +182,69 @@ class Plant:
         accel = ca.Function("plant_accel", [q, qd, u, fv, mask], [ca.densify(qdd)])
         terms = ca.Function("plant_terms", [q, qd], [ca.densify(M), ca.densify(bias)])
         x = ca.SX.sym("x", 2 * n)
-        p, v = x[:n], x[n:]
-        k1 = accel(p, v, u, fv, mask)
-        k2 = accel(p + h / 2 * v, v + h / 2 * k1, u, fv, mask)
-        k3 = accel(p + h / 2 * v + h**2 / 4 * k1, v + h / 2 * k2, u, fv, mask)
-        k4 = accel(p + h * v + h**2 / 2 * k2, v + h * k3, u, fv, mask)
-        x_next = ca.vertcat(p + h * v + h**2 / 6 * (k1 + k2 + k3), v + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
-        step = ca.Function("plant_rk4", [x, u, fv, mask, h], [x_next])
+        p_next, v_next = rk4_step(lambda p, v: accel(p, v, u, fv, mask), x[:n], x[n:], h)
+        step = ca.Function("plant_rk4", [x, u, fv, mask, h], [ca.vertcat(p_next, v_next)])
         return {"plant_accel": accel, "plant_terms": terms, "plant_rk4": step}
 
-    def _build_casadi(self, compiled) -> None:
-        functions = self._graphs()
-        if compiled:
-            try:
-                functions = _compile_functions(functions)
-                self.compiled = True
-            except (OSError, RuntimeError, HinfgenError):
-                if compiled is True:
-                    raise
-        self._accel = _Buffered(functions["plant_accel"])
-        self._terms = _Buffered(functions["plant_terms"])
-        self._step = _Buffered(functions["plant_rk4"])
-
-    # -- evaluation ------------------------------------------------------------------------
     def terms(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
-        """``(M(q), V(q, q̇) + G(q))`` of the true robot."""
-        if self.backend == "reference":
-            return (reference.mass_matrix(self.robot, q, full=True),
-                    reference.rnea(self.robot, q, qd, np.zeros(self.n)))
         M, bias = self._terms(q, qd)
         return M.reshape(self.n, self.n).copy(), bias.copy()
 
     def accel(self, q, qd, u, fv=None, mask=None) -> np.ndarray:
-        """Joint accelerations ``q̈`` (stuck joints: 0)."""
         n = self.n
         fv = np.zeros(n) if fv is None else fv
         mask = np.ones(n) if mask is None else mask
-        if self.backend == "casadi":
-            return self._accel(q, qd, u, fv, mask)[0].copy()
-        rhs = np.asarray(u, dtype=float) - fv * qd
-        if np.all(mask == 1):
-            return reference.forward_dynamics(self.robot, q, qd, rhs)
-        M, bias = self.terms(q, qd)
-        free = mask == 1
-        out = np.zeros(n)
-        out[free] = np.linalg.solve(M[np.ix_(free, free)], (rhs - bias)[free])
-        return out
+        return self._accel(q, qd, u, fv, mask)[0].copy()
 
     def rk4(self, q, qd, u, fv, mask, h) -> tuple[np.ndarray, np.ndarray]:
-        """One classical RK4 step of length ``h`` with ``u``, ``fv``, ``mask`` held."""
-        n = self.n
-        if self.backend == "casadi":
-            x = self._step(np.concatenate([q, qd]), u, fv, mask, h)[0]
-            return x[:n].copy(), x[n:].copy()
-        k1 = self.accel(q, qd, u, fv, mask)
-        k2 = self.accel(q + h / 2 * qd, qd + h / 2 * k1, u, fv, mask)
-        k3 = self.accel(q + h / 2 * qd + h**2 / 4 * k1, qd + h / 2 * k2, u, fv, mask)
-        k4 = self.accel(q + h * qd + h**2 / 2 * k2, qd + h * k3, u, fv, mask)
-        return q + h * qd + h**2 / 6 * (k1 + k2 + k3), qd + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = self._step(np.concatenate([q, qd]), u, fv, mask, h)[0]
+        return x[:self.n].copy(), x[self.n:].copy()
 
-    def rk4_steps(self, q, qd, U, fv, mask, h) -> tuple[np.ndarray, np.ndarray]:
-        """``len(U)`` RK4 steps with the i-th row of ``U`` held during step i."""
-        for row in np.asarray(U, dtype=float):
-            q, qd = self.rk4(q, qd, row, fv, mask, h)
-        return q, qd
 
-    def integrator(self, friction: Friction | None, dt: float, substeps: int) -> "Integrator":
-        return Integrator(self, friction, dt, substeps)
+#: The plants ``hinfgen simulate --plant`` can name, besides ``mujoco`` (``plant_mujoco``, optional).
+PLANT_CLASSES = {"casadi": CasadiPlant, "reference": ReferencePlant}
 
 
 def make_plant(robot: Robot, backend: str):
-    """The plant of ``backend``: :class:`Plant`, or MuJoCo's (``plant_mujoco``, optional dependency)."""
+    """The plant ``backend`` names: :class:`CasadiPlant`, :class:`ReferencePlant` or MuJoCo's."""
     if backend == "mujoco":
         from .plant_mujoco import MujocoPlant
 
         return MujocoPlant(robot)
-    return Plant(robot, backend)
+    if backend not in PLANT_CLASSES:
+        raise HinfgenError(f"the plant must be one of {', '.join(PLANT_CLASSES)}, mujoco; got {shown(backend)}")
+    return PLANT_CLASSES[backend](robot)
 
 
 PLANT_CFLAGS = ("-O1", "-shared", "-fPIC")
 
 
 def _compile_functions(functions: dict) -> dict:
-    """CasADi C code of ``functions``, compiled once per source (cache beside ``binding``'s)."""
+    """CasADi C code of ``functions``, compiled once per source (``util.cache.cached``)."""
     import hashlib
     import os
-    import shutil
     import subprocess
 
     import casadi as ca
 
-    from ..util.cache import cache_root
+    from ..util.cache import cached
 
-    work = Path(tempfile.mkdtemp(prefix="hinfgen-plant-"))
-    try:
+    with tempfile.TemporaryDirectory(prefix="hinfgen-plant-") as scratch:
         generator = ca.CodeGenerator("hinfgen_plant.c")
         for name in sorted(functions):
             generator.add(functions[name])
-        generator.generate(str(work) + os.sep)
-        source = (work / "hinfgen_plant.c").read_bytes()
+        generator.generate(scratch + os.sep)
+        source = Path(scratch) / "hinfgen_plant.c"
         compiler = os.environ.get("CC", "cc")
-        key = hashlib.sha256(source + " ".join((compiler,) + PLANT_CFLAGS).encode()).hexdigest()
-        target = cache_root() / "plant" / key
-        library = target / "hinfgen_plant.so"
-        if not library.is_file():
-            built = work / "hinfgen_plant.so"
-            command = [compiler, *PLANT_CFLAGS, str(work / "hinfgen_plant.c"), "-o", str(built), "-lm"]
+        key = hashlib.sha256(source.read_bytes() + " ".join((compiler,) + PLANT_CFLAGS).encode()).hexdigest()
+
+        def build(out: Path) -> None:
+            command = [compiler, *PLANT_CFLAGS, str(source), "-o", str(out / "hinfgen_plant.so"), "-lm"]
             result = subprocess.run(command, capture_output=True, text=True)
             if result.returncode != 0:
                 raise HinfgenError(f"compiling the plant failed:\n{' '.join(command)}\n{result.stderr[:2000]}")
-            target.mkdir(parents=True, exist_ok=True)
-            staged = target / f"hinfgen_plant.so.{os.getpid()}.part"
-            shutil.copy2(built, staged)
-            os.replace(staged, library)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
+
+        library = cached("plant", key, build) / "hinfgen_plant.so"
     return {name: ca.external(name, str(library)) for name in functions}
 
 

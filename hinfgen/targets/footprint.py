@@ -6,26 +6,27 @@ embedded flags) and reads the code sizes from the object (``elf.object_sizes``):
 ``<p>_step`` with everything it calls (the law, the gravity of the safe torque,
 the helpers; not the model matrices or ``<p>_init``) and the constants. The
 numbers are those of that compiler version, which the header names with them.
-Results are cached under ``cache_root()/ppc750``, keyed by the source text and the
-compiler, so regenerating the same controller does not compile again.
+Results are cached under ``cache_root()/ppc750`` (``util.cache.cached``), keyed by the source
+text and the compiler, so regenerating the same controller does not compile again.
 """
 from __future__ import annotations
 
 import dataclasses
 import hashlib
 import json
-import os
 import subprocess
 import tempfile
 from pathlib import Path
 from typing import Callable
 
-from ..util.cache import cache_root
+from ..util.cache import cache_root, cached, forget
 from .elf import object_sizes
 from .toolchain import APT_PACKAGES, PPC750, compile_source, missing_tools
 
 #: Part of the cache key: bump it when what is stored changes.
 CACHE_FORMAT = "2"
+#: The file of a cache entry (``util.cache.cached``).
+RESULT = "footprint.json"
 #: Functions of the object that the step never calls.
 NOT_CALLED_BY_STEP = ("mass_matrix", "coriolis_matrix", "init")
 
@@ -72,13 +73,13 @@ def measure(prefix: str, files: dict[str, str], on_compile: Callable[[str], None
     compiler, build = _compiler_version(toolchain.cc)
     source, header = files[f"{prefix}_hinf.c"], files[f"{prefix}_hinf.h"]
     key = hashlib.sha256("\0".join([CACHE_FORMAT, build, *toolchain.flags, source, header]).encode()).hexdigest()
-    cached = cache_root() / "ppc750" / f"{key}.json"
-    if cached.exists():
+    entry = cache_root() / "ppc750" / key
+    if (entry / RESULT).is_file():
         try:
-            stored = json.loads(cached.read_text())
+            stored = json.loads((entry / RESULT).read_text())
             return Footprint(**{k: tuple(v) if k == "flags" else v for k, v in stored.items()})
         except (ValueError, TypeError):
-            pass  # a damaged cache entry: measure again and overwrite it
+            forget("ppc750", key)  # a damaged cache entry: measure again
     if on_compile:
         on_compile(f"{toolchain.cc} {' '.join(toolchain.flags)}")
     with tempfile.TemporaryDirectory(prefix="hinfgen-ppc750-") as work:
@@ -93,8 +94,5 @@ def measure(prefix: str, files: dict[str, str], on_compile: Callable[[str], None
                        step_total=sum(v for k, v in sizes.functions.items() if k not in others),
                        step=sizes.function(f"{prefix}_step"), control_law=sizes.function(f"{prefix}_control_law"),
                        constants=sizes.rodata)
-    cached.parent.mkdir(parents=True, exist_ok=True)
-    staging = cached.with_name(f"{key}.{os.getpid()}.tmp")
-    staging.write_text(json.dumps(result.to_dict(), sort_keys=True))
-    staging.replace(cached)
+    cached("ppc750", key, lambda out: (out / RESULT).write_text(json.dumps(result.to_dict(), sort_keys=True)))
     return result

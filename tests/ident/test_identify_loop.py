@@ -10,7 +10,7 @@ from hinfgen.ident.excite import limits_of, optimise
 from hinfgen.ident.identify import identify
 from hinfgen.ident.measurements import Measurement, held_torque_at_samples
 from hinfgen.robot.robotfile import load_robot
-from hinfgen.sim.plant import Plant
+from hinfgen.sim.plant import CasadiPlant
 from hinfgen.sim.scenario import Scenario
 from hinfgen.sim.metrics import law_metrics
 from hinfgen.sim.loop import make_design, run_law
@@ -25,7 +25,7 @@ def wrong_model(robot, spread=0.3, seed=4):
 
 
 def paper_error(model, truth, design):
-    run = run_law(model, design, Scenario(duration=3.0), plant=Plant(truth))
+    run = run_law(model, design, Scenario(duration=3.0), plant=CasadiPlant(truth))
     return max(law_metrics(run)["max_abs_e"])
 
 
@@ -36,7 +36,7 @@ def test_identified_controller_tracks_like_the_true_models():
     excitation = optimise(nominal, limits_of(nominal), period=4.0, harmonics=3, seeds=1).fourier
     q_start = excitation.at(0.0)[0]
     sil = Scenario(duration=8.0, q0=tuple(q_start), reference=excitation.at)
-    log = run_law(nominal, design, sil, plant=Plant(truth))
+    log = run_law(nominal, design, sil, plant=CasadiPlant(truth))
     data = Measurement("sil.csv", "0" * 64, log.t, log.q, held_torque_at_samples(log.tau))
     identified = identify(nominal, [data], cutoff=10.0).robot
     errors = {name: paper_error(model, truth, design)

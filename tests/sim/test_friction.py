@@ -10,7 +10,7 @@ from hinfgen.sim import friction as fr
 from hinfgen.util.errors import HinfgenError
 from hinfgen.robot.robotfile import load_robot, parse_robot
 from hinfgen.sim.loop import build_controller
-from hinfgen.sim.plant import Integrator, Plant
+from hinfgen.sim.plant import CasadiPlant, Integrator
 
 #: One horizontal revolute joint (gravity along its axis): at rest nothing but the drive acts on it.
 TURNTABLE = """
@@ -28,7 +28,7 @@ DT, SUBSTEPS = 1e-3, 4
 
 def run(friction, torque: float, samples: int = 300, qd0: float = 0.0):
     """Position and velocity after ``samples`` samples with the constant drive torque ``torque``."""
-    integ = Integrator(Plant(ROBOT), friction, DT, SUBSTEPS)
+    integ = Integrator(CasadiPlant(ROBOT), friction, DT, SUBSTEPS)
     q, qd = np.zeros(1), np.array([qd0])
     drive = np.full((SUBSTEPS, 1), torque)
     for _ in range(samples):
@@ -111,7 +111,7 @@ def steady_error(fraction: float, velocity: float = 0.5, duration: float = 8.0) 
     robot = parse_robot(VISCOUS_TURNTABLE, "<turntable>")
     compensation = FrictionCompensation.from_robot(robot, fraction) if fraction else None
     controller, _ = build_controller(robot, pd_design(1, 0.5, 1.0, 0.4), DT, compensation=compensation)
-    integ = Integrator(Plant(robot), fr.from_robot(robot), DT, SUBSTEPS)
+    integ = Integrator(CasadiPlant(robot), fr.from_robot(robot), DT, SUBSTEPS)
     q, qd = np.zeros(1), np.array([velocity])
     for k in range(int(round(duration / DT))):
         t = k * DT

@@ -26,7 +26,7 @@ from hinfgen.sim.experiment import Simulation, holding_warnings, simulate
 from hinfgen.sim.friction import Friction, friction_model
 from hinfgen.sim.loop import _measure, build_controller, dt_limit, dt_warnings, encoder_resolution, make_design, run_law
 from hinfgen.sim.metrics import gravity_disturbance, law_metrics, predicted_steady_state
-from hinfgen.sim.plant import Integrator, Plant, default_substeps
+from hinfgen.sim.plant import CasadiPlant, Integrator, ReferencePlant, default_substeps
 from hinfgen.sim.scenario import LAWS, Scenario, plant_robot
 
 PLANAR = load_robot("planar2")
@@ -68,7 +68,7 @@ def test_casadi_plant_matches_reference(name):
     (the PUMA 560 with its drives' armature)."""
     robot = load_robot(name)
     compiled = name == "planar2"  # the 6-DOF plant's C takes seconds to compile: its graph is the same
-    fast, ref = Plant(robot, "casadi", compiled=compiled), Plant(robot, "reference")
+    fast, ref = CasadiPlant(robot, compiled=compiled), ReferencePlant(robot)
     assert fast.compiled == compiled  # the C compiler is there (CI installs gcc)
     rng = np.random.default_rng(7)
     n = robot.ndof
@@ -130,7 +130,7 @@ def test_plant_robot_payload_and_mismatch():
 # =========================================================================== Karnopp friction (notes §6)
 
 def test_karnopp_sticks_below_static_and_breaks_away_above():
-    plant = Plant(PLANAR)
+    plant = CasadiPlant(PLANAR)
     friction = Friction(coulomb=(0.8, 0.4), static=(1.2, 0.6), viscous=(0.1, 0.1))
     q = np.array([0.4, -0.2])
     hold = reference.gravity(PLANAR, q)

@@ -69,7 +69,7 @@ def test_damaged_cache_entry_is_measured_again(fresh_cache):
     if shutil.which(toolchain.PPC750.cc) is None:
         pytest.fail(f"{toolchain.PPC750.cc} is not installed (.ci/run installs it)")
     first = codegen.render(ds1103_spec())
-    for entry in (fresh_cache / "ppc750").glob("*.json"):
+    for entry in (fresh_cache / "ppc750").glob("*/footprint.json"):
         entry.write_text("{not json")
     compiles = []
     again = codegen.render(ds1103_spec(), on_compile=compiles.append)
