@@ -6,13 +6,14 @@ fails its test here. Most designs are the paper's Table 2 design with one thing 
 where the change touches eq. (15), Q re-solved from eq. (15) so that the residual stays zero:
 ``Q = (C̄ᵀ+T)ᵀR⁻¹(C̄ᵀ+T) − TᵀT/γ² − Π`` (docs/theory.md §0, §2).
 
-The storage condition V > 0 (eq. 14) and the filter's stability are implied by the others: on ``s = Tx = 0`` eq. (15) reads
-``d/dt (zᵀP22 z) = −xᵀ(Q − C̄R⁻¹C̄ᵀ)x`` along the error filter, so a Hurwitz filter and a
-positive Schur complement make P22 positive. A design failing only V > 0 therefore sits on the
-edge of the certificate's strict margins: P22 whose smallest eigenvalue is below the margin
-while the Schur complement's is just above it (the construction below, from the Lyapunov
-equation of the filter). The filter cannot fail alone even there (the Schur complement fails
-with it: ``test_filter_hurwitz``). The margins are this test's own numbers (1e-12 of max(1, |λ|max)).
+The storage condition V > 0 (eq. 14) and the filter's stability are implied by the others: on
+``s = Tx = 0`` eq. (15) reads ``d/dt (zᵀP22 z) = −xᵀ(Q − C̄R⁻¹C̄ᵀ)x`` along the error filter, so a
+Hurwitz filter and a positive Schur complement make P22 positive (and a positive P22 makes the
+filter Hurwitz). A design failing only V > 0 therefore sits on the edge of the certificate's
+strict margins: P22 whose smallest eigenvalue is below the margin while the Schur complement's is
+just above it (the construction below, from the Lyapunov equation of the filter). The filter
+cannot fail alone even there (the Schur complement fails with it: ``test_filter_hurwitz``). The
+margins are this test's own numbers (1e-12 of max(1, |λ|max)).
 """
 from __future__ import annotations
 

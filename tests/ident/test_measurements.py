@@ -48,4 +48,4 @@ def test_a_time_going_back_is_named_with_plain_numbers(tmp_path):
     path.write_text("time,q1,tau1\n0,0,0\n0.6,0,0\n0.5,0,0\n0.7,0,0\n")
     with pytest.raises(InputFileError) as failed:
         read_measurement(path, 1)
-    assert str(failed.value) == f"{path}:4: column 'time': must be strictly increasing: 0.5 after 0.6"  # not np.float64(0.5)
+    assert str(failed.value) == f"{path}:4: column 'time': must be strictly increasing: 0.5 after 0.6"  # no np.float64
