@@ -28,7 +28,7 @@ from ..dynamics.graphs import coriolis_matrix_function, gravity_function, mass_m
 from ..util.cache import cache_root
 from .cprinter import OpCount, PrintedBody, literal, print_function
 from ..util.errors import HinfgenError, shown
-from ..util.outdir import replace_directory
+from ..util import outdir
 from .spec import ControllerSpec
 
 MANIFEST = ".hinfgen-manifest"
@@ -326,13 +326,18 @@ def _manifest(files: dict[str, str], digest: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def check_destination(out: Path) -> None:
+    """Refuse ``out`` before the rendering (and the PowerPC compile) when :func:`write` would."""
+    outdir.check_destination(Path(out), MANIFEST, "hinfgen generate")
+
+
 def write(rendered: Rendered, out: Path) -> Path:
     """Write the files to ``out`` atomically; refuse a directory hinfgen did not create."""
     def fill(staging: Path) -> None:
         for name, text in sorted(rendered.files.items()):
             (staging / name).write_text(text)
 
-    return replace_directory(out, MANIFEST, "hinfgen generate", fill)
+    return outdir.replace_directory(out, MANIFEST, "hinfgen generate", fill)
 
 
 def warnings(spec: ControllerSpec) -> list[str]:

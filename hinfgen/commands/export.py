@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from ..util.errors import HinfgenError
-from ..util.outdir import write_file
+from ..util.outdir import check_writable, write_file
 from . import common
 
 EPILOG = """\
@@ -30,6 +30,9 @@ def register(subparsers) -> None:
 def run_command(args: argparse.Namespace) -> int:
     if args.mjcf is None and args.urdf is None:
         raise HinfgenError("give --mjcf FILE and/or --urdf FILE")
+    for path in (args.mjcf, args.urdf):
+        if path is not None:
+            check_writable(path)  # before the model is built
     robot = common.robot_from_args(args)
     documents = []
     if args.mjcf is not None:

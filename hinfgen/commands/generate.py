@@ -43,6 +43,7 @@ def spec_from_args(args: argparse.Namespace) -> ControllerSpec:
 def run(args: argparse.Namespace) -> int:
     spec = spec_from_args(args)
     out = args.out or Path("generated") / spec.prefix
+    codegen.check_destination(out)  # before the rendering and the PowerPC compile
     rendered = codegen.render(spec, on_compile=lambda command: print(
         f"measuring the PowerPC 750 object size: {command} ...", file=sys.stderr))
     codegen.write(rendered, out)

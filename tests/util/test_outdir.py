@@ -114,3 +114,15 @@ def test_simulate_log_to_an_unwritable_path_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "cannot write /proc/hinfgen-x/run.csv" in err and "Traceback" not in err
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_generate_and_export_check_the_destination_before_the_work(monkeypatch, capsys):
+    from hinfgen.codegen import render
+    from hinfgen.export import urdf
+
+    monkeypatch.setattr(render, "render", lambda *args, **kwargs: pytest.fail("rendered before the check"))
+    monkeypatch.setattr(urdf, "write_urdf", lambda *args, **kwargs: pytest.fail("exported before the check"))
+    assert main(["generate", "planar2", "--out", "/proc/hinfgen-x/gen"]) == 2
+    assert main(["export", "planar2", "--urdf", "/proc/hinfgen-x/p.urdf"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot write /proc/hinfgen-x/gen: " in err and "cannot write /proc/hinfgen-x/p.urdf: " in err
