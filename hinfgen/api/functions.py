@@ -341,10 +341,13 @@ def export_robot(
     refusal leaves nothing behind. Each :class:`Exported` has the ``notes`` on what its format
     could not hold (e.g. asymmetric Coulomb friction), in the order MJCF, URDF.
     """
-    from ..util.outdir import write_file
+    from ..util.outdir import check_writable, write_file
 
     if mjcf is None and urdf is None:
         raise HinfgenError("give --mjcf FILE and/or --urdf FILE")
+    for path in (mjcf, urdf):
+        if path is not None:
+            check_writable(path)  # before the model is built
     robot = _robot(robot)
     documents = []
     if mjcf is not None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from .. import __version__
@@ -25,6 +26,18 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, with every negative number a value rather than an option: ``--dt -1e-3`` as well
+    as ``--dt -0.001`` (argparse's own pattern misses the exponent). Sub-command parsers are made
+    of the same class."""
+
+    NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = self.NEGATIVE_NUMBER
+
+
 def command_module(name: str):
     """The module of sub-command ``name`` (imported now)."""
     return importlib.import_module(f"{__package__}.{COMMANDS[name][0]}")
@@ -39,7 +52,7 @@ def _command_in(argv: list[str]) -> str | None:
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The parser, with the full arguments of ``command`` only (every other sub-command is listed
     with its help but not imported)."""
-    parser = argparse.ArgumentParser(prog="hinfgen", description=__doc__)
+    parser = Parser(prog="hinfgen", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hinfgen {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (_, helptext) in COMMANDS.items():

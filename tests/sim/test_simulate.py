@@ -26,7 +26,7 @@ from hinfgen.sim.experiment import Simulation, holding_warnings, simulate
 from hinfgen.sim.friction import Friction, friction_model
 from hinfgen.sim.loop import _measure, build_controller, dt_limit, dt_warnings, encoder_resolution, make_design, run_law
 from hinfgen.sim.metrics import gravity_disturbance, law_metrics, predicted_steady_state
-from hinfgen.sim.plant import Integrator, Plant, default_substeps
+from hinfgen.sim.plant import CasadiPlant, Integrator, ReferencePlant, default_substeps
 from hinfgen.sim.scenario import LAWS, Scenario, plant_robot
 
 PLANAR = load_robot("planar2")
@@ -68,7 +68,7 @@ def test_casadi_plant_matches_reference(name):
     (the PUMA 560 with its drives' armature)."""
     robot = load_robot(name)
     compiled = name == "planar2"  # the 6-DOF plant's C takes seconds to compile: its graph is the same
-    fast, ref = Plant(robot, "casadi", compiled=compiled), Plant(robot, "reference")
+    fast, ref = CasadiPlant(robot, compiled=compiled), ReferencePlant(robot)
     assert fast.compiled == compiled  # the C compiler is there (CI installs gcc)
     rng = np.random.default_rng(7)
     n = robot.ndof
@@ -130,7 +130,7 @@ def test_plant_robot_payload_and_mismatch():
 # =========================================================================== Karnopp friction (notes §6)
 
 def test_karnopp_sticks_below_static_and_breaks_away_above():
-    plant = Plant(PLANAR)
+    plant = CasadiPlant(PLANAR)
     friction = Friction(coulomb=(0.8, 0.4), static=(1.2, 0.6), viscous=(0.1, 0.1))
     q = np.array([0.4, -0.2])
     hold = reference.gravity(PLANAR, q)
@@ -375,6 +375,7 @@ def test_cli_writes_figures_summary_and_data(cli_output):
     assert summary["predictions"]["e_ss"]["pid"] == [0.0, 0.0]
     text = (cli_output / "summary.md").read_text()
     assert "H∞ PID (this paper)" in text and "computed torque + PID" in text and "d_τ" in text
+    assert "Host `planar2_step` time" in text and "<p>" not in text
 
 
 def test_csv_matches_summary(cli_output):
@@ -407,9 +408,12 @@ def test_refuses_foreign_directory_and_replaces_its_own(tmp_path, pid_design, pi
     assert main(["simulate", "planar2", "--time", "0.05", "--out", str(foreign), "--quiet"]) == 2
     own = tmp_path / "own"
     write_results(result, own, plots=False)
-    (own / "stale.txt").write_text("old")
+    (own / "stale.png").write_text("old")  # as if an earlier run had written a figure (it is in the manifest)
+    (own / MARKER).write_text((own / MARKER).read_text() + "stale.png\n")
+    (own / "notes.txt").write_text("the user's")  # not in the manifest: kept
     write_results(result, own, plots=False)
-    assert not (own / "stale.txt").exists() and (own / "summary.md").is_file()
+    assert not (own / "stale.png").exists() and (own / "summary.md").is_file()
+    assert (own / "notes.txt").read_text() == "the user's"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
