@@ -22,9 +22,12 @@
  *               of puma560_rt_cycle on this machine, not the DS1103's)
  * Prints a summary: per joint max |e| and final e (errors of the true plant position), max |tau|;
  * the turnaround on that clock and the host CPU time of puma560_rt_cycle (information only);
- * saturation; how the run stopped. The last line is "SIL puma560: PASS" or "SIL puma560: FAIL (...)".
- * Exit status: 0 pass; 1 the controller stopped, the simulation failed or a bound was exceeded;
- * 2 bad options or the CSV cannot be written.
+ * saturation; how the run stopped (for a joint's limit: the joint, its value and the limit). The last
+ * line is "SIL puma560: PASS" or "SIL puma560: FAIL (...)", saying why: the controller stopped, the
+ * simulation failed (a non-finite state), a bound was exceeded, joints were saturated in more than
+ * 50 % of the periods, or a target lies outside a joint's position range (the run is refused).
+ * Exit status: 0 pass; 1 the run failed; 2 bad options, the CSV cannot be written, or a target
+ * outside the position limits.
  */
 #include <math.h>
 #include <stdio.h>
@@ -50,6 +53,24 @@ static const char *const puma560_sil_reasons[] = {
     "none", "controller fault", "overrun", "watchdog", "position limit", "velocity limit",
     "tracking-error limit", "stop request", "board initialisation"
 };
+
+static const char *const puma560_sil_joint_names[PUMA560_NDOF] = { "joint0", "joint1", "joint2", "joint3", "joint4", "joint5" };
+static const char *const puma560_sil_units[PUMA560_NDOF] = { "rad", "rad", "rad", "rad", "rad", "rad" };
+
+/* Refuse a target outside the position limits, saying which: 0 when q is within them, else 2. */
+static int puma560_sil_target(const char *what, const puma560_real q[], const puma560_rt_config *c)
+{
+    int i;
+    for (i = 0; i < PUMA560_NDOF; ++i) {
+        if (!(q[i] >= c->q_min[i] && q[i] <= c->q_max[i])) {
+            printf("SIL puma560: FAIL (%s: joint %d (%s): q = %.6g %s is outside its range [%.6g, %.6g] %s)\n",
+                   what, i + 1, puma560_sil_joint_names[i], (double)q[i], puma560_sil_units[i],
+                   (double)c->q_min[i], (double)c->q_max[i], puma560_sil_units[i]);
+            return 2;
+        }
+    }
+    return 0;
+}
 
 static void puma560_sil_usage(FILE *f)
 {
@@ -167,6 +188,7 @@ int main(int argc, char **argv)
     puma560_rt_config cfg;
     puma560_sil_options o;
     puma560_real zero[PUMA560_NDOF], dist[PUMA560_NDOF], q[PUMA560_NDOF], qd[PUMA560_NDOF], tau[PUMA560_NDOF];
+    puma560_real start[PUMA560_NDOF];
     double e_max[PUMA560_NDOF], e_last[PUMA560_NDOF], tau_max[PUMA560_NDOF], e, t, turn_sum = 0.0;
     double cpu, cpu_max = 0.0, cpu_sum = 0.0;
     long k, steps, periods = 0;
@@ -193,6 +215,14 @@ int main(int argc, char **argv)
         }
         return status == 1 ? 0 : 2;
     }
+    puma560_rt_config_default(&cfg);
+    for (i = 0; i < PUMA560_NDOF; ++i) {
+        zero[i] = PUMA560_LIT(0.0);
+    }
+    if (puma560_sil_target("start posture", zero, &cfg) != 0
+        || puma560_sil_target("target of the paper's move", puma560_paper_qf, &cfg) != 0) {
+        return 2;
+    }
     if (o.csv != NULL) {
         csv = fopen(o.csv, "w");
         if (csv == NULL) {
@@ -203,17 +233,17 @@ int main(int argc, char **argv)
     }
     for (i = 0; i < PUMA560_NDOF; ++i) {
         zero[i] = PUMA560_LIT(0.0);
+        start[i] = PUMA560_LIT(0.0);
         dist[i] = (puma560_real)o.dist * puma560_sil_tau_ref[i];
         e_max[i] = 0.0;
         e_last[i] = 0.0;
         tau_max[i] = 0.0;
     }
 
-    puma560_sil_setup(zero, zero, dist, (puma560_real)o.mass_error, o.substeps, o.ideal);
+    puma560_sil_setup(start, zero, dist, (puma560_real)o.mass_error, o.substeps, o.ideal);
     puma560_sil_inject_fault(o.fault_at);
     puma560_sil_inject_overrun(o.overrun_at);
     puma560_sil_use_host_clock(o.host_clock);
-    puma560_rt_config_default(&cfg);
     for (i = 0; i < PUMA560_NDOF; ++i) {
         if (o.alpha > 0.0) {
             cfg.vel_alpha[i] = (puma560_real)o.alpha;
@@ -224,8 +254,8 @@ int main(int argc, char **argv)
         puma560_rt_stop(&rt, PUMA560_RT_STOP_BOARD, -1);
     }
     (void)puma560_rt_move(&rt, &cfg, puma560_paper_qf, PUMA560_PAPER_T);
-    /* the torque that holds the start posture: (1 + mass error) G(0) - tau_d */
-    puma560_gravity(zero, tau);
+    /* the torque that holds the start posture: (1 + mass error) G(start) - tau_d */
+    puma560_gravity(start, tau);
     for (i = 0; i < PUMA560_NDOF; ++i) {
         e = (1.0 + o.mass_error) * (double)tau[i] - (double)dist[i];
         if (fabs(e) > (double)puma560_sil_tau_ref[i]) {
@@ -289,7 +319,19 @@ int main(int argc, char **argv)
     if (rt.stopped) {
         printf("stopped: %s", puma560_sil_reasons[rt.stop_reason]);
         if (rt.stop_joint >= 0) {
-            printf(" (joint %d)", rt.stop_joint + 1);
+            i = rt.stop_joint;
+            printf(" (joint %d (%s)", i + 1, puma560_sil_joint_names[i]);
+            if (rt.stop_reason == PUMA560_RT_STOP_POSITION) {
+                printf(": q = %.6g %s outside [%.6g, %.6g] %s", (double)rt.q[i], puma560_sil_units[i],
+                       (double)cfg.q_min[i], (double)cfg.q_max[i], puma560_sil_units[i]);
+            } else if (rt.stop_reason == PUMA560_RT_STOP_VELOCITY) {
+                printf(": |qd| = %.6g %s/s above %.6g %s/s", fabs((double)rt.qd[i]), puma560_sil_units[i],
+                       (double)cfg.qd_max[i], puma560_sil_units[i]);
+            } else if (rt.stop_reason == PUMA560_RT_STOP_TRACKING) {
+                printf(": |e| = %.6g %s above %.6g %s", fabs((double)rt.e[i]), puma560_sil_units[i],
+                       (double)cfg.e_max[i], puma560_sil_units[i]);
+            }
+            printf(")");
         }
         if (rt.fault != PUMA560_FAULT_NONE) {
             printf(" (controller fault %d)", rt.fault);
@@ -303,7 +345,16 @@ int main(int argc, char **argv)
         return 1;
     }
     if (rt.stopped) {
-        printf("SIL puma560: FAIL (stopped: %s)\n", puma560_sil_reasons[rt.stop_reason]);
+        printf("SIL puma560: FAIL (stopped: %s", puma560_sil_reasons[rt.stop_reason]);
+        if (rt.stop_joint >= 0) {
+            printf(", joint %d (%s)", rt.stop_joint + 1, puma560_sil_joint_names[rt.stop_joint]);
+        }
+        printf(")\n");
+        return 1;
+    }
+    if ((double)rt.saturated_steps > (0.5) * (double)periods) {
+        printf("SIL puma560: FAIL (saturated in %lu of %ld periods, more than %g %%)\n", rt.saturated_steps,
+               periods, 100.0 * (0.5));
         return 1;
     }
     if (bound_failed) {

@@ -27,13 +27,14 @@ from ..design.law import law_matrices
 from ..dynamics.graphs import coriolis_matrix_function, gravity_function, mass_matrix_function
 from ..util.cache import cache_root
 from .cprinter import OpCount, PrintedBody, literal, print_function
+from ..robot import motion
 from ..util.errors import HinfgenError
 from ..util.outdir import replace_directory
 from .spec import ControllerSpec
 
 MANIFEST = ".hinfgen-manifest"
-PAPER_QF = (0.6, -0.3, -0.3, 0.6, 0.6, 0.6)
-PAPER_T = 4.3
+PAPER_QF = motion.PAPER_QF
+PAPER_T = motion.PAPER_T
 
 # (template, output file name with {p} for the prefix, targets that get it)
 FILES = (
@@ -70,6 +71,9 @@ VEL_CUTOFF_PER_RATE = 0.25
 #: Default pass bounds of the SIL program: max |q - qr| over the run and at its end (rad or m).
 SIL_E_MAX = 0.02
 SIL_E_FINAL = 0.002
+#: The SIL fails a run with joints saturated in more than this fraction of its periods (the rule of
+#: ``sim/verdict.py``, which a later stage holds: a test keeps the two equal).
+SIL_SATURATION_FRACTION = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,6 +190,8 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
     ka, kv, ku = (m.reshape(-1).tolist() for m in law_matrices(spec.design))
     return {
         "joints": joints,
+        "names_c": ", ".join(_c_string(j["name"]) for j in joints),
+        "units_c": ", ".join(_c_string(j["unit"]) for j in joints),
         "dt_text": f"{dt:g}",
         "vel_alpha": literal(alpha, lit), "vel_alpha_text": f"{alpha:.4g}",
         "vel_cutoff_text": f"{VEL_CUTOFF_PER_RATE / dt:.4g}",
@@ -194,7 +200,38 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
         "gains": {name: [literal(v, lit, spec.precision) for v in values]
                   for name, values in (("ka", ka), ("kv", kv), ("ku", ku))},
         "sil": {"e_max": literal(SIL_E_MAX, ""), "e_max_text": f"{SIL_E_MAX:g}",
-                "e_final": literal(SIL_E_FINAL, ""), "e_final_text": f"{SIL_E_FINAL:g}"},
+                "e_final": literal(SIL_E_FINAL, ""), "e_final_text": f"{SIL_E_FINAL:g}",
+                "saturation": literal(SIL_SATURATION_FRACTION, ""),
+                "saturation_text": f"{100 * SIL_SATURATION_FRACTION:g}"},
+    }
+
+
+def _c_string(text: str) -> str:
+    """A C string literal of printable ASCII ``text`` (others as octal escapes)."""
+    out = []
+    for ch in text:
+        if ch in '"\\?':
+            out.append("\\" + ch)
+        elif " " <= ch <= "~":
+            out.append(ch)
+        else:
+            out.extend(f"\\{b:03o}" for b in ch.encode())
+    return '"' + "".join(out) + '"'
+
+
+def _motion_context(spec: ControllerSpec, lit: str) -> dict | None:
+    """Tables of the motion the real-time program runs (``robot/motion.py``); None for the paper's motion
+    (the files are then those of the paper's experiment) and with ``--reference``."""
+    if spec.motion is None or spec.reference is not None:
+        return None
+    m = spec.motion
+    duration = m.run_time(m.end_time + 1.0)
+    return {
+        "points": len(m.times),
+        "time": [literal(t, lit) for t in m.times],
+        "q": [[literal(v, lit) for v in q] for q in m.points],
+        "duration": literal(duration, lit), "duration_text": f"{duration:g}",
+        "end_text": f"{m.end_time:g}",
     }
 
 
@@ -301,6 +338,7 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "target": spec.target,
         "rt": _realtime_context(spec, lit),
         "excite": _excite_context(spec.reference, lit, spec.precision),
+        "motion": _motion_context(spec, lit),
         "ppc750": None,
     }
     env = _environment()

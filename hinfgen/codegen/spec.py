@@ -33,6 +33,7 @@ class ControllerSpec:
     target: Target = "host"
     friction_compensation: object = None  # compensation.FrictionCompensation, or None for none
     reference: object = None  # excitation.Fourier the real-time program follows, or None for the quintic
+    motion: object = None  # robot.motion.Motion the real-time program runs, or None for the paper's motion
 
     @property
     def prefix(self) -> str:
@@ -54,6 +55,8 @@ class ControllerSpec:
             data["reference"] = {"omega_f": float(ref.omega_f), "q0": [float(v) for v in ref.q0],
                                  "a": [[float(v) for v in row] for row in ref.a],
                                  "b": [[float(v) for v in row] for row in ref.b]}
+        if self.motion is not None:  # absent, not null: the paper's motion keeps every hash
+            data["motion"] = self.motion.to_dict()
         return data
 
     def digest(self) -> str:

@@ -9,6 +9,7 @@ from ..codegen import render as codegen
 from ..util.errors import HinfgenError
 from ..codegen.spec import ControllerSpec
 from ..ident.excitation import read_excitation
+from ..robot.motion import paper_motion
 from . import common
 from .gains import add_design_arguments, design_from_args
 
@@ -26,6 +27,10 @@ def register(subparsers) -> None:
     parser.add_argument("--reference", type=Path, default=None, metavar="EXCITE.yaml",
                         help="the real-time program follows this excitation file (hinfgen excite), ramped in "
                              "from the starting posture, instead of the quintic")
+    parser.add_argument("--motion", type=Path, default=None, metavar="FILE.yaml",
+                        help="the real-time and SIL programs' motion: waypoints {time: s, q: [rad or m]} with a "
+                             "quintic between them, or an excitation file (as --reference); default: the paper's "
+                             "motion where it fits the robot's limits, else one fitted inside them")
     common.add_compensation_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -36,8 +41,18 @@ def spec_from_args(args: argparse.Namespace) -> ControllerSpec:
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {args.dt}")
     design = design_from_args(args, robot.ndof)
     reference = None if args.reference is None else read_excitation(args.reference, robot.ndof, robot.name)
+    motion = None
+    if args.motion is not None:
+        if reference is not None:
+            raise HinfgenError("give either --motion or --reference, not both")
+        motion, reference = common.read_motion_file(args.motion, robot)
+    if reference is None:
+        motion = common.motion_for(robot, motion)
+        if motion.same_as(paper_motion(robot.ndof)):
+            motion = None  # the paper's experiment: its files are unchanged
     return ControllerSpec(robot=robot, design=design, dt=args.dt, precision=args.precision, target=args.target,
-                          friction_compensation=common.compensation_from_args(args, robot), reference=reference)
+                          friction_compensation=common.compensation_from_args(args, robot), reference=reference,
+                          motion=motion)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -11,7 +11,9 @@ from ..design.gains import TABLE2
 from ..ident.excitation import read_excitation
 from ..sim.friction import FRICTION_KINDS, friction_model
 from ..ident.measurements import held_torque_at_samples, write_measurement
-from ..sim.scenario import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario
+from ..robot.motion import Motion, check_motion, paper_motion
+from ..sim.scenario import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario, joint_vector
+from ..util.errors import HinfgenError
 from ..sim.loop import make_design
 from ..sim.experiment import simulate
 from . import common
@@ -65,6 +67,10 @@ def register(subparsers) -> None:
                      help=f"duration of the quintic reference, s (default {PAPER_TRANSITION:g})")
     run.add_argument("--qf", type=float, nargs="+", default=None, metavar="Q",
                      help="final posture, one value per joint (default: the paper's 0.6 -0.3 -0.3 0.6 0.6 0.6)")
+    run.add_argument("--motion", type=Path, default=None, metavar="FILE.yaml",
+                     help="the motion: waypoints {time: s, q: [rad or m]} with a quintic between them, or an "
+                          "excitation file (as --reference); default: the paper's motion where it fits the "
+                          "robot's limits, else one fitted inside them (said on stderr)")
     run.add_argument("--initial-error", type=float, nargs="+", default=None, metavar="E",
                      help="plant starts at q0 + E (rad)")
     run.add_argument("--substeps", type=int, default=None,
@@ -101,7 +107,9 @@ def register(subparsers) -> None:
     ident.add_argument("--log", type=Path, default=None, metavar="FILE.csv",
                        help="write the first law's run as a measurement file for hinfgen identify "
                             "(time, true q, qd; tau: the mean of the link-side torques held before and after "
-                            "each sample)")
+                            "each sample); refused (exit 1, no log) when that run failed")
+    ident.add_argument("--keep-failed-log", action="store_true",
+                       help="write the --log of a failed run all the same (it still exits 1)")
     out = parser.add_argument_group("output")
     out.add_argument("--out", type=Path, default=None, help="output directory (default results/<robot>)")
     out.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -165,10 +173,7 @@ def run_command(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args, show_warnings=not args.quiet)
     if args.no_torque_limits:
         robot = _without_torque_limits(robot)
-    scenario = scenario_from_args(args, robot)
-    if args.reference is not None:
-        fourier = read_excitation(args.reference, robot.ndof)
-        scenario = dataclasses.replace(scenario, reference=fourier.at, q0=tuple(fourier.at(0.0)[0]))
+    scenario = with_motion(args, robot, scenario_from_args(args, robot))
     laws = list(dict.fromkeys(args.law or ["pid"]))
     designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
                                 gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
@@ -182,9 +187,17 @@ def run_command(args: argparse.Namespace) -> int:
     sim = simulate(robot, designs, scenario, progress=progress,
                    warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True))
     write_results(sim, out, plots=not args.no_plots)
+    for law, run in sim.runs.items():
+        if run.failed:
+            print(f"FAIL: {LAW_TITLES[law]}: {run.verdict.failure.message} (summary: {out}/summary.md)",
+                  file=sys.stderr)
     if args.log is not None:
         run = sim.runs[laws[0]]
-        write_measurement(args.log, run.t, run.q, held_torque_at_samples(run.tau), qd=run.qd)
+        if run.failed and not args.keep_failed_log:
+            print(f"error: the run failed; no measurement log written to {args.log} (--keep-failed-log "
+                  "writes it all the same)", file=sys.stderr)
+        else:
+            write_measurement(args.log, run.t, run.q, held_torque_at_samples(run.tau), qd=run.qd)
     if not args.quiet:
         metrics = sim.metrics()
         print(f"wrote {out}/ ({robot.name}, {', '.join(laws)}; {scenario.duration:g} s at dt = {scenario.dt:g} s, "
@@ -198,4 +211,33 @@ def run_command(args: argparse.Namespace) -> int:
         for line in section5_lines(sim):
             if line.startswith("- ("):  # the three claims, measured
                 print(line)
-    return 0
+    return 1 if sim.failed else 0
+
+
+def with_motion(args, robot, scenario: Scenario) -> Scenario:
+    """The scenario's reference: ``--reference``/``--motion`` FILE, ``--qf``/``--transition``, or the
+    robot's default motion (``robot.motion.default_motion``); every target checked against the limits (exit 2)."""
+    if args.reference is not None and args.motion is not None:
+        raise HinfgenError("give either --motion or --reference, not both")
+    if args.motion is not None and (args.qf is not None or args.transition != PAPER_TRANSITION):
+        raise HinfgenError("--qf and --transition make a move of their own: give them or --motion, not both")
+    motion, fourier = None, None
+    if args.reference is not None:
+        fourier = read_excitation(args.reference, robot.ndof)
+    elif args.motion is not None:
+        motion, fourier = common.read_motion_file(args.motion, robot)
+    if fourier is not None:
+        return dataclasses.replace(scenario, reference=fourier.at, q0=tuple(fourier.at(0.0)[0]),
+                                   motion_text=f"the excitation of {args.reference or args.motion}")
+    if args.qf is not None or args.transition != PAPER_TRANSITION:
+        move = paper_motion(robot.ndof)
+        qf = joint_vector(args.qf, robot.ndof, "--qf") if args.qf is not None else move.points[1]
+        check_motion(robot, Motion((0.0, args.transition), (move.points[0], tuple(float(v) for v in qf))),
+                     "the move of --qf/--transition")
+        return scenario
+    motion = common.motion_for(robot, motion)
+    if motion.same_as(paper_motion(robot.ndof)):
+        return scenario  # the C quintic of the paper's experiment
+    duration = scenario.duration if args.time is not None else motion.run_time(scenario.duration)
+    return dataclasses.replace(scenario, reference=motion.at, q0=tuple(motion.start), duration=duration,
+                               motion_text=motion.description)

@@ -1,4 +1,4 @@
-"""Robot files (YAML, SI units) and the built-in models, validated into a ``Robot``.
+"""Robot files (YAML, SI units: ``units.py``) and the built-in models, validated into a ``Robot``.
 
 The DH front end turns a standard or modified DH table into the chain of fixed
 transforms and joint axes of ``model.py``:
@@ -25,6 +25,7 @@ from ..util import exact
 from ..util.errors import InputFileError, Problem
 from .bodies import C_IDENTIFIER, combine_bodies, move_inertia, rot_x, rot_z, snap, trans
 from .model import Drive, Friction, Joint, Limits, Robot
+from .units import unit_warning
 from .urdf import load_urdf
 from ..util.yamlsource import LocatedYaml
 
@@ -114,19 +115,27 @@ class _Checker:
             return None
         return value
 
-    def vector(self, value, path: str, size: int) -> np.ndarray | None:
+    def vector(self, value, path: str, size: int, unit: str = "") -> np.ndarray | None:
         if not isinstance(value, list) or len(value) != size:
-            self.error(path, f"must be a list of {size} numbers, got {value!r}")
+            self.error(path, f"must be a list of {size} numbers{f' ({unit})' if unit else ''}, got {value!r}")
             return None
-        items = [self.number(v, f"{path}[{k}]") for k, v in enumerate(value)]
+        items = [self.number(v, f"{path}[{k}]", unit=unit) for k, v in enumerate(value)]
         return None if any(v is None for v in items) else np.array(items)
 
     def matrix3(self, value, path: str) -> np.ndarray | None:
         if not isinstance(value, list) or len(value) != 3:
-            self.error(path, "must be a 3x3 list of lists, e.g. [[Ixx,Ixy,Ixz],[Ixy,Iyy,Iyz],[Ixz,Iyz,Izz]]")
+            self.error(path, "must be a 3x3 list of lists (kg m^2), e.g. [[Ixx,Ixy,Ixz],[Ixy,Iyy,Iyz],[Ixz,Iyz,Izz]]")
             return None
-        rows = [self.vector(row, f"{path}[{k}]", 3) for k, row in enumerate(value)]
+        rows = [self.vector(row, f"{path}[{k}]", 3, "kg m^2") for k, row in enumerate(value)]
         return None if any(r is None for r in rows) else np.array(rows)
+
+    def plausible(self, path: str, field: str, values, kind: str = "revolute", mass: float | None = None) -> None:
+        """Warn on values plausible only in other units (``units.unit_warning``)."""
+        for value in np.ravel(values):
+            message = unit_warning(field, value, kind, mass)
+            if message is not None:
+                self.warn(path, message)
+                return
 
     def inertia(self, value, path: str) -> np.ndarray | None:
         tensor = self.matrix3(value, path)
@@ -165,7 +174,9 @@ def parse_robot(text: str, filename: str) -> Robot:
     reduction = data.get("model_reduction", "full")
     if reduction not in ("full", "diagonal"):
         check.error("model_reduction", f"must be 'full' or 'diagonal', got {reduction!r}")
-    gravity = check.vector(data["gravity"], "gravity", 3) if "gravity" in data else None
+    gravity = check.vector(data["gravity"], "gravity", 3, "m/s^2") if "gravity" in data else None
+    if gravity is not None:
+        check.plausible("gravity", "gravity", gravity)
     if "identification" in data and not isinstance(data["identification"], dict):
         check.error("identification", "must be a mapping (the record hinfgen identify writes)")
     for key in ("description", "source"):
@@ -201,37 +212,53 @@ def _parse_link(check: _Checker, link, path: str) -> dict | None:
     if kind is not None and kind not in ("revolute", "prismatic"):
         check.error(f"{path}.joint", f"must be 'revolute' or 'prismatic', got {kind!r}")
     out["kind"] = kind
-    for key in ("alpha", "a", "d", "theta"):
-        out[key] = check.number(link[key], f"{path}.{key}") if key in link else (0.0 if key == "theta" else None)
-    out["mass"] = check.number(link["mass"], f"{path}.mass", nonnegative=True) if "mass" in link else None
-    out["com"] = check.vector(link["com"], f"{path}.com", 3) if "com" in link else None
+    for key, unit in (("alpha", "rad"), ("a", "m"), ("d", "m"), ("theta", "rad")):
+        out[key] = check.number(link[key], f"{path}.{key}", unit=unit) if key in link else (0.0 if key == "theta" else None)
+        if key in link and out[key] is not None:
+            check.plausible(f"{path}.{key}", key, out[key])
+    out["mass"] = check.number(link["mass"], f"{path}.mass", nonnegative=True, unit="kg") if "mass" in link else None
+    out["com"] = check.vector(link["com"], f"{path}.com", 3, "m") if "com" in link else None
     out["inertia"] = check.inertia(link["inertia"], f"{path}.inertia") if "inertia" in link else None
-    out["limits"] = _parse_limits(check, link.get("limits", {}), f"{path}.limits")
+    if out["mass"] is not None:
+        check.plausible(f"{path}.mass", "mass", out["mass"])
+    if out["com"] is not None:
+        check.plausible(f"{path}.com", "com", out["com"])
+    if out["inertia"] is not None and out["mass"] is not None:
+        check.plausible(f"{path}.inertia", "inertia", np.linalg.eigvalsh(out["inertia"]), mass=out["mass"])
+    out["limits"] = _parse_limits(check, link.get("limits", {}), f"{path}.limits", kind or "revolute")
     out["drive"] = _parse_drive(check, link.get("drive", {}), f"{path}.drive")
     out["armature"] = _parse_armature(check, link, out["drive"], path, kind == "prismatic")
     out["friction"] = _parse_friction(check, link.get("friction", {}), f"{path}.friction", kind == "prismatic")
     return out
 
 
-def _parse_limits(check: _Checker, limits, path: str) -> Limits:
+def _parse_limits(check: _Checker, limits, path: str, kind: str = "revolute") -> Limits:
     if not check.keys(limits, path, LIMIT_KEYS, set()):
         return Limits()
+    prismatic = kind == "prismatic"
     position = None
     if "position" in limits:
-        pair = check.vector(limits["position"], f"{path}.position", 2)
+        pair = check.vector(limits["position"], f"{path}.position", 2, "m" if prismatic else "rad")
         if pair is not None:
             if pair[0] >= pair[1]:
                 check.error(f"{path}.position", f"must be [lower, upper] with lower < upper, got {pair.tolist()}")
             position = (float(pair[0]), float(pair[1]))
-    velocity = check.number(limits["velocity"], f"{path}.velocity", positive=True) if "velocity" in limits else None
-    torque = check.number(limits["torque"], f"{path}.torque", positive=True) if "torque" in limits else None
+            check.plausible(f"{path}.position", "position", pair, kind)
+    velocity = (check.number(limits["velocity"], f"{path}.velocity", positive=True, unit="m/s" if prismatic else "rad/s")
+                if "velocity" in limits else None)
+    if velocity is not None:
+        check.plausible(f"{path}.velocity", "velocity", velocity, kind)
+    torque = (check.number(limits["torque"], f"{path}.torque", positive=True, unit="N" if prismatic else "N m")
+              if "torque" in limits else None)
     return Limits(position=position, velocity=velocity, torque=torque)
 
 
 def _parse_drive(check: _Checker, drive, path: str) -> Drive:
     if not check.keys(drive, path, DRIVE_KEYS, set()):
         return Drive()
-    values = {k: check.number(drive[k], f"{path}.{k}", positive=True)
+    units = {"encoder_lines": "lines per motor revolution", "gear_ratio": "motor revolutions per joint revolution",
+             "torque_full_scale": "N m (N) at the DAC's full scale"}
+    values = {k: check.number(drive[k], f"{path}.{k}", positive=True, unit=units[k])
               for k in sorted(DRIVE_KEYS - {"rotor_inertia"}) if k in drive}
     if "rotor_inertia" in drive:
         values["rotor_inertia"] = check.number(drive["rotor_inertia"], f"{path}.rotor_inertia", nonnegative=True,
@@ -287,8 +314,8 @@ def _parse_friction(check: _Checker, friction, path: str, prismatic: bool) -> Fr
 def _parse_payload(check: _Checker, payload) -> dict | None:
     if not check.keys(payload, "payload", PAYLOAD_KEYS, {"mass", "com"}):
         return None
-    mass = check.number(payload.get("mass"), "payload.mass", nonnegative=True) if "mass" in payload else None
-    com = check.vector(payload["com"], "payload.com", 3) if "com" in payload else None
+    mass = check.number(payload.get("mass"), "payload.mass", nonnegative=True, unit="kg") if "mass" in payload else None
+    com = check.vector(payload["com"], "payload.com", 3, "m") if "com" in payload else None
     inertia = check.inertia(payload["inertia"], "payload.inertia") if "inertia" in payload else np.zeros((3, 3))
     return {"mass": mass, "com": com, "inertia": inertia}
 

@@ -50,6 +50,7 @@ from ..util.errors import InputFileError, Problem
 from .model import Friction, Joint, Limits, Robot
 from .bodies import C_IDENTIFIER, combine_bodies, move_inertia, snap
 from .urdfxml import XmlIndex
+from .units import unit_warning
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
@@ -397,8 +398,10 @@ class _Extraction:
             self.error("link", link_name, where + ("mass",), "missing <mass value=\"...\"/>")
             ok = False
         elif not math.isfinite(mass) or mass < 0:
-            self.error("link", link_name, where + ("mass",), f"must be a finite number >= 0, got {mass!r}")
+            self.error("link", link_name, where + ("mass",), f"must be a finite number >= 0 (kg), got {mass!r}")
             ok = False
+        elif unit_warning("mass", mass) is not None:
+            self.warn("link", link_name, where + ("mass",), unit_warning("mass", mass))
         tensor = inertial.inertia
         if tensor is None:
             self.error("link", link_name, where + ("inertia",),
@@ -458,13 +461,19 @@ class _Extraction:
                           f"lower = upper = {lower:g}: read as 'no position limits'")
             else:
                 position = (float(lower), float(upper))
+                kind = "prismatic" if joint.type == "prismatic" else "revolute"
+                message = unit_warning("position", max(position, key=abs), kind)
+                if message is not None:
+                    self.warn("joint", joint.name, where, message)
         values = {}
         for attribute, key in (("effort", "torque"), ("velocity", "velocity")):
             value = getattr(limit, attribute)
             if value is None:
                 continue
             if not math.isfinite(value) or value < 0:
-                self.error("joint", joint.name, where, f"{attribute} must be a finite number >= 0, got {value!r}")
+                unit = {"torque": "N m or N", "velocity": "rad/s or m/s"}[key]
+                self.error("joint", joint.name, where,
+                           f"{attribute} must be a finite number >= 0 ({unit}), got {value!r}")
             elif value == 0:
                 self.warn("joint", joint.name, where, f"{attribute} = 0: read as 'no {key} limit'")
             else:

@@ -28,6 +28,11 @@ class Simulation:
     wall_time: float
     version: str = __version__
 
+    @property
+    def failed(self) -> bool:
+        """True when some law's run failed (``verdict.judge``)."""
+        return any(run.failed for run in self.runs.values())
+
     def metrics(self) -> dict:
         return {law: law_metrics(run) for law, run in self.runs.items()}
 
@@ -94,7 +99,7 @@ def simulate(robot: Robot, designs: dict, scenario: Scenario, *,
     for law, design in designs.items():
         callback = None if progress is None else (lambda k, total, law=law: progress(law, k, total))
         runs[law] = run_law(robot, design, scenario, law=law, plant=plant, progress=callback)
-        if runs[law].diverged_at is not None:
-            note([f"{LAW_TITLES.get(law, law)}: the closed loop diverged at t = {runs[law].diverged_at:.4g} s"])
+        if runs[law].failed:
+            note([f"{LAW_TITLES.get(law, law)}: the run FAILED: {runs[law].verdict.failure.message}"])
     return Simulation(robot=robot, plant=truth, scenario=scenario, runs=runs, warnings=warnings,
                       wall_time=time.perf_counter() - start)

@@ -28,6 +28,7 @@ from ..robot.model import Robot
 from ..util.errors import HinfgenError
 from .plant import Plant, default_substeps, make_plant
 from .scenario import LAWS, LAW_TITLES, Scenario, joint_vector, plant_robot
+from .verdict import Verdict, judge
 
 
 #: |q| or |q̇| above this counts as a diverged simulation.
@@ -122,6 +123,11 @@ class LawRun:
     diverged_at: float | None = None
     refined_samples: int = 0
     held: np.ndarray | None = None  # (samples, n): friction holds the joint (the plant integrator's ``held``)
+    verdict: Verdict | None = None  # ``verdict.judge`` of the run: did it fail, and why
+
+    @property
+    def failed(self) -> bool:
+        return self.verdict is not None and self.verdict.failed
 
     @property
     def e(self) -> np.ndarray:
@@ -231,9 +237,11 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     if progress is not None:
         progress(rows, rows)
     cut = slice(0, last)
-    return LawRun(law=law, design=design, t=t[cut], q=rec["q"][cut], qd=rec["qd"][cut], qr=rec["qr"][cut],
-                  qdr=rec["qdr"][cut], tau=rec["tau"][cut], tau_cmd=rec["tau_cmd"][cut], code=code[cut],
-                  step_time=step_time[cut], torque_limits=robot.torque_limits, dt=scenario.dt,
-                  substeps=substeps, wall_time=time.perf_counter() - start, digest=digest,
-                  dt_limit=dt_limit(plant.robot, design, scenario.delay), diverged_at=diverged_at,
-                  refined_samples=integrator.refined_samples, held=held[cut])
+    run = LawRun(law=law, design=design, t=t[cut], q=rec["q"][cut], qd=rec["qd"][cut], qr=rec["qr"][cut],
+                 qdr=rec["qdr"][cut], tau=rec["tau"][cut], tau_cmd=rec["tau_cmd"][cut], code=code[cut],
+                 step_time=step_time[cut], torque_limits=robot.torque_limits, dt=scenario.dt,
+                 substeps=substeps, wall_time=time.perf_counter() - start, digest=digest,
+                 dt_limit=dt_limit(plant.robot, design, scenario.delay), diverged_at=diverged_at,
+                 refined_samples=integrator.refined_samples, held=held[cut])
+    run.verdict = judge(run.t, run.q, run.qd, run.qr, run.saturated, robot, stopped_at=diverged_at)
+    return run

@@ -16,7 +16,9 @@ def law_metrics(run: LawRun, end_window: float = 0.0) -> dict:
     ``max_abs_ed``, ``rms_ed``, ``peak_tau`` (max |applied τ|),
     ``saturation_time`` (s with the command at its limit, per joint) and
     ``saturation_time_any``; ``faults`` (samples with a non-zero step code),
-    ``overruns`` (host ``<p>_step`` calls longer than dt), ``step_time_max``.
+    ``overruns`` (host ``<p>_step`` calls longer than dt), ``step_time_max``; ``diverged_at`` and
+    ``failure`` (reason, joint, time, value, bound, message; None when the run passed) of
+    ``verdict.judge``.
     """
     e, ed = run.e, run.ed
     sat = run.saturated
@@ -36,7 +38,8 @@ def law_metrics(run: LawRun, end_window: float = 0.0) -> dict:
         "overruns": int(np.count_nonzero(run.step_time > run.dt)),
         "step_time_max": float(np.max(run.step_time)),
         "step_time_mean": float(np.mean(run.step_time)),
-        "diverged_at": run.diverged_at,
+        "diverged_at": run.verdict.diverged_at if run.verdict is not None else run.diverged_at,
+        "failure": None if run.verdict is None or run.verdict.failure is None else run.verdict.failure.to_dict(),
         "wall_time": run.wall_time,
         "dt_limit": run.dt_limit,
         "substeps": run.substeps,

@@ -84,6 +84,8 @@ def summary_data(sim: Simulation) -> dict:
         "laws": laws,
         "law_order": list(sim.runs),
         "predictions": sim.predictions(),
+        "failed": sim.failed,
+        "verdict": {law: None if run.verdict is None else run.verdict.to_dict() for law, run in sim.runs.items()},
         "warnings": list(sim.warnings),
         "wall_time": sim.wall_time,
     }
@@ -126,9 +128,11 @@ PLANT_NAMES = {"casadi": "CasADi back end", "reference": "NumPy reference back e
 def _scenario_lines(sim: Simulation) -> list[str]:
     s = sim.scenario
     q0, qf = s.reference_postures(sim.robot.ndof)
+    reference = (f"- reference: {s.motion_text}; {s.duration:g} s in all" if s.motion_text else
+                 f"- reference: quintic from {np.round(q0, 4).tolist()} to {np.round(qf, 4).tolist()} in "
+                 f"{s.transition:g} s, then held; {s.duration:g} s in all")
     lines = [
-        f"- reference: quintic from {np.round(q0, 4).tolist()} to {np.round(qf, 4).tolist()} in "
-        f"{s.transition:g} s, then held; {s.duration:g} s in all",
+        reference,
         f"- controller: generated C (`{sim.robot.name}_step`, {s.precision}) on the {sim.robot.model_reduction} "
         f"model, zero-order hold at dt = {s.dt:g} s" + (", one-sample computation delay" if s.delay else "")
         + ("" if s.compensation is None else f", friction compensation F = {s.compensation.fraction:g} "
@@ -157,12 +161,30 @@ def _scenario_lines(sim: Simulation) -> list[str]:
     return lines
 
 
+def verdict_lines(sim: Simulation) -> list[str]:
+    """The verdict of every law's run (``verdict.judge``): PASS, or FAILED and why."""
+    out = ["## Verdict", ""]
+    for law, run in sim.runs.items():
+        title = LAW_TITLES.get(law, law)
+        if run.verdict is None or not run.verdict.failed:
+            out.append(f"- {title}: PASS (bounded error, within the joint ranges, not saturated most of the run)")
+        else:
+            f = run.verdict.failure
+            out.append(f"- {title}: **FAILED** ({f.reason}): {f.message}"
+                       + ("" if run.verdict.diverged_at is None else f"; diverged at t = {run.verdict.diverged_at:.4g} s"))
+    out += ["", "A run fails when |e_i| exceeds a quarter of joint i's range (at most pi/2 rad or 0.5 m), |qd_i| twice its "
+            "velocity limit, q_i leaves its range, the state becomes non-finite, or a joint saturates in more than "
+            "half of the samples (`hinfgen/sim/verdict.py`).", ""]
+    return out
+
+
 def summary_markdown(sim: Simulation) -> str:
     n = sim.robot.ndof
     metrics = sim.metrics()
     out = [f"# Closed-loop simulation: {sim.robot.name}", "",
            f"hinfgen {__version__}; laws: {', '.join(LAW_TITLES.get(k, k) for k in sim.runs)}.", ""]
     out += _scenario_lines(sim) + [""]
+    out += verdict_lines(sim)
     if sim.warnings:
         out += ["**Warnings**", ""] + [f"- {w}" for w in sim.warnings] + [""]
     out += ["## Comparison (worst joint)", "",
@@ -179,8 +201,9 @@ def summary_markdown(sim: Simulation) -> str:
     for law, m in metrics.items():
         run = sim.runs[law]
         out += [f"## {LAW_TITLES.get(law, law)}", ""]
-        if m["diverged_at"] is not None:
-            out += [f"Diverged at t = {m['diverged_at']:.4g} s; figures up to there.", ""]
+        if m["failure"] is not None:
+            out += [f"FAILED ({m['failure']['reason']}): {m['failure']['message']}"
+                    + ("" if m["diverged_at"] is None else f"; diverged at t = {m['diverged_at']:.4g} s") + ".", ""]
         out += ["| joint | max \\|e\\| | RMS e | e(end) | max \\|ė\\| | RMS ė | peak \\|τ\\| | τ limit "
                 "| saturated (s) |", "|---|---|---|---|---|---|---|---|---|"]
         for i in range(n):

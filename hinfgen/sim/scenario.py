@@ -82,6 +82,7 @@ class Scenario:
     paper: bool = False
     compensation: FrictionCompensation | None = None
     reference: Callable[[float], tuple] | None = None  # (q_r, q̇_r, q̈_r)(t) in place of the C quintic
+    motion_text: str | None = None  # what ``reference`` is, for the summary
 
     def __post_init__(self):
         def positive(name, value, upper=None):

@@ -50,11 +50,11 @@ def test_good_file_parses():
     ("name: arm", "name: 2arm", "robot.yaml:1: name: must be a C identifier"),
     ("name: arm", "name: my-arm", "robot.yaml:1: name: must be a C identifier"),
     ("convention: standard_dh", "convention: dh", "robot.yaml:2: convention: must be one of standard_dh, modified_dh"),
-    ("gravity: [0.0, -9.81, 0.0]", "gravity: [0.0, -9.81]", "robot.yaml:3: gravity: must be a list of 3 numbers"),
-    ("mass: 2.0", "mass: -2.0", "robot.yaml:9: links[0].mass: must be >= 0, got -2.0"),
-    ("mass: 2.0", "mass: .inf", "robot.yaml:9: links[0].mass: must be finite"),
-    ("a: 0.5", "a: .nan", "robot.yaml:7: links[0].a: must be finite"),
-    ("a: 0.5", "a: half", "robot.yaml:7: links[0].a: must be a number, got 'half'"),
+    ("gravity: [0.0, -9.81, 0.0]", "gravity: [0.0, -9.81]", "robot.yaml:3: gravity: must be a list of 3 numbers (m/s^2)"),
+    ("mass: 2.0", "mass: -2.0", "robot.yaml:9: links[0].mass: must be >= 0 (kg), got -2.0"),
+    ("mass: 2.0", "mass: .inf", "robot.yaml:9: links[0].mass: must be finite (kg)"),
+    ("a: 0.5", "a: .nan", "robot.yaml:7: links[0].a: must be finite (m)"),
+    ("a: 0.5", "a: half", "robot.yaml:7: links[0].a: must be a number (m), got 'half'"),
     ("joint: revolute", "joint: spherical", "links[0].joint: must be 'revolute' or 'prismatic'"),
     ("[[0.01, 0, 0], [0, 0.05, 0], [0, 0, 0.05]]", "[[0.01, 0.02, 0], [0, 0.05, 0], [0, 0, 0.05]]",
      "robot.yaml:11: links[0].inertia: must be symmetric"),
@@ -63,7 +63,7 @@ def test_good_file_parses():
     ("    d: 0.0\n", "    d: 0.0\n    colour: red\n", "links[0].colour: unknown key; allowed here:"),
     ("    d: 0.0\n", "", "robot.yaml:5: links[0]: missing required field 'd'"),
     ("position: [-3, 3]", "position: [3, -3]", "links[0].limits.position: must be [lower, upper] with lower < upper"),
-    ("torque: 50", "torque: 0", "links[0].limits.torque: must be > 0"),
+    ("torque: 50", "torque: 0", "links[0].limits.torque: must be > 0 (N m)"),
     ("gravity:", "gravitation:", "gravitation: unknown key"),
 ])
 def test_each_validation_error_names_field_and_rule(old, new, expected):
@@ -211,7 +211,7 @@ def test_numbers_are_read_as_yaml_1_2(spelling, value):
 @pytest.mark.parametrize("spelling", ["yes", "1_000", "0x", "1e", "1.2.3", "'1e-3'"])
 def test_yaml_1_1_only_spellings_are_not_numbers(spelling):
     found = problems_of(edit("mass: 2.0", f"mass: {spelling}"))
-    assert any(p.startswith("robot.yaml:9: links[0].mass: must be a number, got") for p in found), found
+    assert any(p.startswith("robot.yaml:9: links[0].mass: must be a number (kg), got") for p in found), found
 
 
 def test_a_key_given_twice_names_both_lines():

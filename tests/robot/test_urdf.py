@@ -415,7 +415,7 @@ def test_bad_mass_and_missing_inertia_attributes(tmp_path):
         {joint("j1", "b", "l1")}
     """)
     (problem,) = problems_of(path)
-    assert (problem.field, problem.message) == ("link[name=l1].inertial.mass", "must be a finite number >= 0, got -1.0")
+    assert (problem.field, problem.message) == ("link[name=l1].inertial.mass", "must be a finite number >= 0 (kg), got -1.0")
     path = write_urdf(tmp_path, f"""
         {link("b", "")}{link("l1", partial)}
         {joint("j1", "b", "l1")}
@@ -470,7 +470,7 @@ def test_zero_axis_and_bad_limits_are_all_reported(tmp_path):
     assert [(p.field, p.line, p.message) for p in problems] == [
         ("joint[name=j1].axis", 4, "must be a non-zero finite vector, got [0.0, 0.0, 0.0]"),
         ("joint[name=j2].limit", 5, "lower (1) must not be above upper (-1)"),
-        ("joint[name=j2].limit", 5, "effort must be a finite number >= 0, got -2.0"),
+        ("joint[name=j2].limit", 5, "effort must be a finite number >= 0 (N m or N), got -2.0"),
     ]
 
 
