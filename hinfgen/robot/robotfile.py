@@ -224,7 +224,7 @@ def _parse_link(check: _Checker, link, path: str) -> dict | None:
     if out["com"] is not None:
         check.plausible(f"{path}.com", "com", out["com"])
     if out["inertia"] is not None and out["mass"] is not None:
-        check.plausible(f"{path}.inertia", "inertia", np.linalg.eigvalsh(out["inertia"]), mass=out["mass"])
+        check.plausible(f"{path}.inertia", "inertia", np.max(np.linalg.eigvalsh(out["inertia"])), mass=out["mass"])
     out["limits"] = _parse_limits(check, link.get("limits", {}), f"{path}.limits", kind or "revolute")
     out["drive"] = _parse_drive(check, link.get("drive", {}), f"{path}.drive")
     out["armature"] = _parse_armature(check, link, out["drive"], path, kind == "prismatic")
