@@ -1,0 +1,171 @@
+"""``generate``/``simulate`` with the user's motion, targets outside the limits, and runs that fail (exit 1).
+
+The SIL program is built from ``generate`` and run: it follows the motion file exactly as the
+Python reference does, refuses (exit 2, saying which joint) a motion outside the position limits,
+and ends a failing run with a last line that says why.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hinfgen.codegen import render as codegen
+from hinfgen.codegen.spec import ControllerSpec
+from hinfgen.commands.cli import main
+from hinfgen.robot.motion import Motion, read_motion
+from hinfgen.robot.robotfile import load_robot
+from hinfgen.sim.loop import make_design
+
+ROOT = Path(__file__).resolve().parents[2]
+MOVE = """\
+# joint positions in rad (revolute) or m (prismatic), times in s from the start of the run
+waypoints:
+  - {time: 0.0, q: [0.1, 0.2]}
+  - {time: 1.5, q: [0.6, -0.3]}
+  - {time: 3.0, q: [-0.4, 0.5]}
+duration: 3.5
+"""
+OUTSIDE = MOVE.replace("q: [-0.4, 0.5]", "q: [-0.4, 3.5]")  # planar2's joint 2: [-3.14, 3.14] rad
+
+
+def write(tmp_path, name, text) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def weak_planar(tmp_path) -> Path:
+    """planar2 with 1 N m actuators: it cannot hold itself up, falls and leaves its reference."""
+    text = (ROOT / "hinfgen" / "robot" / "builtin" / "planar2.yaml").read_text()
+    assert "torque: 60.0" in text and "torque: 30.0" in text
+    return write(tmp_path, "weak2.yaml", text.replace("name: planar2", "name: weak2")
+                 .replace("torque: 60.0", "torque: 1.0").replace("torque: 30.0", "torque: 1.0"))
+
+
+def sil(directory: Path, *args: str) -> subprocess.CompletedProcess:
+    build = subprocess.run(["make", "-s", "-C", str(directory), f"{directory.name}_sil"], capture_output=True,
+                           text=True)
+    assert build.returncode == 0, build.stderr[-3000:]
+    return subprocess.run([str(directory / f"{directory.name}_sil"), *args], capture_output=True, text=True,
+                          cwd=directory, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def planar_motion(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("motion")
+    move = write(tmp, "move.yaml", MOVE)
+    assert main(["generate", "planar2", "--motion", str(move), "--out", str(tmp / "planar2")]) == 0
+    return tmp, move
+
+
+def test_generate_and_the_sil_follow_the_motion_file(planar_motion):
+    tmp, move = planar_motion
+    header = (tmp / "planar2" / "planar2_traj.h").read_text()
+    assert "#define PLANAR2_MOTION_POINTS 3" in header and "#define PLANAR2_MOTION_DURATION PLANAR2_LIT(3.5)" in header
+    run = sil(tmp / "planar2", "-x", "-o", "motion.csv")
+    assert run.returncode == 0 and run.stdout.strip().splitlines()[-1].startswith("SIL planar2: PASS"), run.stdout
+    data = np.genfromtxt(tmp / "planar2" / "motion.csv", delimiter=",", names=True)
+    assert data["t"][-1] == pytest.approx(3.499)  # the file's duration
+    motion = read_motion(move, 2)
+    expected = np.array([motion.at(t)[0] for t in data["t"]])
+    np.testing.assert_allclose(np.column_stack([data["qr1"], data["qr2"]]), expected, atol=1e-8)  # CSV: 9 digits
+    np.testing.assert_allclose([data["q1"][0], data["q2"][0]], [0.1, 0.2])  # the arm starts at the first waypoint
+
+
+def test_the_papers_motion_keeps_the_files_of_the_papers_experiment(tmp_path, capsys):
+    assert main(["generate", "planar2", "--out", str(tmp_path / "p")]) == 0
+    assert "motion: the paper's motion: 0 -> [0.6, -0.3] in 4.3 s" in capsys.readouterr().err
+    spec = ControllerSpec(load_robot("planar2"), make_design("pid", 2))
+    for name, text in codegen.render(spec).files.items():
+        assert (tmp_path / "p" / name).read_text() == text, name
+    assert "MOTION" not in (tmp_path / "p" / "planar2_traj.h").read_text()
+
+
+def test_targets_outside_the_limits_are_refused(tmp_path, capsys):
+    outside = write(tmp_path, "outside.yaml", OUTSIDE)
+    name = load_robot("planar2").joints[1].name
+    assert main(["generate", "planar2", "--motion", str(outside), "--out", str(tmp_path / "g")]) == 2
+    err = capsys.readouterr().err
+    assert f"waypoint 3 (t = 3 s): joint 2 ({name}): q = 3.5 rad is outside its range [-3.14, 3.14] rad" in err
+    assert not (tmp_path / "g").exists()
+    assert main(["simulate", "planar2", "--motion", str(outside), "--out", str(tmp_path / "s"), "--quiet"]) == 2
+    assert f"joint 2 ({name}): q = 3.5 rad is outside its range [-3.14, 3.14] rad" in capsys.readouterr().err
+    assert main(["simulate", "planar2", "--qf", "0", "-3.5", "--out", str(tmp_path / "s"), "--quiet"]) == 2
+    assert f"joint 2 ({name}): q = -3.5 rad is outside its range" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_the_sil_refuses_a_motion_outside_its_limits_and_says_why(tmp_path):
+    """A motion planted past generate's check: the SIL program itself refuses it (exit 2) and names the joint."""
+    robot = load_robot("planar2")
+    motion = Motion((0.0, 1.0), ((0.0, 0.0), (0.5, 3.5)))
+    out = codegen.write(codegen.render(ControllerSpec(robot, make_design("pid", 2), motion=motion)),
+                        tmp_path / "planar2")
+    run = sil(out, "-n")
+    assert run.returncode == 2
+    assert run.stdout.strip().splitlines()[-1] == (
+        f"SIL planar2: FAIL (waypoint 2 of the motion: joint 2 ({robot.joints[1].name}): q = 3.5 rad is outside its "
+        "range [-3.14, 3.14] rad)")
+
+
+def test_the_sils_last_line_says_why_a_run_failed(planar_motion):
+    tmp, _ = planar_motion
+    run = sil(tmp / "planar2", "-n", "-d", "0.9")  # 0.9 x the torque limit against every joint
+    lines = run.stdout.strip().splitlines()
+    assert run.returncode == 1
+    assert lines[-1].startswith("SIL planar2: FAIL (stopped: tracking-error limit, joint ")
+    assert any(line.startswith("stopped: tracking-error limit (joint ") and "above 0.25 rad" in line for line in lines)
+
+
+def test_simulate_follows_the_motion_file(planar_motion, tmp_path):
+    _, move = planar_motion
+    out = tmp_path / "run"
+    assert main(["simulate", "planar2", "--motion", str(move), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["failed"] is False and summary["verdict"]["pid"]["failure"] is None
+    assert summary["scenario"]["duration"] == 3.5 and summary["scenario"]["q0"] == [0.1, 0.2]
+    assert f"reference: the motion of {move}" in (out / "summary.md").read_text()
+    data = np.genfromtxt(out / "data.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    motion = read_motion(move, 2)
+    expected = np.array([motion.at(t)[0] for t in data["time"]])
+    np.testing.assert_allclose(np.column_stack([data["qr1"], data["qr2"]]), expected, rtol=1e-11, atol=1e-12)
+    assert max(summary["laws"]["pid"]["metrics"]["max_abs_e"]) < 1e-2
+
+
+def test_a_failing_run_exits_1_and_keeps_no_identification_log(tmp_path, capsys):
+    robot = weak_planar(tmp_path)
+    log, out = tmp_path / "run.csv", tmp_path / "out"
+    args = ["simulate", str(robot), "--time", "1", "--quiet", "--no-plots", "--out", str(out), "--log", str(log)]
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "FAIL: H∞ PID (this paper): joint 1" in err and "no measurement log written" in err
+    assert not log.exists()
+    summary = json.loads((out / "summary.json").read_text())
+    failure = summary["laws"]["pid"]["metrics"]["failure"]
+    assert summary["failed"] is True and failure["joint"] == 1 and failure["reason"] == "tracking error"
+    assert summary["laws"]["pid"]["metrics"]["diverged_at"] == failure["time"] and 0 < failure["time"] < 1
+    assert "**FAILED** (tracking error): joint 1" in (out / "summary.md").read_text()
+    assert main(args + ["--keep-failed-log"]) == 1 and log.exists()
+
+
+def test_a_run_leaving_its_range_is_reported(tmp_path):
+    """planar2 with joint 2's range [-0.31, 3.0] rad, started 0.36 rad below 0: outside its range (+ 1 % of it),
+    within the error bound (a quarter of the range, 0.83 rad): the run fails for the range, without diverging."""
+    text = (ROOT / "hinfgen" / "robot" / "builtin" / "planar2.yaml").read_text()
+    old = "limits: {position: [-3.14, 3.14], velocity: 6.0, torque: 30.0}"
+    assert old in text
+    robot = write(tmp_path, "narrow.yaml", text.replace(old, "limits: {position: [-0.31, 3.0], velocity: 6.0, "
+                                                             "torque: 30.0}").replace("name: planar2", "name: narrow"))
+    out = tmp_path / "out"
+    code = main(["simulate", str(robot), "--time", "0.5", "--quiet", "--no-plots", "--out", str(out),
+                 "--qf", "0.6", "0.3", "--initial-error", "0", "-0.36"])
+    metrics = json.loads((out / "summary.json").read_text())["laws"]["pid"]["metrics"]
+    failure = metrics["failure"]
+    assert code == 1 and failure["reason"] == "position range" and failure["joint"] == 2, failure
+    assert failure["value"] == pytest.approx(-0.36) and failure["time"] == 0.0 and metrics["diverged_at"] is None
+    assert "outside its range [-0.31, 3] rad" in failure["message"]
