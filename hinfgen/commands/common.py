@@ -3,9 +3,15 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
+
+import numpy as np
 
 from ..design.compensation import DEFAULT_VELOCITY, FrictionCompensation
+from ..ident.excitation import read_excitation
 from ..robot.model import Robot
+from ..robot.motion import check_motion, default_motion, is_motion_file, read_motion, sampled_problems
+from ..util.errors import HinfgenError
 from ..robot.robotfile import builtin_names, load_robot
 
 
@@ -50,26 +56,24 @@ def compensation_from_args(args: argparse.Namespace, robot: Robot) -> FrictionCo
 def read_motion_file(path, robot: Robot):
     """``--motion FILE``: ``(Motion, None)`` for a motion file (``waypoints``), ``(None, Fourier)`` for an
     excitation file (``omega_f``, what ``--reference`` takes); either checked against the robot's limits."""
-    from pathlib import Path
-
-    from ..ident.excitation import read_excitation
-    from ..robot.motion import check_motion, is_motion_file, read_motion
-
     path = Path(path)
     if not path.is_file():
-        from ..util.errors import HinfgenError
         raise HinfgenError(f"{path}: no such motion file (waypoints, or an excitation file of hinfgen excite)")
     if is_motion_file(path):
         motion = read_motion(path, robot.ndof)
         check_motion(robot, motion, f"{path}")
         return motion, None
-    return None, read_excitation(path, robot.ndof, robot.name)
+    fourier = read_excitation(path, robot.ndof, robot.name)
+    times = np.linspace(0.0, fourier.period, 2001)
+    q, qd, _ = fourier.evaluate(times)
+    problems = sampled_problems(robot, times, q, qd)
+    if problems:
+        raise HinfgenError(f"the excitation of {path} leaves {robot.name}'s limits:\n  " + "\n  ".join(problems))
+    return None, fourier
 
 
 def motion_for(robot: Robot, motion, stream=None):
     """The motion to run: ``motion`` if given, else ``motion.default_motion`` (said on ``stream``)."""
-    from ..robot.motion import default_motion
-
     if motion is None:
         motion = default_motion(robot)
         print(f"motion: {motion.description} (--motion FILE gives your own)", file=stream or sys.stderr)

@@ -141,6 +141,29 @@ def limit_problems(robot: Robot, motion: Motion) -> list[str]:
     return out
 
 
+def sampled_problems(robot: Robot, times, q, qd) -> list[str]:
+    """The first sample of each joint outside its position range or above its velocity limit, for a
+    reference given by samples (``times`` (N,), ``q`` and ``qd`` (N, n)), e.g. an excitation."""
+    times, q, qd = np.asarray(times, float), np.asarray(q, float), np.asarray(qd, float)
+    out = []
+    for i, joint in enumerate(robot.joints):
+        u = _unit(robot, i)
+        position, velocity = joint.limits.position, joint.limits.velocity
+        if position is not None:
+            bad = np.flatnonzero((q[:, i] < position[0]) | (q[:, i] > position[1]))
+            if len(bad):
+                k = bad[0]
+                out.append(f"t = {times[k]:.4g} s: {_joint(robot, i)}: q = {q[k, i]:.6g} {u} is outside its range "
+                           f"[{position[0]:g}, {position[1]:g}] {u}")
+        if velocity is not None:
+            bad = np.flatnonzero(np.abs(qd[:, i]) > velocity)
+            if len(bad):
+                k = bad[0]
+                out.append(f"t = {times[k]:.4g} s: {_joint(robot, i)}: |qd| = {abs(qd[k, i]):.4g} {u}/s is above its "
+                           f"velocity limit {velocity:g} {u}/s")
+    return out
+
+
 def check_motion(robot: Robot, motion: Motion, what: str = "the motion") -> None:
     """Raise ``HinfgenError`` (exit 2) listing :func:`limit_problems`, if any."""
     if motion.ndof != robot.ndof:

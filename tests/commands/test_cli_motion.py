@@ -169,3 +169,20 @@ def test_a_run_leaving_its_range_is_reported(tmp_path):
     assert code == 1 and failure["reason"] == "position range" and failure["joint"] == 2, failure
     assert failure["value"] == pytest.approx(-0.36) and failure["time"] == 0.0 and metrics["diverged_at"] is None
     assert "outside its range [-0.31, 3] rad" in failure["message"]
+
+
+def test_an_excitation_file_as_the_motion_is_the_reference_and_is_checked(tmp_path, capsys):
+    from hinfgen.ident.excitation import Fourier, write_excitation
+
+    small = Fourier(2 * np.pi / 4.0, np.zeros(2), np.array([[0.2, 0.1], [-0.1, 0.05]]), np.zeros((2, 2)))
+    path = tmp_path / "excite.yaml"
+    write_excitation(path, "planar2", small, 10.0, {})
+    assert main(["generate", "planar2", "--motion", str(path), "--out", str(tmp_path / "m")]) == 0
+    assert main(["generate", "planar2", "--reference", str(path), "--out", str(tmp_path / "r")]) == 0
+    for name in ("planar2_excite.c", "planar2_rt.c", "planar2_traj.h", ".hinfgen-manifest"):
+        assert (tmp_path / "m" / name).read_text() == (tmp_path / "r" / name).read_text(), name
+    fast = dataclasses.replace(small, a=small.a * 25)  # |qd1| up to 25 x 0.3 = 7.5 rad/s; planar2: 6 rad/s
+    write_excitation(path, "planar2", fast, 10.0, {})
+    assert main(["generate", "planar2", "--motion", str(path), "--out", str(tmp_path / "f")]) == 2
+    err = capsys.readouterr().err
+    assert "leaves planar2's limits" in err and "joint 1 (" in err and "above its velocity limit 6 rad/s" in err
