@@ -110,3 +110,28 @@ def test_a_loop_sampled_far_above_its_limit_diverges_and_says_so():
     assert m["diverged_at"] is not None and 0 < m["diverged_at"] < 2.0
     calm_run = run_law(free, make_design("pid", 2), Scenario(duration=2.0, transition=1.0, dt=0.002))
     assert not calm_run.failed and law_metrics(calm_run)["diverged_at"] is None
+
+
+@pytest.mark.slow
+def test_the_ur10_with_table2_at_1ms_fails_in_simulate_and_in_the_sil(tmp_path):
+    """The figures of the README: the UR10 of example-robot-data, Table 2 at 1 ms (its ZOH limit is 0.16 ms)."""
+    import subprocess
+
+    from hinfgen.codegen import render as codegen
+    from hinfgen.codegen.spec import ControllerSpec
+    from hinfgen.design.closed_form import particular_design
+    from support.ident_robots import third_party
+
+    ur10 = third_party("ur_description/urdf/ur10_robot.urdf", "base_link", "tool0")
+    table2 = particular_design(6, 0.5, 1.0, 3.0, 0.4)
+    run = run_law(ur10, table2, Scenario(duration=0.05))
+    f = run.verdict.failure
+    assert (f.reason, f.joint, f.joint_name) == ("velocity", 6, "wrist_3_joint")
+    assert f.time == pytest.approx(0.009) and f.value == pytest.approx(56.8, rel=0.01) and f.bound == 6.4
+    out = codegen.write(codegen.render(ControllerSpec(ur10, table2)), tmp_path / "ur10")
+    assert subprocess.run(["make", "-s", "-C", str(out), "ur10_sil"], capture_output=True).returncode == 0
+    sil = subprocess.run([str(out / "ur10_sil"), "-n"], capture_output=True, text=True, cwd=out)
+    lines = sil.stdout.strip().splitlines()
+    assert sil.returncode == 1 and lines[-1] == "SIL ur10: FAIL (stopped: velocity limit, joint 6 (wrist_3_joint))"
+    assert any(line.startswith("stopped: velocity limit (joint 6 (wrist_3_joint): |qd| = ")
+               and line.endswith("above 3.2 rad/s) at t = 0.004000 s") for line in lines), lines
