@@ -30,6 +30,39 @@ waypoints:
   - {time: 3.0, q: [-0.4, 0.5]}
 duration: 3.5
 """
+SCARA = """\
+name: scara
+convention: standard_dh
+gravity: [0.0, 0.0, -9.81]
+links:
+  - joint: revolute
+    alpha: 0.0
+    a: 0.35
+    d: 0.4
+    mass: 6.0
+    com: [-0.17, 0.0, 0.0]
+    inertia: [[0.01, 0, 0], [0, 0.07, 0], [0, 0, 0.07]]
+    limits: {position: [-2.5, 2.5], velocity: 3.0, torque: 60.0}
+    armature: 0.5
+  - joint: revolute
+    alpha: 3.141592653589793
+    a: 0.3
+    d: 0.0
+    mass: 4.0
+    com: [-0.15, 0.0, 0.0]
+    inertia: [[0.005, 0, 0], [0, 0.04, 0], [0, 0, 0.04]]
+    limits: {position: [-2.5, 2.5], velocity: 3.0, torque: 30.0}
+    armature: 0.3
+  - joint: prismatic
+    alpha: 0.0
+    a: 0.0
+    d: 0.0
+    mass: 1.5
+    com: [0.0, 0.0, -0.1]
+    inertia: [[0.005, 0, 0], [0, 0.005, 0], [0, 0, 0.001]]
+    limits: {position: [0.05, 0.3], velocity: 0.5, torque: 100.0}
+    armature: 2.0
+"""
 OUTSIDE = MOVE.replace("q: [-0.4, 0.5]", "q: [-0.4, 3.5]")  # planar2's joint 2: [-3.14, 3.14] rad
 
 
@@ -186,3 +219,19 @@ def test_an_excitation_file_as_the_motion_is_the_reference_and_is_checked(tmp_pa
     assert main(["generate", "planar2", "--motion", str(path), "--out", str(tmp_path / "f")]) == 2
     err = capsys.readouterr().err
     assert "leaves planar2's limits" in err and "joint 1 (" in err and "above its velocity limit 6 rad/s" in err
+
+
+def test_a_scara_gets_a_default_motion_inside_its_ranges(tmp_path, capsys):
+    """RRP: the prismatic joint's range [0.05, 0.3] m holds neither 0 nor the paper's -0.3: a default that fits."""
+    robot = write(tmp_path, "scara.yaml", SCARA)
+    assert main(["generate", str(robot), "--out", str(tmp_path / "scara")]) == 0
+    err = capsys.readouterr().err
+    assert ("motion: the default motion for scara: [0.0, 0.0, 0.175] -> [0.6, -0.3, 0.2375] in 4.3 s (the paper's "
+            "move does not fit: joint 3 (joint2): q = 0 m is outside its range [0.05, 0.3] m") in err
+    run = sil(tmp_path / "scara", "-n")
+    assert run.returncode == 0 and run.stdout.strip().splitlines()[-1].startswith("SIL scara: PASS"), run.stdout
+    out = tmp_path / "sim"
+    assert main(["simulate", str(robot), "--quiet", "--no-plots", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["failed"] is False and summary["scenario"]["q0"] == [0.0, 0.0, 0.175]
+    assert "reference: the default motion for scara" in (out / "summary.md").read_text()
