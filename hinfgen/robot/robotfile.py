@@ -213,7 +213,8 @@ def _parse_link(check: _Checker, link, path: str) -> dict | None:
         check.error(f"{path}.joint", f"must be 'revolute' or 'prismatic', got {kind!r}")
     out["kind"] = kind
     for key, unit in (("alpha", "rad"), ("a", "m"), ("d", "m"), ("theta", "rad")):
-        out[key] = check.number(link[key], f"{path}.{key}", unit=unit) if key in link else (0.0 if key == "theta" else None)
+        default = 0.0 if key == "theta" else None
+        out[key] = check.number(link[key], f"{path}.{key}", unit=unit) if key in link else default
         if key in link and out[key] is not None:
             check.plausible(f"{path}.{key}", key, out[key])
     out["mass"] = check.number(link["mass"], f"{path}.mass", nonnegative=True, unit="kg") if "mass" in link else None
@@ -244,7 +245,8 @@ def _parse_limits(check: _Checker, limits, path: str, kind: str = "revolute") ->
                 check.error(f"{path}.position", f"must be [lower, upper] with lower < upper, got {pair.tolist()}")
             position = (float(pair[0]), float(pair[1]))
             check.plausible(f"{path}.position", "position", pair, kind)
-    velocity = (check.number(limits["velocity"], f"{path}.velocity", positive=True, unit="m/s" if prismatic else "rad/s")
+    speed = "m/s" if prismatic else "rad/s"
+    velocity = (check.number(limits["velocity"], f"{path}.velocity", positive=True, unit=speed)
                 if "velocity" in limits else None)
     if velocity is not None:
         check.plausible(f"{path}.velocity", "velocity", velocity, kind)

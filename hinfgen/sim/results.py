@@ -169,12 +169,12 @@ def verdict_lines(sim: Simulation) -> list[str]:
         if run.verdict is None or not run.verdict.failed:
             out.append(f"- {title}: PASS (bounded error, within the joint ranges, not saturated most of the run)")
         else:
-            f = run.verdict.failure
+            f, at = run.verdict.failure, run.verdict.diverged_at
             out.append(f"- {title}: **FAILED** ({f.reason}): {f.message}"
-                       + ("" if run.verdict.diverged_at is None else f"; diverged at t = {run.verdict.diverged_at:.4g} s"))
-    out += ["", "A run fails when |e_i| exceeds a quarter of joint i's range (at most pi/2 rad or 0.5 m), |qd_i| twice its "
-            "velocity limit, q_i leaves its range, the state becomes non-finite, or a joint saturates in more than "
-            "half of the samples (`hinfgen/sim/verdict.py`).", ""]
+                       + ("" if at is None else f"; diverged at t = {at:.4g} s"))
+    out += ["", "A run fails when |e_i| exceeds a quarter of joint i's range (at most pi/2 rad or 0.5 m), |qd_i| "
+            "twice its velocity limit, q_i leaves its range, the state becomes non-finite, or a joint saturates in "
+            "more than half of the samples (`hinfgen/sim/verdict.py`).", ""]
     return out
 
 

@@ -77,7 +77,8 @@ def test_quintic_at_rest_at_every_waypoint_and_its_peak_velocity(tmp_path):
                                    "run), got -1"]),
     ("{time: 1.5, q:", "{t: 1.5, q:", ["move.yaml:4: waypoints[1].t: unknown key; allowed: time, q",
                                        "move.yaml:4: waypoints[1]: missing required field 'time'"]),
-    ("duration: 4.0", "duration: 2.0", ["move.yaml:6: duration: must be at least the last waypoint's time 3 s, got 2.0"]),
+    ("duration: 4.0", "duration: 2.0",
+     ["move.yaml:6: duration: must be at least the last waypoint's time 3 s, got 2.0"]),
     ("duration: 4.0", "duration: long", ["move.yaml:6: duration: must be a number (s)"]),
 ])
 def test_bad_motion_files_name_the_field_line_and_what_is_allowed(tmp_path, old, new, expected):

@@ -42,7 +42,8 @@ def test_the_builtins_have_no_unit_warnings(name):
 @pytest.mark.parametrize("old,new,expected", [
     ("alpha: 1.5707963267948966", "alpha: 90", "arm.yaml:6: links[0].alpha: alpha = 90 rad is beyond ±6.283 rad: "
                                                "alpha is in rad (degrees? 90° = 1.5708 rad)"),
-    ("theta: 0.0", "theta: -180", "arm.yaml:9: links[0].theta: theta = -180 rad is beyond ±6.283 rad: theta is in rad"),
+    ("theta: 0.0", "theta: -180",
+     "arm.yaml:9: links[0].theta: theta = -180 rad is beyond ±6.283 rad: theta is in rad"),
     ("a: 0.4", "a: 400", "arm.yaml:7: links[0].a: a = 400 m is above 5 m: lengths are in m (millimetres? 400 mm = "
                          "0.4 m)"),
     ("d: 0.3", "d: 300", "arm.yaml:8: links[0].d: d = 300 m is above 5 m: lengths are in m"),
@@ -84,7 +85,8 @@ def test_urdf_in_grams_and_degrees_warns(tmp_path):
     path = tmp_path / "arm.urdf"
     path.write_text("""<robot name="arm">
   <link name="base"/>
-  <link name="l1"><inertial><mass value="5000"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <link name="l1"><inertial><mass value="5000"/>
+    <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
   <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
     <limit lower="-170" upper="170" effort="10" velocity="1"/></joint>
 </robot>

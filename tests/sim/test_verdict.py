@@ -1,4 +1,4 @@
-"""The failure criterion of a closed-loop run (``sim/verdict.py``) on planted trajectories, and one real diverging loop."""
+"""The failure criterion of a closed-loop run (``sim/verdict.py``) on planted trajectories, and real diverging loops."""
 from __future__ import annotations
 
 import dataclasses
