@@ -341,7 +341,8 @@ int main(int argc, char **argv)
         printf("stopped: no\n");
     }
     if (plant_failed) {
-        printf("SIL puma560: FAIL (the simulation failed at t = %.6f s)\n", (double)k * (double)PUMA560_DT);
+        printf("SIL puma560: FAIL (the simulation failed at t = %.6f s: a non-finite state or mass matrix)\n",
+               (double)k * (double)PUMA560_DT);
         return 1;
     }
     if (rt.stopped) {

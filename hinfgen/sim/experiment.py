@@ -41,19 +41,13 @@ class Simulation:
         scenario = self.scenario
         if not (scenario.payload > 0 or scenario.mismatch):
             return None
-        _, qf = scenario.reference_postures(self.robot.ndof)
+        qf = scenario.reference_path(self.robot.ndof)[-1]
         d_tau = gravity_disturbance(self.robot, self.plant, qf)
         out = {"d_tau": d_tau.tolist(), "posture": qf.tolist(), "e_ss": {}}
         for law, run in self.runs.items():
             e = predicted_steady_state(run.design, d_tau)
             out["e_ss"][law] = None if e is None else e.tolist()
         return out
-
-
-def quintic(q0, qf, T: float, t) -> np.ndarray:
-    """The reference of ``<p>_traj_eval`` (positions only): ``q0 + (qf − q0)(10s³ − 15s⁴ + 6s⁵)``, s = t/T clipped."""
-    s = np.clip(np.asarray(t, dtype=float) / T, 0.0, 1.0)[..., None]
-    return q0 + (qf - q0) * s**3 * (10 - s * (15 - 6 * s))
 
 
 def holding_warnings(robot: Robot, truth: Robot, scenario: Scenario, samples: int = 41) -> list[str]:
@@ -65,8 +59,7 @@ def holding_warnings(robot: Robot, truth: Robot, scenario: Scenario, samples: in
     limits = robot.torque_limits
     if limits is None:
         return []
-    q0, qf = scenario.reference_postures(robot.ndof)
-    path = quintic(q0, qf, scenario.transition, np.linspace(0.0, scenario.transition, samples))
+    path = scenario.reference_path(robot.ndof, samples)
     need = np.max(np.abs([reference.gravity(truth, q) for q in path]), axis=0)
     return [f"joint {i + 1}: the gravity torque on the reference path reaches {need[i]:.4g} N m but its torque "
             f"limit is {limits[i]:.4g} N m: the arm cannot hold itself there and every law saturates "

@@ -119,6 +119,15 @@ class Scenario:
             qf = joint_vector(self.qf, n, "qf")
         return q0, qf
 
+    def reference_path(self, n: int, samples: int = 41) -> np.ndarray:
+        """(samples, n) reference positions over the run: ``reference`` over [0, duration] when given,
+        else the quintic from q0 to qf over its transition."""
+        if self.reference is not None:
+            return np.array([self.reference(t)[0] for t in np.linspace(0.0, self.duration, samples)])
+        q0, qf = self.reference_postures(n)
+        s = np.linspace(0.0, 1.0, samples)[:, None]
+        return q0 + (qf - q0) * s**3 * (10 - s * (15 - 6 * s))
+
     def to_dict(self) -> dict:
         out = {}
         for f in dataclasses.fields(self):
