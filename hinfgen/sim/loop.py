@@ -161,8 +161,16 @@ def encoder_resolution(robot: Robot) -> np.ndarray:
     return np.array([2 * math.pi / (4 * j.drive.encoder_lines * j.drive.gear_ratio) for j in robot.joints])
 
 
-def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None, plant: Plant | None = None,
-            controller=None, progress: Callable[[int, int], None] | None = None) -> LawRun:
+def run_law(robot: Robot, design, scenario: Scenario, **options) -> LawRun:
+    """:func:`simulate_law` (``options``: law, plant, controller, progress), with ``run.verdict``:
+    ``verdict.judge`` of the samples against ``robot``'s limits (did the run fail, and why)."""
+    run = simulate_law(robot, design, scenario, **options)
+    run.verdict = judge(run.t, run.q, run.qd, run.qr, run.saturated, robot, stopped_at=run.diverged_at)
+    return run
+
+
+def simulate_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None, plant: Plant | None = None,
+                 controller=None, progress: Callable[[int, int], None] | None = None) -> LawRun:
     """Simulate one law: generated C controller (ZOH at ``dt``) against the true plant.
 
     ``robot`` is the controller's (nominal) model; the plant is
@@ -237,11 +245,9 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     if progress is not None:
         progress(rows, rows)
     cut = slice(0, last)
-    run = LawRun(law=law, design=design, t=t[cut], q=rec["q"][cut], qd=rec["qd"][cut], qr=rec["qr"][cut],
-                 qdr=rec["qdr"][cut], tau=rec["tau"][cut], tau_cmd=rec["tau_cmd"][cut], code=code[cut],
-                 step_time=step_time[cut], torque_limits=robot.torque_limits, dt=scenario.dt,
-                 substeps=substeps, wall_time=time.perf_counter() - start, digest=digest,
-                 dt_limit=dt_limit(plant.robot, design, scenario.delay), diverged_at=diverged_at,
-                 refined_samples=integrator.refined_samples, held=held[cut])
-    run.verdict = judge(run.t, run.q, run.qd, run.qr, run.saturated, robot, stopped_at=diverged_at)
-    return run
+    return LawRun(law=law, design=design, t=t[cut], q=rec["q"][cut], qd=rec["qd"][cut], qr=rec["qr"][cut],
+                  qdr=rec["qdr"][cut], tau=rec["tau"][cut], tau_cmd=rec["tau_cmd"][cut], code=code[cut],
+                  step_time=step_time[cut], torque_limits=robot.torque_limits, dt=scenario.dt,
+                  substeps=substeps, wall_time=time.perf_counter() - start, digest=digest,
+                  dt_limit=dt_limit(plant.robot, design, scenario.delay), diverged_at=diverged_at,
+                  refined_samples=integrator.refined_samples, held=held[cut])
