@@ -72,9 +72,6 @@ def read_motion_file(path, robot: Robot):
     return None, fourier
 
 
-def motion_for(robot: Robot, motion, stream=None):
-    """The motion to run: ``motion`` if given, else ``motion.default_motion`` (said on ``stream``)."""
-    if motion is None:
-        motion = default_motion(robot)
-        print(f"motion: {motion.description} (--motion FILE gives your own)", file=stream or sys.stderr)
-    return motion
+def motion_for(robot: Robot, motion):
+    """The motion to run: ``motion`` if given, else ``motion.default_motion`` (its description says which)."""
+    return default_motion(robot) if motion is None else motion

@@ -63,6 +63,11 @@ def run(args: argparse.Namespace) -> int:
     codegen.write(rendered, out)
     print(f"wrote {out}/ ({', '.join(sorted(n for n in rendered.files if not n.startswith('.')))})")
     print(f"  spec {rendered.digest[:16]}, {spec.precision}, dt = {spec.dt:g} s, law {spec.design.law}")
+    if spec.reference is not None:
+        print("  motion: the excitation (ramped in from the starting posture)")
+    else:
+        motion = spec.motion or paper_motion(spec.robot.ndof)
+        print(f"  motion: {motion.description}" + ("" if args.motion else " (--motion FILE gives your own)"))
     for name, ops in sorted(rendered.ops.items()):
         print(f"  {spec.prefix}_{'control_law' if name == 'law' else name}: {ops} operations")
     size = rendered.ppc750

@@ -202,6 +202,9 @@ def run_command(args: argparse.Namespace) -> int:
         metrics = sim.metrics()
         print(f"wrote {out}/ ({robot.name}, {', '.join(laws)}; {scenario.duration:g} s at dt = {scenario.dt:g} s, "
               f"wall time {sim.wall_time:.1f} s)")
+        q0, qf = scenario.reference_postures(robot.ndof)
+        print("  motion: " + (scenario.motion_text or f"quintic from {q0.tolist()} to {qf.tolist()} in "
+                                                       f"{scenario.transition:g} s"))
         print(f"  {'law':28s} {'max|e| rad':>11s} {'RMS e rad':>11s} {'|e(end)| rad':>12s} {'sat s':>7s} "
               f"{'faults':>6s} {'wall s':>7s}")
         for law, m in metrics.items():
@@ -236,8 +239,8 @@ def with_motion(args, robot, scenario: Scenario) -> Scenario:
                      "the move of --qf/--transition")
         return scenario
     motion = common.motion_for(robot, motion)
-    if motion.same_as(paper_motion(robot.ndof)):
-        return scenario  # the C quintic of the paper's experiment
+    if motion.same_as(paper_motion(robot.ndof)):  # the C quintic of the paper's experiment
+        return dataclasses.replace(scenario, motion_text=f"{motion.description}, then held")
     duration = scenario.duration if args.time is not None else motion.run_time(scenario.duration)
     return dataclasses.replace(scenario, reference=motion.at, q0=tuple(motion.start), duration=duration,
                                motion_text=motion.description)

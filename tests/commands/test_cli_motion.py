@@ -112,7 +112,7 @@ def test_generate_and_the_sil_follow_the_motion_file(planar_motion):
 
 def test_the_papers_motion_keeps_the_files_of_the_papers_experiment(tmp_path, capsys):
     assert main(["generate", "planar2", "--out", str(tmp_path / "p")]) == 0
-    assert "motion: the paper's motion: 0 -> [0.6, -0.3] in 4.3 s" in capsys.readouterr().err
+    assert "  motion: the paper's motion: 0 -> [0.6, -0.3] in 4.3 s" in capsys.readouterr().out
     spec = ControllerSpec(load_robot("planar2"), make_design("pid", 2))
     for name, text in codegen.render(spec).files.items():
         assert (tmp_path / "p" / name).read_text() == text, name
@@ -225,8 +225,8 @@ def test_a_scara_gets_a_default_motion_inside_its_ranges(tmp_path, capsys):
     """RRP: the prismatic joint's range [0.05, 0.3] m holds neither 0 nor the paper's -0.3: a default that fits."""
     robot = write(tmp_path, "scara.yaml", SCARA)
     assert main(["generate", str(robot), "--out", str(tmp_path / "scara")]) == 0
-    err = capsys.readouterr().err
-    assert ("motion: the default motion for scara: [0.0, 0.0, 0.175] -> [0.6, -0.3, 0.2375] in 4.3 s (the paper's "
+    err = capsys.readouterr().out
+    assert ("  motion: the default motion for scara: [0.0, 0.0, 0.175] -> [0.6, -0.3, 0.2375] in 4.3 s (the paper's "
             "move does not fit: joint 3 (joint2): q = 0 m is outside its range [0.05, 0.3] m") in err
     run = sil(tmp_path / "scara", "-n")
     assert run.returncode == 0 and run.stdout.strip().splitlines()[-1].startswith("SIL scara: PASS"), run.stdout
