@@ -70,7 +70,7 @@ def register(subparsers) -> None:
     run.add_argument("--motion", type=Path, default=None, metavar="FILE.yaml",
                      help="the motion: waypoints {time: s, q: [rad or m]} with a quintic between them, or an "
                           "excitation file (as --reference); default: the paper's motion where it fits the "
-                          "robot's limits, else one fitted inside them (said on stderr)")
+                          "robot's limits, else one fitted inside them (printed)")
     run.add_argument("--initial-error", type=float, nargs="+", default=None, metavar="E",
                      help="plant starts at q0 + E (rad)")
     run.add_argument("--substeps", type=int, default=None,
