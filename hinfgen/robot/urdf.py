@@ -181,6 +181,7 @@ class _Extraction:
         self.urdf = self._parse()
         self.problems: list[Problem] = []
         self.warnings: list[Problem] = []
+        self.warned_origins: set[str] = set()  # joints whose origin's unit was warned about
         self._tree()
         self.base, self.tip = self._ends(base, tip)
         self._walk()
@@ -433,7 +434,13 @@ class _Extraction:
     # ----------------------------------------------------------------- the Robot
 
     def _joint_origin(self, joint) -> list:
-        return _origin(self.xml.joints[joint.name].find("origin"))
+        origin = _origin(self.xml.joints[joint.name].find("origin"))
+        offset = max((float(origin[k][3]) for k in range(3)), key=abs)
+        message = unit_warning("origin", offset)
+        if message is not None and joint.name not in self.warned_origins:
+            self.warned_origins.add(joint.name)
+            self.warn("joint", joint.name, ("origin",), message.replace("origin =", "origin xyz"))
+        return origin
 
     def _axis(self, joint) -> np.ndarray | None:
         axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)

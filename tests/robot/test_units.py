@@ -88,9 +88,13 @@ def test_urdf_in_grams_and_degrees_warns(tmp_path):
   <link name="l1"><inertial><mass value="5000"/>
     <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
   <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <origin xyz="0 0 400"/>
     <limit lower="-170" upper="170" effort="10" velocity="1"/></joint>
 </robot>
 """)
     found = [str(w) for w in load_urdf(path).warnings]
     assert any("mass = 5000 kg is above a tonne: masses are in kg (grams?" in w for w in found), found
     assert any("a position limit = -170 rad is beyond" in w and "joint[name=j1].limit" in w for w in found), found
+    assert any("joint[name=j1].origin: origin xyz 400 m is above 5 m: lengths are in m (millimetres?" in w
+               for w in found), found
+    assert len(found) == 3, found
