@@ -31,8 +31,12 @@ examples:
                                              #   drives' friction and dead zones; the summary checks its claims
   hinfgen simulate rm10 --paper --friction-compensation 0.8   # the same with 80 % feed-forward compensation
 
+  hinfgen simulate my_arm.yaml --motion move.yaml   # waypoints {time: s, q: [...]}, quintic between them
+
 writes results/<robot>/ (or --out): position_errors.png, speed_errors.png, torques.png (the paper's
-figures 2-4), summary.md, summary.json and data.csv.
+figures 2-4), summary.md, summary.json and data.csv. Exit status 0 when every run passed, 1 when one
+failed (diverged, left a joint's range, non-finite, saturated most of the run: summary.md says why,
+hinfgen/sim/verdict.py), 2 on bad input.
 """
 
 
