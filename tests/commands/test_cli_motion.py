@@ -235,3 +235,23 @@ def test_a_scara_gets_a_default_motion_inside_its_ranges(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["failed"] is False and summary["scenario"]["q0"] == [0.0, 0.0, 0.175]
     assert "reference: the default motion for scara" in (out / "summary.md").read_text()
+
+
+def test_a_run_saturated_most_of_the_time_fails_in_simulate_and_in_the_sil(tmp_path):
+    """planar2 whose joint 1 has 11.7 N m for the 11.77 N m gravity needs at rest: it sags ~0.11 rad (inside every
+    error bound) and stays at its torque limit."""
+    text = (ROOT / "hinfgen" / "robot" / "builtin" / "planar2.yaml").read_text()
+    robot = write(tmp_path, "sag2.yaml", text.replace("name: planar2", "name: sag2").replace("torque: 60.0",
+                                                                                            "torque: 11.7"))
+    hold = write(tmp_path, "hold.yaml", "waypoints:\n  - {time: 0.0, q: [0, 0]}\n  - {time: 1.0, q: [0, 0]}\n"
+                                        "duration: 3.0\n")
+    assert main(["generate", str(robot), "--motion", str(hold), "--out", str(tmp_path / "sag2")]) == 0
+    run = sil(tmp_path / "sag2", "-n")
+    last = run.stdout.strip().splitlines()[-1]
+    assert run.returncode == 1 and last.startswith("SIL sag2: FAIL (saturated in ") and "of 3000 periods" in last
+    out = tmp_path / "sim"
+    assert main(["simulate", str(robot), "--motion", str(hold), "--quiet", "--no-plots", "--out", str(out)]) == 1
+    metrics = json.loads((out / "summary.json").read_text())["laws"]["pid"]["metrics"]
+    assert metrics["failure"]["reason"] == "saturated" and metrics["failure"]["joint"] == 1
+    assert metrics["diverged_at"] is None and metrics["failure"]["value"] > 0.9
+    assert 0.05 < max(metrics["max_abs_e"]) < 0.25
