@@ -255,3 +255,52 @@ def test_a_run_saturated_most_of_the_time_fails_in_simulate_and_in_the_sil(tmp_p
     assert metrics["failure"]["reason"] == "saturated" and metrics["failure"]["joint"] == 1
     assert metrics["diverged_at"] is None and metrics["failure"]["value"] > 0.9
     assert 0.05 < max(metrics["max_abs_e"]) < 0.25
+
+
+CHECK_RT_MOTION = r"""
+#include <stdio.h>
+#include "planar2_rt.h"
+planar2_real planar2_sil_clock(void) { return 0.0; }
+static int failed = 0;
+static void check(int ok, const char *what) { if (!ok) { ++failed; printf("FAIL: %s\n", what); } }
+int main(void)
+{
+    static planar2_rt rt;
+    planar2_rt_config c;
+    planar2_real q[2] = {0.1, 0.2}, u[2];
+    int point = 7, joint = 7, k;
+    planar2_rt_config_default(&c);
+    planar2_rt_init(&rt);
+    check(planar2_rt_motion_check(&c, &point, &joint) == 0 && point == -1 && joint == -1, "the motion fits");
+    c.q_max[1] = 0.4;  /* waypoint 3 has q2 = 0.5 */
+    check(planar2_rt_motion_check(&c, &point, &joint) == -1 && point == 2 && joint == 1, "waypoint 3, joint 2");
+    check(planar2_rt_start_motion(&rt, &c) == -1 && !rt.motion_pending, "refused outside the limits");
+    c.q_max[1] = 3.14;
+    c.e_max[0] = c.e_max[1] = 10.0;  /* the arm stays put below */
+    check(planar2_rt_start_motion(&rt, &c) == 0, "started");
+    check(planar2_rt_start_motion(&rt, &c) == -1, "refused while pending");
+    for (k = 0; k < 1500; ++k) {  /* the arm does not move: measured q stays at the start */
+        (void)planar2_rt_step(&rt, &c, q, u);
+        if (rt.stopped) break;
+    }
+    check(!rt.stopped && rt.in_motion && rt.moving, "in the motion");
+    check(rt.qr[0] > 0.1 && rt.qr[0] < 0.6, "the reference moves from the start towards waypoint 2");
+    planar2_rt_stop(&rt, PLANAR2_RT_STOP_REQUEST, -1);
+    check(planar2_rt_start_motion(&rt, &c) == -1, "refused once stopped");
+    printf("%d failed\n", failed);
+    return failed != 0;
+}
+"""
+
+
+def test_the_real_time_step_starts_and_refuses_the_motion(planar_motion):
+    tmp, _ = planar_motion
+    directory = tmp / "planar2"
+    (directory / "check_rt_motion.c").write_text(CHECK_RT_MOTION)
+    exe = directory / "check_rt_motion"
+    sources = ["check_rt_motion.c", "planar2_rt.c", "planar2_traj.c", "planar2_hinf.c", "planar2_board_sil.c"]
+    build = subprocess.run(["gcc", "-std=c89", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1", *sources, "-o",
+                            str(exe), "-lm"], capture_output=True, text=True, cwd=directory)
+    assert build.returncode == 0, build.stderr
+    run = subprocess.run([str(exe)], capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.strip() == "0 failed", run.stdout
