@@ -172,7 +172,7 @@ def verdict_lines(sim: Simulation) -> list[str]:
             f, at = run.verdict.failure, run.verdict.diverged_at
             out.append(f"- {title}: **FAILED** ({f.reason}): {f.message}"
                        + ("" if at is None else f"; diverged at t = {at:.4g} s"))
-    out += ["", "A run fails when |e_i| exceeds a quarter of joint i's range (at most pi/2 rad or 0.5 m), |qd_i| "
+    out += ["", "A run fails when |e_i| exceeds half of joint i's range (at most pi rad or 1 m), |qd_i| "
             "twice its velocity limit, q_i leaves its range, the state becomes non-finite, or a joint saturates in "
             "more than half of the samples (`hinfgen/sim/verdict.py`).", ""]
     return out

@@ -6,8 +6,8 @@ a frozen :class:`Verdict`. A run fails, for the first of these in time (joint nu
 
 * ``non-finite``: a non-finite ``q`` or ``q̇`` — or the loop stopped integrating (``stopped_at``,
   the state left ``|q|, |q̇| < 1e4``);
-* ``tracking error``: ``|e_i| = |q_i − q_r,i|`` above :data:`ERROR_FRACTION` of the joint's position
-  range, at most :data:`ERROR_CAP` (π/2 rad, 0.5 m prismatic), which is also the bound of a joint
+* ``tracking error``: ``|e_i| = |q_i − q_r,i|`` above :data:`ERROR_FRACTION` (half) of the joint's
+  position range, at most :data:`ERROR_CAP` (π rad, 1 m prismatic), which is also the bound of a joint
   without a range;
 * ``velocity``: ``|q̇_i|`` above :data:`VELOCITY_FACTOR` × the joint's velocity limit (without one:
   :data:`VELOCITY_CAP`, 100 rad/s or 10 m/s);
@@ -29,9 +29,9 @@ import numpy as np
 from ..robot.model import Robot
 
 #: |e_i| above this fraction of the joint's position range is divergence ...
-ERROR_FRACTION = 0.25
+ERROR_FRACTION = 0.5
 #: ... and above this in any case (rad for a revolute joint, m for a prismatic one).
-ERROR_CAP = {"revolute": math.pi / 2, "prismatic": 0.5}
+ERROR_CAP = {"revolute": math.pi, "prismatic": 1.0}
 #: |q̇_i| above this multiple of the joint's velocity limit is divergence ...
 VELOCITY_FACTOR = 2.0
 #: ... and above this without a velocity limit (rad/s, m/s).

@@ -73,7 +73,7 @@ def write(tmp_path, name, text) -> Path:
 
 
 def weak_planar(tmp_path) -> Path:
-    """planar2 with 1 N m actuators: it cannot hold itself up, falls and leaves its reference."""
+    """planar2 with 1 N m actuators: it cannot hold itself up, falls at its torque limits."""
     text = (ROOT / "hinfgen" / "robot" / "builtin" / "planar2.yaml").read_text()
     assert "torque: 60.0" in text and "torque: 30.0" in text
     return write(tmp_path, "weak2.yaml", text.replace("name: planar2", "name: weak2")
@@ -180,15 +180,15 @@ def test_a_failing_run_exits_1_and_keeps_no_identification_log(tmp_path, capsys)
     assert not log.exists()
     summary = json.loads((out / "summary.json").read_text())
     failure = summary["laws"]["pid"]["metrics"]["failure"]
-    assert summary["failed"] is True and failure["joint"] == 1 and failure["reason"] == "tracking error"
-    assert summary["laws"]["pid"]["metrics"]["diverged_at"] == failure["time"] and 0 < failure["time"] < 1
-    assert "**FAILED** (tracking error): joint 1" in (out / "summary.md").read_text()
+    assert summary["failed"] is True and failure["joint"] == 1 and failure["reason"] == "saturated"
+    assert summary["laws"]["pid"]["metrics"]["diverged_at"] is None and failure["value"] > 0.9
+    assert "**FAILED** (saturated): joint 1" in (out / "summary.md").read_text()
     assert main(args + ["--keep-failed-log"]) == 1 and log.exists()
 
 
 def test_a_run_leaving_its_range_is_reported(tmp_path):
     """planar2 with joint 2's range [-0.31, 3.0] rad, started 0.36 rad below 0: outside its range (+ 1 % of it),
-    within the error bound (a quarter of the range, 0.83 rad): the run fails for the range, without diverging."""
+    within the error bound (half the range, 1.66 rad): the run fails for the range, without diverging."""
     text = (ROOT / "hinfgen" / "robot" / "builtin" / "planar2.yaml").read_text()
     old = "limits: {position: [-3.14, 3.14], velocity: 6.0, torque: 30.0}"
     assert old in text
@@ -304,3 +304,18 @@ def test_the_real_time_step_starts_and_refuses_the_motion(planar_motion):
     assert build.returncode == 0, build.stderr
     run = subprocess.run([str(exe)], capture_output=True, text=True)
     assert run.returncode == 0 and run.stdout.strip() == "0 failed", run.stdout
+
+
+def test_a_diverging_run_is_reported_and_exits_1(tmp_path, capsys):
+    """planar2 without torque limits at dt = 12 ms, above its 5.5 ms zero-order-hold limit: the loop diverges."""
+    out = tmp_path / "out"
+    args = ["simulate", "planar2", "--dt", "0.012", "--no-torque-limits", "--time", "2", "--transition", "1",
+            "--quiet", "--no-plots", "--out", str(out)]
+    code = main(args)
+    if code == 2 and "--allow-unstable" in capsys.readouterr().err:  # a design refused at this dt: study it anyway
+        code = main(args + ["--allow-unstable"])
+    assert code == 1
+    metrics = json.loads((out / "summary.json").read_text())["laws"]["pid"]["metrics"]
+    assert metrics["failure"]["reason"] in ("tracking error", "velocity", "non-finite")
+    assert metrics["diverged_at"] is not None and 0 < metrics["diverged_at"] < 2
+    assert "diverged at t = " in (out / "summary.md").read_text()

@@ -34,15 +34,15 @@ def test_a_calm_run_passes():
     assert v.to_dict() == {"failed": False, "diverged_at": None, "saturated_fraction": 0.0, "failure": None}
 
 
-def test_growing_error_is_divergence_at_a_quarter_of_the_range():
+def test_growing_error_is_divergence_at_half_the_range():
     t, q, qd, qr, sat = calm()
-    bound = 0.25 * 6.28  # a quarter of joint 2's range, below pi/2
-    q[:, 1] = qr[:, 1] + np.exp(8 * t) * 1e-3  # |e2| crosses the bound at t = ln(1570)/8 = 0.919 s
+    bound = 0.5 * 6.28  # half of joint 2's range, below pi
+    q[:, 1] = qr[:, 1] + np.exp(9 * t) * 1e-3  # |e2| crosses the bound at t = ln(3140)/9 = 0.894 s
     v = judge(t, q, qd, qr, sat, PLANAR)
     f = v.failure
     assert f.reason == "tracking error" and f.joint == 2 and f.joint_name == PLANAR.joints[1].name
     first = t[np.argmax(np.abs(q[:, 1] - qr[:, 1]) > bound)]
-    assert v.diverged_at == f.time == pytest.approx(first) and 0.9 < first < 0.94
+    assert v.diverged_at == f.time == pytest.approx(first) and 0.88 < first < 0.91
     assert f.bound == pytest.approx(bound) and f.value > bound and "joint 2" in f.message
 
 
@@ -89,10 +89,10 @@ def test_saturated_most_of_the_run():
 def test_bounds_without_limits_and_for_prismatic_joints():
     free = dataclasses.replace(PLANAR, joints=tuple(dataclasses.replace(j, limits=Limits()) for j in PLANAR.joints))
     b = verdict.Bounds.of(free)
-    assert b.error == (math.pi / 2,) * 2 and b.velocity == (100.0,) * 2 and b.q_min == (-math.inf,) * 2
+    assert b.error == (math.pi,) * 2 and b.velocity == (100.0,) * 2 and b.q_min == (-math.inf,) * 2
     slide = dataclasses.replace(PLANAR.joints[1], kind="prismatic", limits=Limits(position=(0.0, 4.0), velocity=0.5))
     b = verdict.Bounds.of(dataclasses.replace(PLANAR, joints=(PLANAR.joints[0], slide)))
-    assert b.error[1] == 0.5 and b.velocity[1] == 1.0 and b.units[1] == "m"
+    assert b.error[1] == 1.0 and b.velocity[1] == 1.0 and b.units[1] == "m"
     assert b.q_min[1] == pytest.approx(-0.04) and b.q_max[1] == pytest.approx(4.04)
 
 
