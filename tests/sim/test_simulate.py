@@ -446,15 +446,21 @@ def test_rm10_disturbed_experiment(tmp_path):
     """The issue's example: 10 kg payload, Karnopp friction, +20 % masses, 1e-4 rad noise, three laws.
 
     Table 2's r = 1/wu² = 6.25 N m s/rad is soft for this arm (joint 2's s-loop time constant M/r is seconds),
-    so the errors are large; the run must stay bounded and fault-free, and the PID end below the PD.
+    so the errors are large; the runs must stay bounded and fault-free, and the PID end below the PD. The PD,
+    without integral action, sags out of joint 2's range (q2 > 1.57 rad) and diverges: that run fails, the command
+    exits 1.
     """
     out = tmp_path / "rm10"
     assert main(["simulate", "rm10", "--payload", "10", "--friction", "coulomb", "--mismatch", "0.2", "--noise",
-                 "1e-4", "--law", "pd", "--law", "pid", "--law", "ct", "--out", str(out), "--quiet"]) == 0
+                 "1e-4", "--law", "pd", "--law", "pid", "--law", "ct", "--out", str(out), "--quiet"]) == 1
     summary = json.loads((out / "summary.json").read_text())
     metrics = {law: summary["laws"][law]["metrics"] for law in summary["law_order"]}
+    assert metrics["pd"]["failure"]["reason"] == "position range" and metrics["pd"]["failure"]["joint"] == 2
+    assert metrics["pid"]["failure"] is None and metrics["ct"]["failure"] is None
     for law, m in metrics.items():
-        assert m["diverged_at"] is None and m["faults"] == 0 and m["samples"] == 6001
+        assert m["faults"] == 0 and m["samples"] == 6001
+    assert metrics["pid"]["diverged_at"] is None and metrics["ct"]["diverged_at"] is None
+    assert metrics["pd"]["diverged_at"] > metrics["pd"]["failure"]["time"]  # it leaves the range, then diverges
     pid_end = np.abs(metrics["pid"]["final_e"][:3]).sum()
     pd_end = np.abs(metrics["pd"]["final_e"][:3]).sum()
     assert pid_end < pd_end
