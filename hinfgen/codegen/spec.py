@@ -36,6 +36,7 @@ class ControllerSpec:
     # design.synthesis.Synthesis: the weights' choice and the sampled-data check, recorded in the header.
     # Not hashed: a function of the robot, the design and dt, which are.
     synthesis: object = None
+    motion: object = None  # robot.motion.Motion the real-time program runs, or None for the paper's motion
 
     @property
     def prefix(self) -> str:
@@ -57,6 +58,8 @@ class ControllerSpec:
             data["reference"] = {"omega_f": float(ref.omega_f), "q0": [float(v) for v in ref.q0],
                                  "a": [[float(v) for v in row] for row in ref.a],
                                  "b": [[float(v) for v in row] for row in ref.b]}
+        if self.motion is not None:  # absent, not null: the paper's motion keeps every hash
+            data["motion"] = self.motion.to_dict()
         return data
 
     def digest(self) -> str:

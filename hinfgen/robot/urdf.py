@@ -50,6 +50,7 @@ from ..util.errors import InputFileError, Problem
 from .model import Friction, Joint, Limits, Robot
 from .bodies import C_IDENTIFIER, combine_bodies, move_inertia, snap
 from .urdfxml import XmlIndex
+from .units import unit_warning
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
@@ -180,6 +181,7 @@ class _Extraction:
         self.urdf = self._parse()
         self.problems: list[Problem] = []
         self.warnings: list[Problem] = []
+        self.warned_origins: set[str] = set()  # joints whose origin's unit was warned about
         self._tree()
         self.base, self.tip = self._ends(base, tip)
         self._walk()
@@ -397,8 +399,10 @@ class _Extraction:
             self.error("link", link_name, where + ("mass",), "missing <mass value=\"...\"/>")
             ok = False
         elif not math.isfinite(mass) or mass < 0:
-            self.error("link", link_name, where + ("mass",), f"must be a finite number >= 0, got {mass!r}")
+            self.error("link", link_name, where + ("mass",), f"must be a finite number >= 0 (kg), got {mass!r}")
             ok = False
+        elif unit_warning("mass", mass) is not None:
+            self.warn("link", link_name, where + ("mass",), unit_warning("mass", mass))
         tensor = inertial.inertia
         if tensor is None:
             self.error("link", link_name, where + ("inertia",),
@@ -430,7 +434,13 @@ class _Extraction:
     # ----------------------------------------------------------------- the Robot
 
     def _joint_origin(self, joint) -> list:
-        return _origin(self.xml.joints[joint.name].find("origin"))
+        origin = _origin(self.xml.joints[joint.name].find("origin"))
+        offset = max((float(origin[k][3]) for k in range(3)), key=abs)
+        message = unit_warning("origin", offset)
+        if message is not None and joint.name not in self.warned_origins:
+            self.warned_origins.add(joint.name)
+            self.warn("joint", joint.name, ("origin",), message.replace("origin =", "origin xyz"))
+        return origin
 
     def _axis(self, joint) -> np.ndarray | None:
         axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
@@ -458,13 +468,19 @@ class _Extraction:
                           f"lower = upper = {lower:g}: read as 'no position limits'")
             else:
                 position = (float(lower), float(upper))
+                kind = "prismatic" if joint.type == "prismatic" else "revolute"
+                message = unit_warning("position", max(position, key=abs), kind)
+                if message is not None:
+                    self.warn("joint", joint.name, where, message)
         values = {}
         for attribute, key in (("effort", "torque"), ("velocity", "velocity")):
             value = getattr(limit, attribute)
             if value is None:
                 continue
             if not math.isfinite(value) or value < 0:
-                self.error("joint", joint.name, where, f"{attribute} must be a finite number >= 0, got {value!r}")
+                unit = {"torque": "N m or N", "velocity": "rad/s or m/s"}[key]
+                self.error("joint", joint.name, where,
+                           f"{attribute} must be a finite number >= 0 ({unit}), got {value!r}")
             elif value == 0:
                 self.warn("joint", joint.name, where, f"{attribute} = 0: read as 'no {key} limit'")
             else:

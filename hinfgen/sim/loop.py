@@ -28,6 +28,7 @@ from ..robot.model import Robot
 from ..util.errors import HinfgenError
 from .plant import Plant, default_substeps, make_plant
 from .scenario import LAWS, LAW_TITLES, Scenario, joint_vector, plant_robot
+from .verdict import Verdict, judge
 
 
 #: |q| or |q̇| above this counts as a diverged simulation.
@@ -126,6 +127,11 @@ class LawRun:
     diverged_at: float | None = None
     refined_samples: int = 0
     held: np.ndarray | None = None  # (samples, n): friction holds the joint (the plant integrator's ``held``)
+    verdict: Verdict | None = None  # ``verdict.judge`` of the run: did it fail, and why
+
+    @property
+    def failed(self) -> bool:
+        return self.verdict is not None and self.verdict.failed
 
     @property
     def e(self) -> np.ndarray:
@@ -159,8 +165,16 @@ def encoder_resolution(robot: Robot) -> np.ndarray:
     return np.array([2 * math.pi / (4 * j.drive.encoder_lines * j.drive.gear_ratio) for j in robot.joints])
 
 
-def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None, plant: Plant | None = None,
-            controller=None, progress: Callable[[int, int], None] | None = None) -> LawRun:
+def run_law(robot: Robot, design, scenario: Scenario, **options) -> LawRun:
+    """:func:`simulate_law` (``options``: law, plant, controller, progress), with ``run.verdict``:
+    ``verdict.judge`` of the samples against ``robot``'s limits (did the run fail, and why)."""
+    run = simulate_law(robot, design, scenario, **options)
+    run.verdict = judge(run.t, run.q, run.qd, run.qr, run.saturated, robot, stopped_at=run.diverged_at)
+    return run
+
+
+def simulate_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None, plant: Plant | None = None,
+                 controller=None, progress: Callable[[int, int], None] | None = None) -> LawRun:
     """Simulate one law: generated C controller (ZOH at ``dt``) against the true plant.
 
     ``robot`` is the controller's (nominal) model; the plant is
