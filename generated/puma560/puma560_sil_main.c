@@ -54,7 +54,7 @@ static const char *const puma560_sil_reasons[] = {
     "tracking-error limit", "stop request", "board initialisation"
 };
 
-static const char *const puma560_sil_joint_names[PUMA560_NDOF] = { "joint0", "joint1", "joint2", "joint3", "joint4", "joint5" };
+static const char *const puma560_sil_joint_names[PUMA560_NDOF] = { "joint1", "joint2", "joint3", "joint4", "joint5", "joint6" };
 static const char *const puma560_sil_units[PUMA560_NDOF] = { "rad", "rad", "rad", "rad", "rad", "rad" };
 
 /* Refuse a target outside the position limits, saying which: 0 when q is within them, else 2. */

@@ -54,7 +54,7 @@ static const char *const rm10_sil_reasons[] = {
     "tracking-error limit", "stop request", "board initialisation"
 };
 
-static const char *const rm10_sil_joint_names[RM10_NDOF] = { "joint0", "joint1", "joint2", "joint3", "joint4", "joint5" };
+static const char *const rm10_sil_joint_names[RM10_NDOF] = { "joint1", "joint2", "joint3", "joint4", "joint5", "joint6" };
 static const char *const rm10_sil_units[RM10_NDOF] = { "rad", "rad", "rad", "rad", "rad", "rad" };
 
 /* Refuse a target outside the position limits, saying which: 0 when q is within them, else 2. */

@@ -91,7 +91,7 @@ def _limit_notes(robot: Robot) -> tuple[str, ...]:
         unknown = [name for name, value in (("effort", joint.limits.torque), ("velocity", joint.limits.velocity))
                    if value is None]
         if unknown:
-            notes.append(f"joint {i + 1} ({joint.name}): no {' and no '.join(unknown)} limit in the robot file; "
+            notes.append(f"{robot.joint_label(i)}: no {' and no '.join(unknown)} limit in the robot file; "
                          f"left out of <limit> rather than written as 0 (which reads as 'none allowed')")
     return tuple(notes)
 

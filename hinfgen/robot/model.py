@@ -128,6 +128,10 @@ class Robot:
     def ndof(self) -> int:
         return len(self.joints)
 
+    def joint_label(self, i: int) -> str:
+        """Joint ``i`` (0-based) as users read it: its number 1..n and its name (``joint 3 (wrist_1_joint)``)."""
+        return f"joint {i + 1} ({self.joints[i].name})"
+
     @property
     def masses(self) -> tuple[float, ...]:
         return tuple(j.mass for j in self.joints)

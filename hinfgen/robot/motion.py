@@ -113,7 +113,7 @@ def _unit(robot: Robot, i: int) -> str:
 
 
 def _joint(robot: Robot, i: int) -> str:
-    return f"joint {i + 1} ({robot.joints[i].name})"
+    return robot.joint_label(i)
 
 
 def limit_problems(robot: Robot, motion: Motion) -> list[str]:

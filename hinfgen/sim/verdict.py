@@ -136,7 +136,7 @@ def judge(t, q, qd, qr, saturated, robot: Robot, *, stopped_at: float | None = N
     def failure(reason, k, i, value, bound, text):
         when = None if k is None else float(t[k])
         joint = None if i is None else i + 1
-        where = "" if i is None else f"joint {i + 1} ({names[i]})"
+        where = "" if i is None else robot.joint_label(i)
         at = "" if when is None else f" at t = {when:.4g} s"
         return Failure(reason, joint, None if i is None else names[i], when,
                        None if value is None else float(value), None if bound is None else float(bound),

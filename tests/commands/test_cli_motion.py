@@ -16,6 +16,7 @@ import pytest
 
 from hinfgen.codegen import render as codegen
 from hinfgen.codegen.spec import ControllerSpec
+from hinfgen.design.synthesis import synthesise
 from hinfgen.commands.cli import main
 from hinfgen.robot.motion import Motion, read_motion
 from hinfgen.robot.robotfile import load_robot
@@ -113,7 +114,9 @@ def test_generate_and_the_sil_follow_the_motion_file(planar_motion):
 def test_the_papers_motion_keeps_the_files_of_the_papers_experiment(tmp_path, capsys):
     assert main(["generate", "planar2", "--out", str(tmp_path / "p")]) == 0
     assert "  motion: the paper's motion: 0 -> [0.6, -0.3] in 4.3 s" in capsys.readouterr().out
-    spec = ControllerSpec(load_robot("planar2"), make_design("pid", 2))
+    robot = load_robot("planar2")
+    synthesis = synthesise(robot, 1e-3)
+    spec = ControllerSpec(robot, synthesis.design, synthesis=synthesis)
     for name, text in codegen.render(spec).files.items():
         assert (tmp_path / "p" / name).read_text() == text, name
     assert "MOTION" not in (tmp_path / "p" / "planar2_traj.h").read_text()
@@ -227,7 +230,7 @@ def test_a_scara_gets_a_default_motion_inside_its_ranges(tmp_path, capsys):
     assert main(["generate", str(robot), "--out", str(tmp_path / "scara")]) == 0
     err = capsys.readouterr().out
     assert ("  motion: the default motion for scara: [0.0, 0.0, 0.175] -> [0.6, -0.3, 0.2375] in 4.3 s (the paper's "
-            "move does not fit: joint 3 (joint2): q = 0 m is outside its range [0.05, 0.3] m") in err
+            "move does not fit: joint 3 (joint3): q = 0 m is outside its range [0.05, 0.3] m") in err
     run = sil(tmp_path / "scara", "-n")
     assert run.returncode == 0 and run.stdout.strip().splitlines()[-1].startswith("SIL scara: PASS"), run.stdout
     out = tmp_path / "sim"
@@ -307,14 +310,13 @@ def test_the_real_time_step_starts_and_refuses_the_motion(planar_motion):
 
 
 def test_a_diverging_run_is_reported_and_exits_1(tmp_path, capsys):
-    """planar2 without torque limits at dt = 12 ms, above its 5.5 ms zero-order-hold limit: the loop diverges."""
+    """planar2 without torque limits at dt = 12 ms, above Table 2's 5.5 ms zero-order-hold limit: the loop diverges.
+    (Table 2's wu given explicitly: the default weights would adapt to the dt.)"""
     out = tmp_path / "out"
-    args = ["simulate", "planar2", "--dt", "0.012", "--no-torque-limits", "--time", "2", "--transition", "1",
+    args = ["simulate", "planar2", "--dt", "0.012", "--wu", "0.4", "--no-torque-limits", "--time", "2", "--transition", "1",
             "--quiet", "--no-plots", "--out", str(out)]
-    code = main(args)
-    if code == 2 and "--allow-unstable" in capsys.readouterr().err:  # a design refused at this dt: study it anyway
-        code = main(args + ["--allow-unstable"])
-    assert code == 1
+    assert main(args) == 2 and "--allow-unstable" in capsys.readouterr().err  # refused at this dt
+    assert main(args + ["--allow-unstable"]) == 1  # studied anyway: it diverges
     metrics = json.loads((out / "summary.json").read_text())["laws"]["pid"]["metrics"]
     assert metrics["failure"]["reason"] in ("tracking error", "velocity", "non-finite")
     assert metrics["diverged_at"] is not None and 0 < metrics["diverged_at"] < 2
