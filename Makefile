@@ -10,7 +10,7 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,mujoco]'
+	$(PY) -m pip install --quiet -e '.[test,mujoco,campaign]'
 	touch $(STAMP)
 
 # The committed controllers in generated/ and how they are made (check-generated compares).
@@ -57,7 +57,7 @@ test-fast: $(STAMP)
 BENCH_STAMP := $(VENV)/.installed-bench
 
 $(BENCH_STAMP): $(STAMP)
-	$(PY) -m pip install --quiet -e '.[test,mujoco,bench]'
+	$(PY) -m pip install --quiet -e '.[test,mujoco,campaign,bench]'
 	touch $(BENCH_STAMP)
 
 bench: $(BENCH_STAMP)

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from ..design.gains import TABLE2
+from ..robot.robotfile import load_robot
 from ..ident.excitation import read_excitation
 from ..sim.friction import FRICTION_KINDS, friction_model
 from ..ident.measurements import held_torque_at_samples, write_measurement
@@ -92,6 +93,11 @@ def register(subparsers) -> None:
     dist.add_argument("--encoder", action="store_true",
                       help="quantise the measured q to each joint's encoder resolution (robot file drive data)")
     dist.add_argument("--delay", action="store_true", help="apply each torque one sample late")
+    dist.add_argument("--measurement-delay", type=int, default=0, metavar="K",
+                      help="the controller reads the measurement of K samples earlier (default 0)")
+    dist.add_argument("--plant-robot", default=None, metavar="ROBOT",
+                      help="the plant's robot file in place of ROBOT's (same joints; the controller keeps ROBOT's "
+                           "model; the friction is this file's), e.g. a campaign's worst/robot.yaml")
     dist.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     dist.add_argument("--no-torque-limits", action="store_true",
                       help="generate the controller without the robot file's torque limits (no saturation)")
@@ -148,15 +154,17 @@ def _without_torque_limits(robot):
     return dataclasses.replace(robot, joints=joints)
 
 
-def scenario_from_args(args, robot) -> Scenario:
-    friction = friction_model(robot, args.friction or ("robot" if args.paper else "none"), args.friction_scale)
+def scenario_from_args(args, robot, plant_model=None) -> Scenario:
+    friction = friction_model(plant_model or robot, args.friction or ("robot" if args.paper else "none"),
+                              args.friction_scale)
     duration = args.time if args.time is not None else (PAPER_TIME if args.paper else 6.0)
     return Scenario(duration=duration, dt=args.dt, paper=args.paper,
                     compensation=common.compensation_from_args(args, robot), substeps=args.substeps,
                     plant=args.plant, qf=args.qf, transition=args.transition, initial_error=args.initial_error, payload=args.payload,
                     payload_offset=tuple(args.payload_offset), mismatch=args.mismatch, friction=friction,
                     noise=args.noise, velocity_noise=args.velocity_noise, quantize=args.encoder, delay=args.delay,
-                    seed=args.seed, precision=args.precision)
+                    measurement_delay=args.measurement_delay, seed=args.seed, precision=args.precision,
+                    plant_model=plant_model)
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -165,7 +173,8 @@ def run_command(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args, show_warnings=not args.quiet)
     if args.no_torque_limits:
         robot = _without_torque_limits(robot)
-    scenario = scenario_from_args(args, robot)
+    plant_model = None if args.plant_robot is None else load_robot(args.plant_robot)
+    scenario = scenario_from_args(args, robot, plant_model)
     if args.reference is not None:
         fourier = read_excitation(args.reference, robot.ndof)
         scenario = dataclasses.replace(scenario, reference=fourier.at, q0=tuple(fourier.at(0.0)[0]))

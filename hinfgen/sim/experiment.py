@@ -78,7 +78,7 @@ def simulate(robot: Robot, designs: dict, scenario: Scenario, *,
     as soon as a warning is known (they are also kept in the result).
     """
     start = time.perf_counter()
-    truth = plant_robot(robot, scenario.payload, scenario.payload_offset, scenario.mismatch)
+    truth = plant_robot(scenario.plant_base(robot), scenario.payload, scenario.payload_offset, scenario.mismatch)
     plant = make_plant(truth, scenario.plant)
     warnings = []
 

@@ -162,7 +162,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     ``robot`` is the controller's (nominal) model; the plant is
     :func:`plant_robot` of it with the scenario's payload and mismatch.
     Each sample: reference from the C trajectory generator, measurement
-    (noise, quantisation), ``<p>_step``, torque held (or delayed one sample)
+    (noise, quantisation; the one ``measurement_delay`` samples earlier), ``<p>_step``, torque held (or delayed one sample)
     through the drives' dead zone, RK4 sub-steps with friction. Stops early, with ``diverged_at`` set, when
     the state leaves ``|q|, |q̇| < 1e4`` or becomes non-finite.
     """
@@ -173,7 +173,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     if controller is None:
         controller, digest = build_controller(robot, design, scenario.dt, scenario.precision, scenario.compensation)
     if plant is None:
-        plant = make_plant(plant_robot(robot, scenario.payload, scenario.payload_offset, scenario.mismatch),
+        plant = make_plant(plant_robot(scenario.plant_base(robot), scenario.payload, scenario.payload_offset, scenario.mismatch),
                            scenario.plant)
     substeps = scenario.substeps or default_substeps(scenario.dt, plant, scenario.friction)
     integrator = plant.integrator(scenario.friction, scenario.dt, substeps)
@@ -195,6 +195,7 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
                                                                                "initial_error"))
     qd = np.zeros(n)
     previous = None
+    measured = []  # every sample's measurement: the controller reads the one measurement_delay samples earlier
     diverged_at = None
     h = scenario.dt / substeps
     every = max(1, rows // 200)
@@ -202,7 +203,8 @@ def run_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None,
     for k in range(rows):
         tk = t[k]
         qr, qdr, qddr = (np.asarray(v, dtype=float) for v in traj(tk))
-        qm, qdm = _measure(rng, scenario, resolution, q, qd)
+        measured.append(_measure(rng, scenario, resolution, q, qd))
+        qm, qdm = measured[max(0, k - scenario.measurement_delay)]
         args = [np.ascontiguousarray(v, dtype=dtype) for v in (qm, qdm, qr, qdr, qddr)]
         t0 = time.perf_counter()
         c, tau = controller.step(*args)

@@ -52,12 +52,14 @@ class Scenario:
     measurement noise on ``q`` (rad) and ``q̇`` (rad/s), drawn from ``seed``
     (the same sequence for every law); ``quantize`` rounds the measured ``q``
     to the encoder resolution ``2π / (4 · lines · gear)``; ``delay`` applies the
-    torque one sample late. ``external(t)`` is an extra joint torque ``d_τ``.
+    torque one sample late, ``measurement_delay`` gives the controller the measurement of that many
+    samples earlier (the first one before that). ``external(t)`` is an extra joint torque ``d_τ``.
     ``friction`` also carries the actuators' dead zones (applied to the
     controller's torque). ``paper`` marks the paper's section 5 run
     (``hinfgen simulate --paper``): the summary measures its claims (``section5``).
     ``compensation`` is the generated law's feed-forward friction compensation
-    (``compensation.FrictionCompensation``, ``--friction-compensation F``).
+    (``compensation.FrictionCompensation``, ``--friction-compensation F``). ``plant_model`` is the
+    plant's robot when it is not the controller's (``hinfgen simulate --plant-robot``).
     """
 
     duration: float = 6.0
@@ -76,12 +78,14 @@ class Scenario:
     velocity_noise: float = 0.0
     quantize: bool = False
     delay: bool = False
+    measurement_delay: int = 0
     seed: int = 0
     precision: str = "double"
     external: Callable[[float], np.ndarray] | None = None
     paper: bool = False
     compensation: FrictionCompensation | None = None
     reference: Callable[[float], tuple] | None = None  # (q_r, q̇_r, q̈_r)(t) in place of the C quintic
+    plant_model: Robot | None = None  # the plant's robot in place of the controller's (same joints)
 
     def __post_init__(self):
         def positive(name, value, upper=None):
@@ -102,6 +106,8 @@ class Scenario:
                 raise HinfgenError(f"{name} must be a number >= 0, got {value!r}")
         if not (math.isfinite(self.mismatch) and self.mismatch > -1):
             raise HinfgenError(f"mismatch must be > -1 (plant masses x (1 + mismatch)), got {self.mismatch!r}")
+        if not (isinstance(self.measurement_delay, int) and self.measurement_delay >= 0):
+            raise HinfgenError(f"measurement_delay must be a whole number of samples >= 0, got {self.measurement_delay!r}")
         if self.precision not in ("double", "float"):
             raise HinfgenError(f"precision must be double or float, got {self.precision!r}")
 
@@ -109,6 +115,16 @@ class Scenario:
     def steps(self) -> int:
         """Number of sample intervals (samples at ``k·dt``, k = 0 … steps)."""
         return int(round(self.duration / self.dt))
+
+    def plant_base(self, robot: Robot) -> Robot:
+        """The robot the plant starts from: ``plant_model`` (a perturbed robot, e.g. a campaign's worst
+        run) or the controller's own; payload and mismatch are applied on top (:func:`plant_robot`)."""
+        if self.plant_model is None:
+            return robot
+        if self.plant_model.ndof != robot.ndof:
+            raise HinfgenError(f"the plant robot {self.plant_model.name} has {self.plant_model.ndof} joints, the "
+                               f"controller's {robot.name} {robot.ndof}")
+        return self.plant_model
 
     def reference_postures(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         q0 = np.zeros(n) if self.q0 is None else joint_vector(self.q0, n, "q0")
@@ -124,6 +140,8 @@ class Scenario:
             value = getattr(self, f.name)
             if f.name in ("friction", "compensation"):
                 value = None if value is None else value.to_dict()
+            elif f.name == "plant_model":
+                value = None if value is None else value.name
             elif f.name in ("external", "reference"):
                 value = None if value is None else getattr(value, "__name__", "callable")
             elif isinstance(value, tuple):
