@@ -19,7 +19,7 @@ PACKAGE = Path(hinfgen.__file__).resolve().parent
 
 #: The pipeline, first stage first: util <- robot <- dynamics <- ... <- commands.
 STAGES = ("util", "robot", "dynamics", "ident", "export", "design", "targets", "codegen", "check", "sim",
-          "bench", "commands")
+          "campaign", "bench", "commands")
 #: Modules of the root package besides ``__init__``.
 ROOT_MODULES = {"__main__"}
 

@@ -124,7 +124,8 @@ def _markdown(s: dict, replay: str) -> str:
              "|---|" + "---:|" * (len(PERCENTILES) + 1)]
     for key, values in s["percentiles"].items():
         if values:
-            lines.append(f"| {FIGURE_TITLES[key]} | " + " | ".join(f"{values[f'p{p}']:.4g}" for p in PERCENTILES)
+            title = FIGURE_TITLES[key].replace("|", "\\|")
+            lines.append(f"| {title} | " + " | ".join(f"{values[f'p{p}']:.4g}" for p in PERCENTILES)
                          + f" | {values['max']:.4g} |")
     lines += ["", "## What failing correlates with", ""]
     if s["failure_correlation"]:
@@ -218,9 +219,10 @@ def motion_yaml(experiment: Experiment) -> str:
                           default_flow_style=None)
 
 
-def replay_command(record: dict, row: dict, noise: float) -> str:
+def replay_command(record: dict, row: dict, noise: float, out: Path) -> str:
+    """The ``hinfgen simulate`` command that replays ``row``'s run (its plant in ``out/worst/robot.yaml``)."""
     reduction = f" --reduction {record['reduction']}"
-    parts = [f"hinfgen simulate {record['robot']}{reduction} --paper --plant-robot worst/robot.yaml",
+    parts = [f"hinfgen simulate {record['robot']}{reduction} --paper --plant-robot {out / 'worst' / 'robot.yaml'}",
              f"--time {record['duration']:g} --dt {record['dt']:g}"]
     if noise > 0:
         parts.append(f"--noise {noise!r} --seed {int(row['noise_seed'])}")
@@ -235,7 +237,7 @@ def write_results(out: Path, experiment: Experiment, rows: list[dict], record: d
     columns = table(rows)
     s = summary(columns, wall_time, compute_time, workers, record)
     worst = next(r for r in rows if r["index"] == s["worst_run"])
-    replay = replay_command(record, worst, experiment.perturbation.encoder_noise)
+    replay = replay_command(record, worst, experiment.perturbation.encoder_noise, out)
     plant, _ = simulate_draw(experiment, draw(experiment.perturbation, experiment.robot.ndof, s["worst_run"]))
     (out / "worst").mkdir(exist_ok=True)
     write_file(out / "worst" / "robot.yaml", worst_robot_yaml(source_text, source_name, plant))

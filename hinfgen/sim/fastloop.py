@@ -103,7 +103,8 @@ class FastLoop:
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state["_lib"] = None
+        state["_lib"] = None  # a dlopen handle: each process opens the library itself
+        state.pop("_ffi", None)
         return state
 
     # -- building ----------------------------------------------------------------------------
