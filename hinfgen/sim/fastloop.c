@@ -366,3 +366,140 @@ int hfl_run(const hfl_input *in, hfl_output *out)
     }
     return 0;
 }
+
+/* ---- continuous time: the generated <p>_control_law at every RK4 stage (no hold, no saturation) ---- */
+
+typedef struct {
+    int steps;              /* RK4 steps of length h */
+    int steps_per_piece;    /* d_tau is constant over this many steps, piece after piece */
+    int pieces;             /* then 0 */
+    double h;
+    const double *phi;      /* the plant (paramplant.parameters) */
+    const double *q_start;  /* reference start and end posture, quintic over traj_time */
+    const double *q_end;
+    double traj_time;
+    const double *Z;        /* 3n x 3n row-major: |z|^2 = x^T Z x, x = [qd - qd_r; q - q_r; ei] */
+    const double *d;        /* pieces x n: d_tau of each piece */
+} hfl_cont_input;
+
+typedef struct {
+    double z2, d2;          /* integral of |z|^2 and of |d_tau|^2 (quadrature inside the RK4) */
+    double x_end[3 * HFL_N];
+    int diverged;
+} hfl_cont_output;
+
+typedef struct {
+    hfl_plant *plant;
+    const hfl_cont_input *in;
+    hfl_traj traj;
+} hfl_cont;
+
+/* One stage: q̈, ė (= e, the derivative of ei), |z|^2, and x. */
+static void hfl_stage(hfl_cont *c, double t, const double q[], const double qd[], const double ei[],
+                      const double d[], double qdd[], double e_out[], double *z2, double x[])
+{
+    hfl_real rq[HFL_N], rqd[HFL_N], qr[HFL_N], qdr[HFL_N], qddr[HFL_N], rei[HFL_N], tau[HFL_N];
+    double u[HFL_N], mask[HFL_N], s;
+    int i, j;
+    hfl_traj_eval(&c->traj, (hfl_real)t, qr, qdr, qddr);
+    for (i = 0; i < HFL_N; ++i) {
+        rq[i] = (hfl_real)q[i];
+        rqd[i] = (hfl_real)qd[i];
+        rei[i] = (hfl_real)ei[i];
+        mask[i] = 1.0;
+    }
+    hfl_control_law(rq, rqd, qr, qdr, qddr, rei, tau);
+    for (i = 0; i < HFL_N; ++i) {
+        u[i] = (double)tau[i] + d[i];
+        x[i] = qd[i] - (double)qdr[i];
+        x[HFL_N + i] = q[i] - (double)qr[i];
+        x[2 * HFL_N + i] = ei[i];
+        e_out[i] = x[HFL_N + i];
+    }
+    hfl_accel(c->plant, q, qd, u, mask, qdd);
+    s = 0.0;
+    for (i = 0; i < 3 * HFL_N; ++i) {
+        for (j = 0; j < 3 * HFL_N; ++j) {
+            s += x[i] * c->in->Z[i * 3 * HFL_N + j] * x[j];
+        }
+    }
+    *z2 = s;
+}
+
+int hfl_run_continuous(const hfl_cont_input *in, hfl_cont_output *out)
+{
+    hfl_plant plant;
+    hfl_input local;
+    hfl_cont c;
+    hfl_real q0[HFL_N], qf[HFL_N];
+    double zero[HFL_N];
+    double q[HFL_N], qd[HFL_N], ei[HFL_N], d[HFL_N], dd;
+    double a1[HFL_N], a2[HFL_N], a3[HFL_N], a4[HFL_N], e1[HFL_N], e2[HFL_N], e3[HFL_N], e4[HFL_N];
+    double pq[HFL_N], pv[HFL_N], pe[HFL_N], x[3 * HFL_N], z1, z2, z3, z4, t;
+    const double h = in->h;
+    int i, k, piece;
+    memset(&plant, 0, sizeof plant);
+    c.plant = &plant;
+    c.in = in;
+    for (i = 0; i < HFL_N; ++i) {
+        q0[i] = (hfl_real)in->q_start[i];
+        qf[i] = (hfl_real)in->q_end[i];
+    }
+    if (hfl_traj_init(&c.traj, q0, qf, (hfl_real)in->traj_time) != 0 || in->steps_per_piece < 1) {
+        return -1;
+    }
+    memset(&local, 0, sizeof local); /* hfl_accel reads only phi and fv (no friction) */
+    memset(zero, 0, sizeof zero);
+    local.phi = in->phi;
+    local.fv = zero;
+    plant.in = &local;
+    out->z2 = 0.0;
+    out->d2 = 0.0;
+    out->diverged = 0;
+    for (i = 0; i < HFL_N; ++i) {
+        q[i] = in->q_start[i];
+        qd[i] = 0.0;
+        ei[i] = 0.0;
+    }
+    for (k = 0; k < in->steps; ++k) {
+        t = k * h;
+        piece = k / in->steps_per_piece;
+        dd = 0.0;
+        for (i = 0; i < HFL_N; ++i) {
+            d[i] = piece < in->pieces ? in->d[piece * HFL_N + i] : 0.0;
+            dd += d[i] * d[i];
+        }
+        hfl_stage(&c, t, q, qd, ei, d, a1, e1, &z1, x);
+        for (i = 0; i < HFL_N; ++i) {
+            pq[i] = q[i] + h / 2 * qd[i];
+            pv[i] = qd[i] + h / 2 * a1[i];
+            pe[i] = ei[i] + h / 2 * e1[i];
+        }
+        hfl_stage(&c, t + h / 2, pq, pv, pe, d, a2, e2, &z2, x);
+        for (i = 0; i < HFL_N; ++i) {
+            pq[i] = q[i] + h / 2 * (qd[i] + h / 2 * a1[i]);
+            pv[i] = qd[i] + h / 2 * a2[i];
+            pe[i] = ei[i] + h / 2 * e2[i];
+        }
+        hfl_stage(&c, t + h / 2, pq, pv, pe, d, a3, e3, &z3, x);
+        for (i = 0; i < HFL_N; ++i) {
+            pq[i] = q[i] + h * (qd[i] + h / 2 * a2[i]);
+            pv[i] = qd[i] + h * a3[i];
+            pe[i] = ei[i] + h * e3[i];
+        }
+        hfl_stage(&c, t + h, pq, pv, pe, d, a4, e4, &z4, x);
+        for (i = 0; i < HFL_N; ++i) {
+            q[i] = q[i] + h * qd[i] + h * h / 6 * (a1[i] + a2[i] + a3[i]);
+            qd[i] = qd[i] + h / 6 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]);
+            ei[i] = ei[i] + h / 6 * (e1[i] + 2 * e2[i] + 2 * e3[i] + e4[i]);
+            if (!(fabs(q[i]) < HFL_DIVERGED && fabs(qd[i]) < HFL_DIVERGED)) {
+                out->diverged = 1;
+                return 0;
+            }
+        }
+        out->z2 += h / 6 * (z1 + 2 * z2 + 2 * z3 + z4);
+        out->d2 += h * dd;
+    }
+    hfl_stage(&c, in->steps * h, q, qd, ei, d, a1, e1, &z1, out->x_end);
+    return 0;
+}

@@ -49,6 +49,12 @@ typedef struct {
 } hfl_input;
 typedef struct { double *q, *qd, *tau; int *code; int *held; int rows; int diverged; int refined; } hfl_output;
 int hfl_run(const hfl_input *in, hfl_output *out);
+typedef struct {
+    int steps; int steps_per_piece; int pieces; double h; const double *phi; const double *q_start;
+    const double *q_end; double traj_time; const double *Z; const double *d;
+} hfl_cont_input;
+typedef struct { double z2, d2; double x_end[%(m)d]; int diverged; } hfl_cont_output;
+int hfl_run_continuous(const hfl_cont_input *in, hfl_cont_output *out);
 """
 
 
@@ -66,11 +72,13 @@ class FastRun:
 
 
 def _glue(prefix: str, n: int, sz_iw: int, sz_w: int) -> str:
-    return (f'#include "{prefix}_hinf.h"\n#include "hfl_plant.h"\n#define HFL_N {n}\n'
+    return (f'#include "{prefix}_hinf.h"\n#include "{prefix}_traj.h"\n#include "hfl_plant.h"\n#define HFL_N {n}\n'
             f"#define HFL_SZ_IW {sz_iw}\n#define HFL_SZ_W {sz_w}\n#define HFL_MAX_SUBSTEPS {MAX_SUBSTEPS}\n"
             f"#define HFL_STRIBECK_RANGE {STRIBECK_RANGE!r}\n"
             f"typedef {prefix}_real hfl_real;\ntypedef {prefix}_state hfl_state;\n"
-            f"#define hfl_ctrl_init {prefix}_init\n#define hfl_ctrl_step {prefix}_step\n")
+            f"#define hfl_ctrl_init {prefix}_init\n#define hfl_ctrl_step {prefix}_step\n"
+            f"#define hfl_control_law {prefix}_control_law\ntypedef {prefix}_traj hfl_traj;\n"
+            f"#define hfl_traj_init {prefix}_traj_init\n#define hfl_traj_eval {prefix}_traj_eval\n")
 
 
 class FastLoop:
@@ -138,7 +146,7 @@ class FastLoop:
             import cffi
 
             ffi = cffi.FFI()
-            ffi.cdef(_CDEF)
+            ffi.cdef(_CDEF % {"m": 3 * self.n})
             self._ffi, self._lib = ffi, ffi.dlopen(str(self.library_path()))
         return self._ffi, self._lib
 
@@ -195,3 +203,24 @@ class FastLoop:
         m = out.rows
         return FastRun(q=q[:m], qd=qd[:m], tau=tau[:m], code=code[:m].astype(int), held=held[:m].astype(bool),
                        diverged=bool(out.diverged), refined_samples=int(out.refined))
+
+    def run_continuous(self, plant: Robot, Z: np.ndarray, pieces: np.ndarray, *, steps_per_piece: int, h: float,
+                       steps: int, q_start, q_end, traj_time: float) -> tuple[float, float, bool]:
+        """The certificate's set-up (docs/theory.md §5) in C: the generated ``<p>_control_law`` at every RK4
+        stage of length ``h`` on ``plant`` from rest at ``q_start`` (x0 = 0), the quintic reference to
+        ``q_end`` in ``traj_time``, ``d_τ`` = row j of ``pieces`` during steps ``[j·steps_per_piece,
+        (j+1)·steps_per_piece)`` and 0 after. Returns ``(∫|z|², ∫|d_τ|², diverged)`` with ``|z|² = xᵀ Z x``."""
+        ffi, lib = self._library()
+        n = self.n
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in
+                  (paramplant.parameters(plant), q_start, q_end, Z, pieces)]
+        if arrays[3].shape != (3 * n, 3 * n) or arrays[4].ndim != 2 or arrays[4].shape[1] != n:
+            raise HinfgenError(f"Z must be {3 * n}x{3 * n} and the pieces (k, {n})")
+        inp = ffi.new("hfl_cont_input *")
+        inp.steps, inp.steps_per_piece, inp.pieces, inp.h = int(steps), int(steps_per_piece), len(arrays[4]), float(h)
+        inp.phi, inp.q_start, inp.q_end, inp.Z, inp.d = (ffi.from_buffer("double[]", a) for a in arrays)
+        inp.traj_time = float(traj_time)
+        out = ffi.new("hfl_cont_output *")
+        if lib.hfl_run_continuous(inp, out) != 0:
+            raise HinfgenError("the continuous-time loop refused its input (traj_time > 0, steps_per_piece >= 1)")
+        return float(out.z2), float(out.d2), bool(out.diverged)

@@ -1,0 +1,236 @@
+"""The falsifier: search d_τ(t) for the largest ‖z‖₂/‖d_τ‖₂, against the certified bound γ·ρ (docs/theory.md §0, §5, §10).
+
+The certificate (eq. 3 with x(0) = 0, docs/theory.md §0): ``∫|z|² ≤ γ² ∫|d|²`` with ``d = ρ d_τ``, so
+``‖z‖₂ / ‖d_τ‖₂ ≤ γ·ρ`` for every disturbance when the plant is the model and the law runs in continuous
+time. :class:`Falsifier` evaluates that ratio for a disturbance that is piecewise constant over
+``pieces`` equal intervals of ``horizon`` seconds (then 0 for ``tail`` seconds, so what the disturbance
+leaves in the state counts), bounded per joint by ``amplitude`` (N m), around a held posture:
+
+* in continuous time: the generated ``<p>_control_law`` at every RK4 stage of a fine step
+  (``fastloop.run_continuous``, the set-up of ``sim.dissipation``), ``|z|² = xᵀ Z x`` of
+  ``dissipation._z_matrix``, quadratures inside the RK4;
+* at the controller's dt: the generated ``<p>_step`` with its zero-order hold (``fastloop.run``),
+  ``|z|²`` on the true state at the samples (trapezoid), ``∫e`` by the trapezoid rule.
+
+The optimiser is CMA-ES (``cma``): a derandomised evolution strategy that needs no gradient (the
+sampled loop has none), handles box bounds and a few hundred dimensions, and evaluates a whole
+population at once — one Dask task per disturbance. scipy's dual_annealing evaluates one point at
+a time, which would leave the cluster idle. A random search with the same budget is the yardstick.
+:func:`hinf_norm_of_linearisation` is the frequency sweep of the closed loop linearised at the
+posture, the number the falsifier must approach when the disturbance is small.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..check.binding import load_controller
+from ..codegen import render as codegen
+from ..codegen.spec import ControllerSpec
+from ..dynamics import reference
+from ..robot.model import Robot
+from ..sim.dissipation import _z_matrix
+from ..sim.fastloop import FastLoop
+from ..sim.loop import make_design
+from ..util.errors import HinfgenError
+
+
+@dataclasses.dataclass(eq=False)
+class Falsifier:
+    """One falsification set-up; picklable (its loop compiles where it is used)."""
+
+    robot: Robot
+    plant: Robot
+    design: object
+    loop: FastLoop
+    Z: np.ndarray
+    bound: float
+    posture: np.ndarray
+    amplitude: np.ndarray
+    horizon: float
+    tail: float
+    pieces: int
+    h: float
+    dt: float
+
+    @property
+    def dimension(self) -> int:
+        return self.pieces * self.robot.ndof
+
+    def disturbance(self, theta) -> np.ndarray:
+        """(pieces, n) torques of the search vector ``theta`` in [-1, 1]^(pieces·n)."""
+        return self.amplitude * np.clip(np.asarray(theta, dtype=float), -1.0, 1.0).reshape(self.pieces, -1)
+
+    def ratio_continuous(self, theta) -> float:
+        per_piece = int(round(self.horizon / self.pieces / self.h))
+        steps = int(round((self.horizon + self.tail) / self.h))
+        z2, d2, diverged = self.loop.run_continuous(self.plant, self.Z, self.disturbance(theta),
+                                                    steps_per_piece=per_piece, h=self.h, steps=steps,
+                                                    q_start=self.posture, q_end=self.posture, traj_time=1.0)
+        return math.inf if diverged else math.sqrt(z2 / d2) if d2 > 0 else 0.0
+
+    def ratio_sampled(self, theta, substeps: int = 4) -> float:
+        n, dt = self.robot.ndof, self.dt
+        per_piece = int(round(self.horizon / self.pieces / dt))
+        steps = int(round((self.horizon + self.tail) / dt))
+        pieces = self.disturbance(theta)
+        per_sample = np.zeros((steps, n))
+        per_sample[:per_piece * self.pieces] = np.repeat(pieces, per_piece, axis=0)
+        external = np.repeat(per_sample[:, None, :], substeps, axis=1)
+        ref = np.tile(np.concatenate([self.posture, np.zeros(2 * n)]), (steps + 1, 1))
+        run = self.loop.run(self.plant, None, ref, dt=dt, substeps=substeps, q0=self.posture, external=external)
+        if run.diverged:
+            return math.inf
+        e, ed = run.q - self.posture, run.qd
+        ei = np.concatenate([np.zeros((1, n)), np.cumsum((e[1:] + e[:-1]) * dt / 2, axis=0)])
+        x = np.hstack([ed, e, ei])
+        z2_samples = np.einsum("ki,ij,kj->k", x, self.Z, x)
+        z2 = float(np.sum((z2_samples[1:] + z2_samples[:-1]) * dt / 2))
+        d2 = float(np.sum(pieces**2) * per_piece * dt)
+        return math.sqrt(z2 / d2) if d2 > 0 else 0.0
+
+    def ratio(self, theta, mode: str) -> float:
+        return self.ratio_continuous(theta) if mode == "continuous" else self.ratio_sampled(theta)
+
+    def disturbance_csv(self, theta, mode: str) -> str:
+        """The disturbance as a CSV ``time, tau1..taun`` (piecewise constant: each row holds until the
+        next; the last row, all zero, holds to the end), for ``hinfgen simulate --disturbance``."""
+        n = self.robot.ndof
+        pieces = self.disturbance(theta)
+        step = self.horizon / self.pieces
+        lines = ["time," + ",".join(f"tau{i + 1}" for i in range(n))]
+        for j, row in enumerate(pieces):
+            lines.append(f"{j * step!r}," + ",".join(repr(float(v)) for v in row))
+        lines.append(f"{self.horizon!r}," + ",".join("0.0" for _ in range(n)))
+        return "\n".join(lines) + "\n"
+
+
+def prepare(robot: Robot, *, plant: Robot | None = None, posture=None, amplitude: float = 0.1, horizon: float = 2.0,
+            tail: float = 2.0, pieces: int = 10, h: float = 2.5e-4, dt: float = 1e-3,
+            precision: str = "double") -> Falsifier:
+    """The Table 2 H∞ PID of ``robot`` (its own model reduction) against ``plant`` (default: the full model
+    of ``robot`` itself, where the bound must hold), held at ``posture`` (default the paper's final
+    posture); ``amplitude``: the bound of |d_τ| per joint as a fraction of its torque limit (50 N m
+    per unit without limits)."""
+    n = robot.ndof
+    design = make_design("pid", n)
+    for name, value in (("horizon", horizon), ("tail", tail), ("h", h), ("dt", dt), ("amplitude", amplitude)):
+        if not (value > 0 and math.isfinite(value)):
+            raise HinfgenError(f"{name} must be a positive number, got {value!r}")
+    piece = horizon / pieces
+    for step, name in ((h, "the fine step"), (dt, "dt")):
+        if abs(piece / step - round(piece / step)) > 1e-9 or abs(tail / step - round(tail / step)) > 1e-9:
+            raise HinfgenError(f"horizon / pieces ({piece:g} s) and the tail must be whole multiples of {name} ({step:g} s)")
+    rendered = codegen.render(ControllerSpec(robot=robot, design=design, dt=dt, precision=precision))
+    full = reference.full_model(robot)
+    limits = robot.torque_limits if robot.torque_limits is not None else np.full(n, 50.0)
+    from ..sim.scenario import Scenario
+
+    qf = Scenario().reference_postures(n)[1] if posture is None else np.asarray(posture, dtype=float)
+    return Falsifier(robot=robot, plant=reference.full_model(plant) if plant is not None else full, design=design,
+                     loop=FastLoop(rendered.files, rendered.prefix, full), Z=_z_matrix(design),
+                     bound=float(design.gamma * design.rho), posture=qf, amplitude=amplitude * np.asarray(limits),
+                     horizon=horizon, tail=tail, pieces=pieces, h=h, dt=dt)
+
+
+def _evaluate(falsifier: Falsifier, thetas, mode: str) -> list[float]:
+    return [falsifier.ratio(t, mode) for t in thetas]
+
+
+class Evaluator:
+    """Evaluates populations of disturbances, on a Dask client (one task per chunk) or here."""
+
+    def __init__(self, falsifier: Falsifier, client=None, chunks: int = 1):
+        self.falsifier, self.client, self.chunks = falsifier, client, chunks
+        self.count = 0
+        self.shared = client.scatter(falsifier, broadcast=True, hash=False) if client is not None else None
+
+    def __call__(self, thetas: list, mode: str) -> list[float]:
+        self.count += len(thetas)
+        if self.client is None:
+            return _evaluate(self.falsifier, thetas, mode)
+        parts = [p for p in np.array_split(np.arange(len(thetas)), max(1, self.chunks)) if len(p)]
+        futures = [self.client.submit(_evaluate, self.shared, [thetas[i] for i in p], mode, pure=False) for p in parts]
+        return [r for f in futures for r in f.result()]
+
+
+def cma_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progress=None) -> tuple[float, np.ndarray]:
+    """CMA-ES maximising the ratio within [-1, 1]^D, at most ``budget`` evaluations: ``(best, theta)``."""
+    import cma
+
+    D = evaluate.falsifier.dimension
+    rng = np.random.default_rng(seed)
+    x0 = rng.uniform(-0.5, 0.5, D)
+    options = {"bounds": [-1.0, 1.0], "seed": seed + 1, "verbose": -9, "maxfevals": budget,
+               "popsize": max(4, min(4 + int(3 * math.log(D)), budget))}
+    es = cma.CMAEvolutionStrategy(x0, 0.5, options)
+    best, best_theta, used = -math.inf, x0, 0
+    while used < budget:
+        thetas = es.ask(number=min(es.popsize, budget - used)) if budget - used < es.popsize else es.ask()
+        ratios = evaluate([np.asarray(t) for t in thetas], mode)
+        used += len(thetas)
+        for t, r in zip(thetas, ratios):
+            if math.isfinite(r) and r > best:
+                best, best_theta = r, np.asarray(t)
+        if len(thetas) == es.popsize:
+            es.tell(thetas, [-r if math.isfinite(r) else -1e300 for r in ratios])
+        if progress is not None:
+            progress(mode, used, budget, best)
+    return best, best_theta
+
+
+def random_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progress=None) -> tuple[float, np.ndarray]:
+    """Uniform samples of [-1, 1]^D, the same budget: ``(best, theta)``."""
+    rng = np.random.default_rng([seed, 1])
+    thetas = [rng.uniform(-1.0, 1.0, evaluate.falsifier.dimension) for _ in range(budget)]
+    ratios = evaluate(thetas, mode)
+    i = int(np.argmax(ratios))
+    if progress is not None:
+        progress(f"random {mode}", budget, budget, ratios[i])
+    return float(ratios[i]), thetas[i]
+
+
+def hinf_norm_of_linearisation(falsifier: Falsifier, frequencies=None) -> tuple[float, float]:
+    """‖G‖∞ from d_τ to z of the closed loop linearised at the held posture (the plant, the generated law):
+    ``A`` by central differences, ``B = [M⁻¹; 0; 0]``, ``z = L x`` with ``LᵀL = Z``; a frequency sweep
+    (log grid, then refined around the peak). Returns ``(norm, frequency of the peak in rad/s)``."""
+    import tempfile
+    from pathlib import Path
+
+    f = falsifier
+    n = f.robot.ndof
+    with tempfile.TemporaryDirectory(prefix="hinfgen-falsify-") as tmp:
+        path = Path(tmp) / "ctrl"
+        path.mkdir()
+        for name, text in f.loop.sources.items():
+            if name.startswith(f.loop.prefix):
+                (path / name).write_text(text)
+        controller = load_controller(path)
+    q0 = f.posture
+    zero = np.zeros(n)
+
+    def xdot(x):
+        ed, e, ei = x[:n], x[n:2 * n], x[2 * n:]
+        q, qd = q0 + e, ed
+        tau = controller.control_law(*(np.ascontiguousarray(v, dtype=controller.dtype) for v in
+                                       (q, qd, q0, zero, zero, ei))).astype(float)
+        qdd = reference.forward_dynamics(f.plant, q, qd, tau)
+        return np.concatenate([qdd, ed, e])
+    step = 1e-6
+    A = np.column_stack([(xdot(step * unit) - xdot(-step * unit)) / (2 * step) for unit in np.eye(3 * n)])
+    B = np.vstack([np.linalg.inv(reference.mass_matrix(f.plant, q0, full=True)), np.zeros((2 * n, n))])
+    values, vectors = np.linalg.eigh((f.Z + f.Z.T) / 2)
+    L = np.diag(np.sqrt(np.maximum(values, 0.0))) @ vectors.T
+
+    def gain(w):
+        return float(np.linalg.svd(L @ np.linalg.solve(1j * w * np.eye(3 * n) - A, B), compute_uv=False)[0])
+    grid = np.logspace(-4, 4, 801) if frequencies is None else np.asarray(frequencies)
+    gains = np.array([gain(w) for w in grid])
+    i = int(np.argmax(gains))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    fine = np.linspace(lo, hi, 201)
+    fine_gains = np.array([gain(w) for w in fine])
+    j = int(np.argmax(fine_gains))
+    return (float(fine_gains[j]), float(fine[j])) if fine_gains[j] >= gains[i] else (float(gains[i]), float(grid[i]))
