@@ -4,7 +4,8 @@ The certificate (eq. 3 with x(0) = 0, docs/theory.md §0): ``∫|z|² ≤ γ² �
 ``‖z‖₂ / ‖d_τ‖₂ ≤ γ·ρ`` for every disturbance when the plant is the model and the law runs in continuous
 time. :class:`Falsifier` evaluates that ratio for a disturbance that is piecewise constant over
 ``pieces`` equal intervals of ``horizon`` seconds (then 0 for ``tail`` seconds, so what the disturbance
-leaves in the state counts), bounded per joint by ``amplitude`` (N m), around a held posture:
+leaves in the state counts), bounded per joint by ``amplitude`` (N m), along the paper's reference (or at
+a held posture):
 
 * in continuous time: the generated ``<p>_control_law`` at every RK4 stage of a fine step
   (``fastloop.run_continuous``, the set-up of ``sim.dissipation``), ``|z|² = xᵀ Z x`` of
@@ -33,6 +34,7 @@ from ..dynamics import reference
 from ..robot.model import Robot
 from ..sim.dissipation import _z_matrix
 from ..sim.fastloop import FastLoop
+from ..sim.l2gain import PiecewiseDisturbance, sampled_ratio
 from ..sim.loop import make_design
 from ..util.errors import HinfgenError
 
@@ -47,7 +49,10 @@ class Falsifier:
     loop: FastLoop
     Z: np.ndarray
     bound: float
-    posture: np.ndarray
+    q_start: np.ndarray     # the reference: a quintic from q_start to q_end in traj_time (a hold when equal)
+    q_end: np.ndarray
+    traj_time: float
+    reference: np.ndarray   # its samples (q_r, q̇_r, q̈_r) every dt, from the generated trajectory
     amplitude: np.ndarray
     horizon: float
     tail: float
@@ -68,52 +73,58 @@ class Falsifier:
         steps = int(round((self.horizon + self.tail) / self.h))
         z2, d2, diverged = self.loop.run_continuous(self.plant, self.Z, self.disturbance(theta),
                                                     steps_per_piece=per_piece, h=self.h, steps=steps,
-                                                    q_start=self.posture, q_end=self.posture, traj_time=1.0)
+                                                    q_start=self.q_start, q_end=self.q_end,
+                                                    traj_time=self.traj_time)
         return math.inf if diverged else math.sqrt(z2 / d2) if d2 > 0 else 0.0
 
     def ratio_sampled(self, theta, substeps: int = 4) -> float:
+        """The ratio with the generated ``<p>_step`` every dt (zero-order hold), as ``hinfgen simulate
+        --disturbance`` measures it (``l2gain.sampled_ratio``)."""
         n, dt = self.robot.ndof, self.dt
         per_piece = int(round(self.horizon / self.pieces / dt))
-        steps = int(round((self.horizon + self.tail) / dt))
+        steps = self.reference.shape[0] - 1
         pieces = self.disturbance(theta)
         per_sample = np.zeros((steps, n))
         per_sample[:per_piece * self.pieces] = np.repeat(pieces, per_piece, axis=0)
         external = np.repeat(per_sample[:, None, :], substeps, axis=1)
-        ref = np.tile(np.concatenate([self.posture, np.zeros(2 * n)]), (steps + 1, 1))
-        run = self.loop.run(self.plant, None, ref, dt=dt, substeps=substeps, q0=self.posture, external=external)
+        run = self.loop.run(self.plant, None, self.reference, dt=dt, substeps=substeps, q0=self.q_start,
+                            external=external)
         if run.diverged:
             return math.inf
-        e, ed = run.q - self.posture, run.qd
-        ei = np.concatenate([np.zeros((1, n)), np.cumsum((e[1:] + e[:-1]) * dt / 2, axis=0)])
-        x = np.hstack([ed, e, ei])
-        z2_samples = np.einsum("ki,ij,kj->k", x, self.Z, x)
-        z2 = float(np.sum((z2_samples[1:] + z2_samples[:-1]) * dt / 2))
-        d2 = float(np.sum(pieces**2) * per_piece * dt)
-        return math.sqrt(z2 / d2) if d2 > 0 else 0.0
+        d2 = self.piecewise(theta).l2_squared(steps * dt)
+        return sampled_ratio(dt, run.q - self.reference[:, :n], run.qd - self.reference[:, n:2 * n], self.Z, d2)
+
+    def piecewise(self, theta) -> PiecewiseDisturbance:
+        """The disturbance as ``l2gain.PiecewiseDisturbance`` (what the CSV holds)."""
+        step = self.horizon / self.pieces
+        times = np.arange(self.pieces + 1) * step
+        return PiecewiseDisturbance(times, np.vstack([self.disturbance(theta), np.zeros(self.robot.ndof)]))
 
     def ratio(self, theta, mode: str) -> float:
         return self.ratio_continuous(theta) if mode == "continuous" else self.ratio_sampled(theta)
 
-    def disturbance_csv(self, theta, mode: str) -> str:
-        """The disturbance as a CSV ``time, tau1..taun`` (piecewise constant: each row holds until the
-        next; the last row, all zero, holds to the end), for ``hinfgen simulate --disturbance``."""
-        n = self.robot.ndof
-        pieces = self.disturbance(theta)
-        step = self.horizon / self.pieces
-        lines = ["time," + ",".join(f"tau{i + 1}" for i in range(n))]
-        for j, row in enumerate(pieces):
-            lines.append(f"{j * step!r}," + ",".join(repr(float(v)) for v in row))
-        lines.append(f"{self.horizon!r}," + ",".join("0.0" for _ in range(n)))
+    def disturbance_csv(self, theta) -> str:
+        """The disturbance as a CSV ``time, tau1..taun`` (``l2gain``: each row holds until the next, the
+        last, all zero, to the end), for ``hinfgen simulate --disturbance``."""
+        d = self.piecewise(theta)
+        lines = ["time," + ",".join(f"tau{i + 1}" for i in range(self.robot.ndof))]
+        lines += [f"{t!r}," + ",".join(repr(float(v)) for v in row) for t, row in zip(d.times, d.values)]
         return "\n".join(lines) + "\n"
 
 
-def prepare(robot: Robot, *, plant: Robot | None = None, posture=None, amplitude: float = 0.1, horizon: float = 2.0,
-            tail: float = 2.0, pieces: int = 10, h: float = 2.5e-4, dt: float = 1e-3,
+def prepare(robot: Robot, *, plant: Robot | None = None, posture=None, amplitude: float = 0.1, horizon: float = 4.0,
+            tail: float = 2.0, pieces: int = 8, h: float = 2.5e-4, dt: float = 1e-3,
             precision: str = "double") -> Falsifier:
     """The Table 2 H∞ PID of ``robot`` (its own model reduction) against ``plant`` (default: the full model
-    of ``robot`` itself, where the bound must hold), held at ``posture`` (default the paper's final
-    posture); ``amplitude``: the bound of |d_τ| per joint as a fraction of its torque limit (50 N m
-    per unit without limits)."""
+    of ``robot`` itself, where the bound must hold). The reference is the paper's (the quintic from 0 to
+    the paper's final posture in 4.3 s, as ``hinfgen simulate``), or a hold at ``posture``;
+    ``amplitude``: the bound of |d_τ| per joint as a fraction of its torque limit (50 N m per unit
+    without limits). The run lasts ``horizon + tail`` s."""
+    import tempfile
+    from pathlib import Path
+
+    from ..sim.scenario import PAPER_TRANSITION, Scenario
+
     n = robot.ndof
     design = make_design("pid", n)
     for name, value in (("horizon", horizon), ("tail", tail), ("h", h), ("dt", dt), ("amplitude", amplitude)):
@@ -124,15 +135,24 @@ def prepare(robot: Robot, *, plant: Robot | None = None, posture=None, amplitude
         if abs(piece / step - round(piece / step)) > 1e-9 or abs(tail / step - round(tail / step)) > 1e-9:
             raise HinfgenError(f"horizon / pieces ({piece:g} s) and the tail must be whole multiples of {name} ({step:g} s)")
     rendered = codegen.render(ControllerSpec(robot=robot, design=design, dt=dt, precision=precision))
+    with tempfile.TemporaryDirectory(prefix="hinfgen-falsify-") as tmp:
+        controller = load_controller(codegen.write(rendered, Path(tmp) / robot.name))
+    if posture is None:
+        q_start, q_end = Scenario().reference_postures(n)
+        traj_time = PAPER_TRANSITION
+    else:
+        q_start = q_end = np.asarray(posture, dtype=float)
+        traj_time = 1.0
+    traj = controller.trajectory(q_start.astype(controller.dtype), q_end.astype(controller.dtype), traj_time)
+    steps = int(round((horizon + tail) / dt))
+    samples = np.array([np.concatenate([np.asarray(v, dtype=float) for v in traj(k * dt)]) for k in range(steps + 1)])
     full = reference.full_model(robot)
     limits = robot.torque_limits if robot.torque_limits is not None else np.full(n, 50.0)
-    from ..sim.scenario import Scenario
-
-    qf = Scenario().reference_postures(n)[1] if posture is None else np.asarray(posture, dtype=float)
     return Falsifier(robot=robot, plant=reference.full_model(plant) if plant is not None else full, design=design,
                      loop=FastLoop(rendered.files, rendered.prefix, full), Z=_z_matrix(design),
-                     bound=float(design.gamma * design.rho), posture=qf, amplitude=amplitude * np.asarray(limits),
-                     horizon=horizon, tail=tail, pieces=pieces, h=h, dt=dt)
+                     bound=float(design.gamma * design.rho), q_start=q_start, q_end=q_end, traj_time=traj_time,
+                     reference=samples, amplitude=amplitude * np.asarray(limits), horizon=horizon, tail=tail,
+                     pieces=pieces, h=h, dt=dt)
 
 
 def _evaluate(falsifier: Falsifier, thetas, mode: str) -> list[float]:
@@ -162,10 +182,10 @@ def cma_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progress=
 
     D = evaluate.falsifier.dimension
     rng = np.random.default_rng(seed)
-    x0 = rng.uniform(-0.5, 0.5, D)
+    x0 = rng.uniform(-1.0, 1.0, D)
     options = {"bounds": [-1.0, 1.0], "seed": seed + 1, "verbose": -9, "maxfevals": budget,
                "popsize": max(4, min(4 + int(3 * math.log(D)), budget))}
-    es = cma.CMAEvolutionStrategy(x0, 0.5, options)
+    es = cma.CMAEvolutionStrategy(x0, 0.6, options)
     best, best_theta, used = -math.inf, x0, 0
     while used < budget:
         thetas = es.ask(number=min(es.popsize, budget - used)) if budget - used < es.popsize else es.ask()
@@ -193,7 +213,7 @@ def random_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progre
 
 
 def hinf_norm_of_linearisation(falsifier: Falsifier, frequencies=None) -> tuple[float, float]:
-    """‖G‖∞ from d_τ to z of the closed loop linearised at the held posture (the plant, the generated law):
+    """‖G‖∞ from d_τ to z of the closed loop linearised at its held posture (the plant, the generated law):
     ``A`` by central differences, ``B = [M⁻¹; 0; 0]``, ``z = L x`` with ``LᵀL = Z``; a frequency sweep
     (log grid, then refined around the peak). Returns ``(norm, frequency of the peak in rad/s)``."""
     import tempfile
@@ -201,6 +221,8 @@ def hinf_norm_of_linearisation(falsifier: Falsifier, frequencies=None) -> tuple[
 
     f = falsifier
     n = f.robot.ndof
+    if not np.array_equal(f.q_start, f.q_end):
+        raise HinfgenError("the linearisation needs a held posture (prepare(..., posture=q))")
     with tempfile.TemporaryDirectory(prefix="hinfgen-falsify-") as tmp:
         path = Path(tmp) / "ctrl"
         path.mkdir()
@@ -208,7 +230,7 @@ def hinf_norm_of_linearisation(falsifier: Falsifier, frequencies=None) -> tuple[
             if name.startswith(f.loop.prefix):
                 (path / name).write_text(text)
         controller = load_controller(path)
-    q0 = f.posture
+    q0 = f.q_end
     zero = np.zeros(n)
 
     def xdot(x):

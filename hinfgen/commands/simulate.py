@@ -99,6 +99,9 @@ def register(subparsers) -> None:
                       help="the plant's robot file in place of ROBOT's (same joints; the controller keeps ROBOT's "
                            "model; the friction is this file's), e.g. a campaign's worst/robot.yaml")
     dist.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    dist.add_argument("--disturbance", type=Path, default=None, metavar="FILE.csv",
+                      help="an extra joint torque d_tau(t), piecewise constant (CSV time,tau1..taun, e.g. hinfgen "
+                           "falsify's worst_disturbance_dt.csv); prints the L2 ratio ||z||/||d_tau|| of each H-inf law")
     dist.add_argument("--no-torque-limits", action="store_true",
                       help="generate the controller without the robot file's torque limits (no saturation)")
     ident = parser.add_argument_group("identification experiments")
@@ -178,6 +181,12 @@ def run_command(args: argparse.Namespace) -> int:
     if args.reference is not None:
         fourier = read_excitation(args.reference, robot.ndof)
         scenario = dataclasses.replace(scenario, reference=fourier.at, q0=tuple(fourier.at(0.0)[0]))
+    disturbance = None
+    if args.disturbance is not None:
+        from ..sim.l2gain import read_disturbance
+
+        disturbance = read_disturbance(args.disturbance, robot.ndof)
+        scenario = dataclasses.replace(scenario, external=disturbance)
     laws = list(dict.fromkeys(args.law or ["pid"]))
     designs = {law: make_design(law, robot.ndof, w1=args.w1, w2=args.w2, w3=args.w3, wu=args.wu,
                                 gamma=args.gamma, ct_bandwidth=args.ct_bandwidth) for law in laws}
@@ -191,6 +200,8 @@ def run_command(args: argparse.Namespace) -> int:
     sim = simulate(robot, designs, scenario, progress=progress,
                    warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True))
     write_results(sim, out, plots=not args.no_plots)
+    if disturbance is not None:
+        _report_disturbance_ratio(sim, disturbance, out, quiet=args.quiet)
     if args.log is not None:
         run = sim.runs[laws[0]]
         write_measurement(args.log, run.t, run.q, held_torque_at_samples(run.tau), qd=run.qd)
@@ -208,3 +219,26 @@ def run_command(args: argparse.Namespace) -> int:
             if line.startswith("- ("):  # the three claims, measured
                 print(line)
     return 0
+
+
+def _report_disturbance_ratio(sim, disturbance, out: Path, quiet: bool) -> None:
+    """``‖z‖₂/‖d_τ‖₂`` of each H∞ law's run (``l2gain.sampled_ratio``) beside the bound γ·ρ, in
+    ``out/disturbance_ratio.json`` and on stdout."""
+    import json
+
+    from ..sim.dissipation import _z_matrix
+    from ..sim.l2gain import sampled_ratio
+    from ..util.outdir import write_file
+
+    ratios = {}
+    for law, run in sim.runs.items():
+        design = run.design
+        if not hasattr(design, "rho"):
+            continue  # computed torque has no H-inf bound
+        d2 = disturbance.l2_squared(float(run.t[-1]))
+        ratios[law] = {"ratio": sampled_ratio(run.dt, run.e, run.ed, _z_matrix(design), d2),
+                       "bound": float(design.gamma * design.rho)}
+        if not quiet:
+            print(f"  {LAW_TITLES[law]}: ||z||/||d_tau|| = {ratios[law]['ratio']:.6g} "
+                  f"(bound gamma*rho = {ratios[law]['bound']:.6g})")
+    write_file(out / "disturbance_ratio.json", json.dumps(ratios, indent=2) + "\n")
