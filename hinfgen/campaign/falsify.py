@@ -65,8 +65,12 @@ class Falsifier:
         return self.pieces * self.robot.ndof
 
     def disturbance(self, theta) -> np.ndarray:
-        """(pieces, n) torques of the search vector ``theta`` in [-1, 1]^(pieces·n)."""
-        return self.amplitude * np.clip(np.asarray(theta, dtype=float), -1.0, 1.0).reshape(self.pieces, -1)
+        """(pieces, n) torques of the search vector ``theta`` in [-1, 1]^(pieces·n), scaled so that its
+        largest entry is ±1: every candidate uses the whole amplitude, and the search is over the shape
+        of the disturbance (the ratio of a linear loop does not depend on its size)."""
+        theta = np.clip(np.asarray(theta, dtype=float), -1.0, 1.0)
+        peak = float(np.max(np.abs(theta)))
+        return self.amplitude * (theta / peak if peak > 0 else theta).reshape(self.pieces, -1)
 
     def ratio_continuous(self, theta) -> float:
         per_piece = int(round(self.horizon / self.pieces / self.h))
@@ -184,7 +188,7 @@ def cma_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progress=
     rng = np.random.default_rng(seed)
     x0 = rng.uniform(-1.0, 1.0, D)
     options = {"bounds": [-1.0, 1.0], "seed": seed + 1, "verbose": -9, "maxfevals": budget,
-               "popsize": max(4, min(4 + int(3 * math.log(D)), budget))}
+               "popsize": max(4, min(4 + int(3 * math.log(D)), budget // 8))}  # at least 8 generations
     es = cma.CMAEvolutionStrategy(x0, 0.6, options)
     best, best_theta, used = -math.inf, x0, 0
     while used < budget:
