@@ -112,7 +112,7 @@ class Falsifier:
         last, all zero, to the end), for ``hinfgen simulate --disturbance``."""
         d = self.piecewise(theta)
         lines = ["time," + ",".join(f"tau{i + 1}" for i in range(self.robot.ndof))]
-        lines += [f"{t!r}," + ",".join(repr(float(v)) for v in row) for t, row in zip(d.times, d.values)]
+        lines += [f"{float(t)!r}," + ",".join(repr(float(v)) for v in row) for t, row in zip(d.times, d.values)]
         return "\n".join(lines) + "\n"
 
 
