@@ -43,6 +43,8 @@ typedef struct {
     int dry[HFL_N];
     int any_dry;
     double signs[HFL_N];
+    int memo_valid;         /* the last plant_terms call, reused for the same (q, qd) (stick/slip, then RK4) */
+    double memo_q[HFL_N], memo_qd[HFL_N], memo_M[HFL_N * HFL_N], memo_bias[HFL_N];
     long long iw[HFL_SZ_IW > 0 ? HFL_SZ_IW : 1];
     double w[HFL_SZ_W > 0 ? HFL_SZ_W : 1];
 } hfl_plant;
@@ -56,12 +58,22 @@ static void hfl_terms(hfl_plant *p, const double q[], const double qd[], double 
 {
     const double *arg[3];
     double *res[2];
+    if (p->memo_valid && memcmp(q, p->memo_q, sizeof p->memo_q) == 0 && memcmp(qd, p->memo_qd, sizeof p->memo_qd) == 0) {
+        memcpy(M, p->memo_M, sizeof p->memo_M);
+        memcpy(bias, p->memo_bias, sizeof p->memo_bias);
+        return;
+    }
     arg[0] = q;
     arg[1] = qd;
     arg[2] = p->in->phi;
     res[0] = M;
     res[1] = bias;
     plant_terms(arg, res, p->iw, p->w, 0);
+    memcpy(p->memo_q, q, sizeof p->memo_q);
+    memcpy(p->memo_qd, qd, sizeof p->memo_qd);
+    memcpy(p->memo_M, M, sizeof p->memo_M);
+    memcpy(p->memo_bias, bias, sizeof p->memo_bias);
+    p->memo_valid = 1;
 }
 
 /* Solve (D M D + diag(1 - mask)) x = mask * r (D = diag(mask)) by Cholesky; joints with mask 0 get 0. */
