@@ -38,7 +38,7 @@ def client_for(scheduler: str | None, workers: int | None):
             raise HinfgenError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err})") from None
     count = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=40)
+                           silence_logs=50)  # CRITICAL: no worker heartbeat noise at shutdown
     return Client(cluster)
 
 
