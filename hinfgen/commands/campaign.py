@@ -147,11 +147,15 @@ def run_command(args: argparse.Namespace) -> int:
         batch = args.batch or _default_batch(experiment, args.runs, args.workers or 2)
         record = {"robot": robot_spec, "reduction": reduction, "precision": precision, "dt": experiment.dt,
                   "duration": duration, "runs": args.runs, "batch": batch, "digest": experiment.digest,
+                  "loop": experiment.loop.key,
                   "perturbation_file": str(args.perturb), "perturbation": perturbation.to_dict()}
         store.start(out, record, text)
     elif record["digest"] != experiment.digest:
         raise HinfgenError(f"--resume {out}: the controller generated now (spec hash {experiment.digest[:12]}) is not "
                            f"the one the campaign started with ({record['digest'][:12]}); start a new campaign")
+    elif record.get("loop", experiment.loop.key) != experiment.loop.key:
+        raise HinfgenError(f"--resume {out}: the compiled run loop differs from the one the campaign started with "
+                           "(hinfgen changed since); its runs would not be bit-identical: start a new campaign")
     todo = store.pending(out, record["runs"], record["batch"])
     done_rows = [r for rows in store.finished(out).values() for r in rows]
     progress = Progress(record["runs"], len(done_rows), sum(not r["passed"] for r in done_rows), args.quiet)

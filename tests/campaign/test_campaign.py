@@ -155,3 +155,14 @@ def test_the_worst_run_replays_in_simulate(reference, tmp_path):
     assert max(abs(v) for v in metrics["final_e"]) == pytest.approx(row["final_error"], abs=1e-9)
     motion = (reference / "worst" / "motion.yaml").read_text()
     assert "waypoints:" in motion and "duration:" in motion
+
+
+def test_the_verdict_counts_a_fall_as_diverged():
+    criteria = parse_perturbation("pass: {max_error: 0.1, final_error: 0.01}\n", "p.yaml")
+    from hinfgen.campaign.experiment import DIVERGED_ERROR, verdict
+
+    assert verdict(0.05, 0.005, False, criteria) == (False, True)
+    assert verdict(0.05, 0.02, False, criteria) == (False, False)  # final error too large
+    assert verdict(DIVERGED_ERROR * 1.01, 0.005, False, criteria) == (True, False)  # the arm fell
+    assert verdict(0.01, 0.001, True, criteria) == (True, False)  # the loop stopped (|q| or |qd| >= 1e4)
+    assert verdict(float("nan"), 0.0, False, criteria) == (True, False)
