@@ -96,24 +96,28 @@ def test_bit_identical_across_workers_and_batch_sizes(reference, perturb_file, t
 @pytest.mark.slow
 def test_killed_then_resumed_loses_nothing_and_runs_nothing_twice(reference, perturb_file, tmp_path):
     out = tmp_path / "killed"
+    runs = 4 * RUNS  # long enough for the kill to land mid-campaign on a fast machine
     command = [sys.executable, "-m", "hinfgen", "campaign", "rm10", "--perturb", str(perturb_file), "--runs",
-               str(RUNS), "--time", TIME, "--out", str(out), "--quiet", "--no-plots", "--workers", "1", "--batch", "1"]
+               str(runs), "--time", TIME, "--out", str(out), "--quiet", "--no-plots", "--workers", "1", "--batch", "1"]
     child = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 300
         while time.monotonic() < deadline and len(list((out / "batches").glob("*.json"))) < 3:
-            time.sleep(0.02)
+            time.sleep(0.005)
     finally:
         os.killpg(child.pid, signal.SIGKILL)  # the campaign, its scheduler and its worker: a kill of everything
         child.wait()
     before = {p.name: p.stat().st_mtime_ns for p in (out / "batches").glob("*.json")}
-    assert 3 <= len(before) < RUNS, "the kill must land mid-campaign"
+    assert 3 <= len(before) < runs, "the kill must land mid-campaign"
     assert not (out / "runs.parquet").exists()
     assert main(["campaign", "--resume", str(out), "--quiet", "--no-plots", "--workers", "2"]) == 0
     after = {p.name: p.stat().st_mtime_ns for p in (out / "batches").glob("*.json")}
     assert {k: after[k] for k in before} == before  # finished batches were not run again
-    assert len(after) == RUNS
-    _same_rows(reference, out)
+    assert len(after) == runs
+    resumed, expected = read_parquet(out / "runs.parquet"), read_parquet(reference / "runs.parquet")
+    assert np.array_equal(resumed["index"], np.arange(runs))
+    for key in expected:  # run k depends on (seed, k) alone: the first RUNS runs are the reference's
+        assert np.array_equal(resumed[key][:RUNS], expected[key], equal_nan=expected[key].dtype.kind == "f"), key
 
 
 @pytest.mark.slow
@@ -131,7 +135,7 @@ def test_a_killed_worker_loses_no_run(reference, perturb_file):
             os.kill(pid, signal.SIGKILL)
             killed.append(pid)
     try:
-        run_batches(client, experiment, store.batch_indices(RUNS, 2), on_batch)
+        run_batches(client, experiment, store.batch_indices(RUNS, 1), on_batch)
     finally:
         cluster = client.cluster
         client.close()
