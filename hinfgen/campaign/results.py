@@ -163,7 +163,7 @@ def _plots(out: Path, experiment: Experiment, columns: dict, correlation: dict) 
         _, run = simulate_draw(experiment, draw(experiment.perturbation, experiment.robot.ndof, k))
         rows = run.q.shape[0]
         e = np.max(np.abs(run.q - experiment.reference[:rows, :experiment.robot.ndof]), axis=1)
-        ax.semilogy(np.arange(rows) * experiment.dt, np.maximum(e, 1e-12), label=f"run {k}")
+        ax.plot(np.arange(rows) * experiment.dt, e, label=f"run {k}")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("max over joints |e| (rad)")
     ax.set_title("the 5 worst runs")
