@@ -8,9 +8,10 @@ campaign. Per link, ``phi`` holds the ten parameters about the link origin that 
 linear in (Khalil & Kleinfinger, as ``dynamics.inertia``): ``m, s = m c (3), J_O (xx, xy, xz, yy,
 yz, zz)``, then one armature per joint. :func:`parameters` computes them from a ``Robot``.
 
-The recursion is the textbook recursive Newton–Euler in link frames, written here for symbolic
-parameters (``kinematics.newton_euler`` folds numeric ones); the tests check it against the
-independent NumPy reference.
+The recursions are the textbook ones in link frames (recursive Newton–Euler for V + G, the
+composite-rigid-body algorithm for M), written here for symbolic parameters
+(``kinematics.newton_euler`` folds numeric ones); the tests check them against the independent
+NumPy reference.
 """
 from __future__ import annotations
 
@@ -82,9 +83,59 @@ def _rnea(robot: Robot, poses, phi, qd, qdd, gravity: bool) -> list:
     return tau
 
 
+def _link(phi, i: int):
+    base = LINK_PARAMETERS * i
+    s = [phi[base + 1 + k] for k in range(3)]
+    J = [[phi[base + 4 + _J_INDEX[r][c]] for c in range(3)] for r in range(3)]
+    return phi[base], s, J
+
+
+def _to_parent(m, s, J, rotation, position):
+    """A body's (m, s, J_O) in its frame moved to the parent frame about the parent's origin
+    (parallel-axis theorem with a first moment, as ``inertia._shift_to_parent``)."""
+    rs = kin.matvec(rotation, s)
+    rj = kin.matmul(kin.matmul(rotation, J), [list(col) for col in zip(*rotation)])
+    pp, ps = kin.dot(position, position), kin.dot(position, rs)
+    J2 = [[rj[a][b] + m * ((pp if a == b else 0.0) - position[a] * position[b])
+           + ((2 * ps) if a == b else 0.0) - (position[a] * rs[b] + rs[a] * position[b])
+           for b in range(3)] for a in range(3)]
+    return m, kin.vadd(rs, kin.vscale(position, m)), J2
+
+
+def _mass_crba(robot: Robot, poses, phi) -> list:
+    """M(q) by the composite-rigid-body algorithm: column j is the wrench of the composite body j..n
+    under a unit acceleration of joint j, carried to every joint below it (Featherstone, ch. 6)."""
+    n = robot.ndof
+    composite = [None] * n
+    for i in reversed(range(n)):
+        m, s, J = _link(phi, i)
+        if i + 1 < n:
+            cm, cs, cJ = _to_parent(*composite[i + 1], poses[i + 1].rotation, poses[i + 1].position)
+            m, s = m + cm, kin.vadd(s, cs)
+            J = [[J[a][b] + cJ[a][b] for b in range(3)] for a in range(3)]
+        composite[i] = (m, s, J)
+    M = [[None] * n for _ in range(n)]
+    for j in range(n):
+        m, s, J = composite[j]
+        u = [float(c) for c in robot.joints[j].axis]
+        if robot.joints[j].kind == "revolute":
+            force, moment = kin.cross(u, s), kin.matvec(J, u)
+        else:
+            force, moment = kin.vscale(u, m), kin.cross(s, u)
+        for i in range(j, -1, -1):
+            if i < j:
+                rotation, position = poses[i + 1].rotation, poses[i + 1].position
+                force = kin.matvec(rotation, force)
+                moment = kin.vadd(kin.matvec(rotation, moment), kin.cross(position, force))
+            axis = [float(c) for c in robot.joints[i].axis]
+            value = kin.dot(moment if robot.joints[i].kind == "revolute" else force, axis)
+            M[i][j] = M[j][i] = value + (phi[LINK_PARAMETERS * n + j] if i == j else 0.0)
+    return M
+
+
 def terms_function(robot: Robot) -> ca.Function:
-    """``plant_terms(q, q̇, phi) -> (M row-major, V + G)``: the columns of M are Newton–Euler at
-    rest with q̈ = e_j and no gravity; ``V + G`` is Newton–Euler with q̈ = 0."""
+    """``plant_terms(q, q̇, phi) -> (M row-major, V + G)``: M by the composite-rigid-body algorithm
+    (half the operations of n Newton–Euler passes at rest), ``V + G`` by Newton–Euler with q̈ = 0."""
     n = robot.ndof
     q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
     phi = ca.SX.sym("phi", parameter_count(n))
@@ -92,8 +143,7 @@ def terms_function(robot: Robot) -> ca.Function:
     p = [phi[k] for k in range(phi.shape[0])]
     poses = kin.link_poses(robot, qs, ca.cos, ca.sin)
     zeros = [0.0] * n
-    columns = [_rnea(robot, poses, p, zeros, [1.0 if k == j else 0.0 for k in range(n)], gravity=False)
-               for j in range(n)]
-    mass = ca.vertcat(*[ca.SX(columns[max(i, j)][min(i, j)]) for i in range(n) for j in range(n)])
+    M = _mass_crba(robot, poses, p)
+    mass = ca.vertcat(*[ca.SX(M[i][j]) for i in range(n) for j in range(n)])
     bias = ca.vertcat(*[ca.SX(v) for v in _rnea(robot, poses, p, qds, zeros, gravity=True)])
     return ca.Function("plant_terms", [q, qd, phi], [ca.cse(ca.densify(mass)), ca.cse(ca.densify(bias))])
