@@ -219,7 +219,7 @@ def random_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progre
 def hinf_norm_of_linearisation(falsifier: Falsifier, frequencies=None) -> tuple[float, float]:
     """‖G‖∞ from d_τ to z of the closed loop linearised at its held posture (the plant, the generated law):
     ``A`` by central differences, ``B = [M⁻¹; 0; 0]``, ``z = L x`` with ``LᵀL = Z``; a frequency sweep
-    (log grid, then refined around the peak). Returns ``(norm, frequency of the peak in rad/s)``."""
+    (0 and a log grid, then refined around the peak). Returns ``(norm, frequency of the peak in rad/s)``."""
     import tempfile
     from pathlib import Path
 
@@ -252,7 +252,7 @@ def hinf_norm_of_linearisation(falsifier: Falsifier, frequencies=None) -> tuple[
 
     def gain(w):
         return float(np.linalg.svd(L @ np.linalg.solve(1j * w * np.eye(3 * n) - A, B), compute_uv=False)[0])
-    grid = np.logspace(-4, 4, 801) if frequencies is None else np.asarray(frequencies)
+    grid = np.concatenate([[0.0], np.logspace(-4, 4, 801)]) if frequencies is None else np.asarray(frequencies)
     gains = np.array([gain(w) for w in grid])
     i = int(np.argmax(gains))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
