@@ -214,8 +214,10 @@ def _markdown(s: dict) -> str:
     else:
         sweep = ", ".join(f"dt = {float(k):g}: {v:.5g}" for k, v in sorted(s["violation_dt_sweep"].items(),
                                                                          key=lambda kv: float(kv[0])))
+        start = ("it is violated in continuous time as well" if not s["continuous_bound_holds"] else
+                 f"the smallest dt tried with a violation: {s['violation_starts_at_dt']}")
         lines.append(f"At dt = {s['dt']:g} s the sampled loop exceeds the bound; the worst disturbance at other "
-                     f"sample times: {sweep}; the violation starts at dt = {s['violation_starts_at_dt']}.")
+                     f"sample times: {sweep}; {start}.")
     if s["replay"]:
         lines += ["", "Replay the worst disturbance at dt (prints the ratio):", "", "```", s["replay"], "```"]
     lines += ["", "Plot: falsify.png.", ""]
