@@ -10,6 +10,7 @@ from pathlib import Path
 from ..design.gains import TABLE2
 from ..design.synthesis import synthesise
 from ..design.weights import ParticularWeights, table2
+from ..robot.robotfile import load_robot
 from ..ident.excitation import read_excitation
 from ..sim.friction import FRICTION_KINDS, friction_model
 from ..ident.measurements import held_torque_at_samples, write_measurement
@@ -109,7 +110,15 @@ def register(subparsers) -> None:
     dist.add_argument("--encoder", action="store_true",
                       help="quantise the measured q to each joint's encoder resolution (robot file drive data)")
     dist.add_argument("--delay", action="store_true", help="apply each torque one sample late")
+    dist.add_argument("--measurement-delay", type=int, default=0, metavar="K",
+                      help="the controller reads the measurement of K samples earlier (default 0)")
+    dist.add_argument("--plant-robot", default=None, metavar="ROBOT",
+                      help="the plant's robot file in place of ROBOT's (same joints; the controller keeps ROBOT's "
+                           "model; the friction is this file's), e.g. a campaign's worst/robot.yaml")
     dist.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    dist.add_argument("--disturbance", type=Path, default=None, metavar="FILE.csv",
+                      help="an extra joint torque d_tau(t), piecewise constant (CSV time,tau1..taun, e.g. hinfgen "
+                           "falsify's worst_disturbance_dt.csv); prints the L2 ratio ||z||/||d_tau|| of each H-inf law")
     dist.add_argument("--no-torque-limits", action="store_true",
                       help="generate the controller without the robot file's torque limits (no saturation)")
     ident = parser.add_argument_group("identification experiments")
@@ -167,15 +176,17 @@ def _without_torque_limits(robot):
     return dataclasses.replace(robot, joints=joints)
 
 
-def scenario_from_args(args, robot) -> Scenario:
-    friction = friction_model(robot, args.friction or ("robot" if args.paper else "none"), args.friction_scale)
+def scenario_from_args(args, robot, plant_model=None) -> Scenario:
+    friction = friction_model(plant_model or robot, args.friction or ("robot" if args.paper else "none"),
+                              args.friction_scale)
     duration = args.time if args.time is not None else (PAPER_TIME if args.paper else 6.0)
     return Scenario(duration=duration, dt=args.dt, paper=args.paper,
                     compensation=common.compensation_from_args(args, robot), substeps=args.substeps,
                     plant=args.plant, qf=args.qf, transition=args.transition, initial_error=args.initial_error, payload=args.payload,
                     payload_offset=tuple(args.payload_offset), mismatch=args.mismatch, friction=friction,
                     noise=args.noise, velocity_noise=args.velocity_noise, quantize=args.encoder, delay=args.delay,
-                    seed=args.seed, precision=args.precision)
+                    measurement_delay=args.measurement_delay, seed=args.seed, precision=args.precision,
+                    plant_model=plant_model)
 
 
 def _design(args, robot, law: str):
@@ -204,7 +215,14 @@ def run_command(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args, show_warnings=not args.quiet)
     if args.no_torque_limits:
         robot = _without_torque_limits(robot)
-    scenario = with_motion(args, robot, scenario_from_args(args, robot))
+    plant_model = None if args.plant_robot is None else load_robot(args.plant_robot)
+    scenario = with_motion(args, robot, scenario_from_args(args, robot, plant_model))
+    disturbance = None
+    if args.disturbance is not None:
+        from ..sim.l2gain import read_disturbance
+
+        disturbance = read_disturbance(args.disturbance, robot.ndof)
+        scenario = dataclasses.replace(scenario, external=disturbance)
     laws = list(dict.fromkeys(args.law or ["pid"]))
     designs = {law: _design(args, robot, law) for law in laws}
     out = args.out or Path("results") / robot.name
@@ -223,6 +241,8 @@ def run_command(args: argparse.Namespace) -> int:
         if run.failed:
             print(f"FAIL: {LAW_TITLES[law]}: {run.verdict.failure.message} (summary: {out}/summary.md)",
                   file=sys.stderr)
+    if disturbance is not None:
+        _report_disturbance_ratio(sim, disturbance, out, quiet=args.quiet)
     if args.log is not None:
         run = sim.runs[laws[0]]
         if run.failed and not args.keep_failed_log:
@@ -276,3 +296,26 @@ def with_motion(args, robot, scenario: Scenario) -> Scenario:
     duration = scenario.duration if args.time is not None else motion.run_time(scenario.duration)
     return dataclasses.replace(scenario, reference=motion.at, q0=tuple(motion.start), duration=duration,
                                motion_text=motion.description)
+
+
+def _report_disturbance_ratio(sim, disturbance, out: Path, quiet: bool) -> None:
+    """``‖z‖₂/‖d_τ‖₂`` of each H∞ law's run (``l2gain.sampled_ratio``) beside the bound γ·ρ, in
+    ``out/disturbance_ratio.json`` and on stdout."""
+    import json
+
+    from ..sim.dissipation import _z_matrix
+    from ..sim.l2gain import sampled_ratio
+    from ..util.outdir import write_file
+
+    ratios = {}
+    for law, run in sim.runs.items():
+        design = run.design
+        if not hasattr(design, "rho"):
+            continue  # computed torque has no H-inf bound
+        d2 = disturbance.l2_squared(float(run.t[-1]))
+        ratios[law] = {"ratio": sampled_ratio(run.dt, run.e, run.ed, _z_matrix(design), d2),
+                       "bound": float(design.gamma * design.rho)}
+        if not quiet:
+            print(f"  {LAW_TITLES[law]}: ||z||/||d_tau|| = {ratios[law]['ratio']:.6g} "
+                  f"(bound gamma*rho = {ratios[law]['bound']:.6g})")
+    write_file(out / "disturbance_ratio.json", json.dumps(ratios, indent=2) + "\n")
