@@ -56,11 +56,53 @@ def mul(a, b):
     return a * b
 
 
-def dot(u: Sequence, v: Sequence):
+def _term(a, b) -> tuple:
+    """The product a b as (constant coefficient, expression); a number for a constant product."""
+    if _num(a) and _num(b):
+        return 1.0, a * b
+    if _num(a):
+        return float(a), b
+    if _num(b):
+        return float(b), a
+    return 1.0, a * b
+
+
+def lincomb(terms) -> object:
+    """sum c_k x_k over (c_k, x_k) with constant c_k, the terms of equal |c_k| added before
+    their one multiplication (c x + c y = c (x + y)), groups in order of first appearance;
+    numeric x_k fold into one constant."""
+    constant = 0.0
+    groups: dict[float, list] = {}
+    for c, x in terms:
+        c = float(c)
+        if c == 0:
+            continue
+        if _num(x):
+            constant += c * x
+            continue
+        groups.setdefault(abs(c), []).append((c > 0, x))
+    parts = [(True, constant)] if constant else []
+    for size, members in groups.items():
+        plus = [x for positive, x in members if positive]
+        minus = [x for positive, x in members if not positive]
+        if plus:
+            parts.append((True, mul(size, _signed_sum(plus, minus))))
+        else:
+            parts.append((False, mul(size, _signed_sum(minus, []))))
+    return _signed_sum([x for positive, x in parts if positive], [x for positive, x in parts if not positive])
+
+
+def _signed_sum(plus: list, minus: list):
     total = 0.0
-    for a, b in zip(u, v):
-        total = add(total, mul(a, b))
+    for x in plus:
+        total = add(total, x)
+    for x in minus:
+        total = sub(total, x)
     return total
+
+
+def dot(u: Sequence, v: Sequence):
+    return lincomb(_term(a, b) for a, b in zip(u, v))
 
 
 def matvec(m: Sequence[Sequence], v: Sequence) -> list:
@@ -76,9 +118,11 @@ def matmul(a: Sequence[Sequence], b: Sequence[Sequence]) -> list:
 
 
 def cross(u: Sequence, v: Sequence) -> list:
-    return [sub(mul(u[1], v[2]), mul(u[2], v[1])),
-            sub(mul(u[2], v[0]), mul(u[0], v[2])),
-            sub(mul(u[0], v[1]), mul(u[1], v[0]))]
+    out = []
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        (c1, x1), (c2, x2) = _term(u[j], v[k]), _term(u[k], v[j])
+        out.append(lincomb([(c1, x1), (-c2, x2)]))
+    return out
 
 
 def vadd(u, v):
@@ -158,21 +202,22 @@ def _share(pair: tuple[int, int], i: int, j: int) -> float:
     return 2.0 if i == j else 1.0
 
 
-def double_cross(products, p: Sequence) -> list:
-    """wa x (wh x p) + wh x (wa x p) = Pi p - tr(Pi) p from the Pi entries (zero without them);
-    a constant p (the usual case) becomes constant coefficients of the entries."""
+def double_cross_terms(products, p: Sequence) -> list[list]:
+    """wa x (wh x p) + wh x (wa x p) = Pi p - tr(Pi) p from the Pi entries, as the terms of each
+    component (none without products); a constant p (the usual case) gives constant coefficients
+    of the entries."""
     if products is None:
-        return [0.0, 0.0, 0.0]
+        return [[], [], []]
     if all(_num(c) for c in p):
         p = [float(c) for c in p]
-        return _combine(products, [[sum(_share(pair, i, j) * p[j] for j in range(3))
-                                    - (2.0 * p[i] if pair[0] == pair[1] else 0.0)
-                                    for pair in SYMMETRIC_PAIRS] for i in range(3)])
+        return _combine_terms(products, [[sum(_share(pair, i, j) * p[j] for j in range(3))
+                                          - (2.0 * p[i] if pair[0] == pair[1] else 0.0)
+                                          for pair in SYMMETRIC_PAIRS] for i in range(3)])
     entry = dict(zip(SYMMETRIC_PAIRS, products))
     pi = [[mul(_share((min(i, j), max(i, j)), i, j), entry[(min(i, j), max(i, j))]) for j in range(3)]
           for i in range(3)]
     trace = add(add(pi[0][0], pi[1][1]), pi[2][2])
-    return [sub(dot(pi[i], p), mul(trace, p[i])) for i in range(3)]
+    return [[(1.0, sub(dot(pi[i], p), mul(trace, p[i])))] for i in range(3)]
 
 
 def gyroscopic_coefficients(inertia: Sequence[Sequence[float]]) -> list[list[float]]:
@@ -191,11 +236,51 @@ def gyroscopic_coefficients(inertia: Sequence[Sequence[float]]) -> list[list[flo
     return out
 
 
-def _combine(products, coefficients: list[list[float]]) -> list:
-    """The vector coefficients @ products (zero without velocity products)."""
+def _combine_terms(products, coefficients: list[list[float]]) -> list[list]:
+    """The terms of the vector coefficients @ products (none without velocity products)."""
     if products is None:
-        return [0.0, 0.0, 0.0]
-    return [dot(row, products) for row in coefficients]
+        return [[], [], []]
+    return [list(zip(row, products)) for row in coefficients]
+
+
+def _vector_terms(v: Sequence, scale=1.0) -> list[list]:
+    return [[_term(scale, x)] for x in v]
+
+
+def _cross_terms(u: Sequence, v: Sequence) -> list[list]:
+    """The terms of each component of u x v."""
+    out = []
+    for j, k in ((1, 2), (2, 0), (0, 1)):
+        (c1, x1), (c2, x2) = _term(u[j], v[k]), _term(u[k], v[j])
+        out.append([(c1, x1), (-c2, x2)])
+    return out
+
+
+def _matvec_terms(m: Sequence[Sequence], v: Sequence) -> list[list]:
+    return [[_term(a, b) for a, b in zip(row, v)] for row in m]
+
+
+def _joined(*parts: list[list]) -> list[list]:
+    """Per component, the terms of all ``parts`` (the vector sum, not yet added up)."""
+    return [[t for part in parts for t in part[k]] for k in range(3)]
+
+
+def _summed(terms: list[list]) -> list:
+    return [lincomb(t) for t in terms]
+
+
+def _axisymmetric(link, axis: Sequence[float]) -> bool:
+    """Whether the link's parameters are invariant under rotations about its joint axis, a
+    coordinate axis e_k: the first moment along it and J_O = lam (I - e_k e_k^T) + mu e_k e_k^T
+    (compared exactly: the parameters are rounded once, ``inertia.LinkInertia``)."""
+    nonzero = [k for k, v in enumerate(axis) if v != 0]
+    if len(nonzero) != 1:
+        return False
+    k = nonzero[0]
+    i, j = (k + 1) % 3, (k + 2) % 3
+    inertia = link.inertia
+    return (link.first_moment[i] == 0 and link.first_moment[j] == 0 and inertia[i][i] == inertia[j][j]
+            and all(inertia[r][c] == 0 for r in range(3) for c in range(3) if r != c))
 
 
 def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: tuple | None,
@@ -218,7 +303,10 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
     m, s = m c, J_O), so the link wrench is ``F = m a + alpha x s + w x (w x s)``,
     ``N = J_O alpha + w x J_O w + s x a`` with ``a`` the acceleration of the origin
     (Khalil & Kleinfinger); zero parameters (e.g. regrouped ones, ``inertia.base_parameters``)
-    fold away.
+    fold away. Each component of a sum of such vectors (the origin's acceleration before its
+    rotation, F, N, and the backward pass's wrench sums) is one linear combination with constant
+    coefficients (``lincomb``): the terms of equal coefficient, wherever they come from, share
+    one multiplication.
     """
     n = robot.ndof
     if velocities is None:
@@ -231,13 +319,16 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
     products = None  # Pi of the previous link's angular velocities (velocity_products)
     alpha = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
-    forces, moments = [], []
+    forces, moments = [], []  # per link, the terms of each component
+    rotations = []  # parent -> frame of each link's wrench
     for i in range(n):
         joint, pose, link = robot.joints[i], poses[i], links[i]
         u = [float(c) for c in joint.axis]
         rt = pose.rotation
-        coriolis = double_cross(products, pose.position)
-        accel = matTvec(rt, vadd(vadd(accel, cross(alpha, pose.position)), coriolis))
+        if i == n - 1 and joint.kind == "revolute" and _axisymmetric(link, joint.axis):
+            rt = [[float(v) for v in row[:3]] for row in joint.origin[:3]]  # before the joint's own rotation
+        accel = matTvec(rt, _summed(_joined(_vector_terms(accel), _cross_terms(alpha, pose.position),
+                                            double_cross_terms(products, pose.position))))
         revolute = joint.kind == "revolute"
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
         omegas_in = [matTvec(rt, omega) for omega in omegas]
@@ -254,24 +345,24 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
             accel = vadd(accel, vscale(u, qdd[i]))
         first = list(link.first_moment)
         inertia = [list(row) for row in link.inertia]
-        force = vadd(vadd(vscale(accel, link.mass), cross(alpha, first)),
-                     double_cross(products, first))
-        moment = vadd(vadd(matvec(inertia, alpha), cross(first, accel)),
-                      _combine(products, gyroscopic_coefficients(inertia)))
-        forces.append(force)
-        moments.append(moment)
+        rotations.append(rt)
+        forces.append(_joined(_vector_terms(accel, link.mass), _cross_terms(alpha, first),
+                              double_cross_terms(products, first)))
+        moments.append(_joined(_matvec_terms(inertia, alpha), _cross_terms(first, accel),
+                               _combine_terms(products, gyroscopic_coefficients(inertia))))
     tau = [None] * n
     f_next, n_next = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
     for i in reversed(range(n)):
         joint = robot.joints[i]
-        force = vadd(forces[i], f_next)
-        moment = vadd(moments[i], n_next)
+        force = _summed(_joined(forces[i], _vector_terms(f_next)))
+        moment_terms = _joined(moments[i], _vector_terms(n_next))
         if i + 1 < n:
-            moment = vadd(moment, cross(poses[i + 1].position, f_next))
+            moment_terms = _joined(moment_terms, _cross_terms(poses[i + 1].position, f_next))
+        moment = _summed(moment_terms)
         u = [float(c) for c in joint.axis]
         tau[i] = add(dot(moment if joint.kind == "revolute" else force, u), mul(float(joint.armature), qdd[i]))
-        f_next = matvec(poses[i].rotation, force)
-        n_next = matvec(poses[i].rotation, moment)
+        f_next = matvec(rotations[i], force)
+        n_next = matvec(rotations[i], moment)
     return tau
 
 
