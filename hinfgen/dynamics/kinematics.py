@@ -68,11 +68,12 @@ def _term(a, b) -> tuple:
 
 
 def lincomb(terms) -> object:
-    """sum c_k x_k over (c_k, x_k) with constant c_k, the terms of equal |c_k| added before
-    their one multiplication (c x + c y = c (x + y)), groups in order of first appearance;
-    numeric x_k fold into one constant."""
+    """sum c_k x_k over (c_k, x_k) with constant c_k: the coefficients of one expression x are
+    added, then the terms of equal |c| are added before their one multiplication
+    (c x + c y = c (x + y)), groups in order of first appearance; numeric x_k fold into one
+    constant."""
     constant = 0.0
-    groups: dict[float, list] = {}
+    merged: dict = {}  # expression key -> [coefficient, expression], in order of first appearance
     for c, x in terms:
         c = float(c)
         if c == 0:
@@ -80,7 +81,12 @@ def lincomb(terms) -> object:
         if _num(x):
             constant += c * x
             continue
-        groups.setdefault(abs(c), []).append((c > 0, x))
+        entry = merged.setdefault(_key(x), [0.0, x])
+        entry[0] += c
+    groups: dict[float, list] = {}
+    for c, x in merged.values():
+        if c != 0:
+            groups.setdefault(abs(c), []).append((c > 0, x))
     parts = [(True, constant)] if constant else []
     for size, members in groups.items():
         plus = [x for positive, x in members if positive]
@@ -90,6 +96,11 @@ def lincomb(terms) -> object:
         else:
             parts.append((False, mul(size, _signed_sum(minus, []))))
     return _signed_sum([x for positive, x in parts if positive], [x for positive, x in parts if not positive])
+
+
+def _key(x):
+    """The identity of a symbolic scalar: CasADi's node, or the SymPy expression itself."""
+    return ("sx", x.element_hash()) if hasattr(x, "element_hash") else x
 
 
 def _signed_sum(plus: list, minus: list):
@@ -189,10 +200,19 @@ SYMMETRIC_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 LEVI_CIVITA = {(0, 1, 2): 1.0, (1, 2, 0): 1.0, (2, 0, 1): 1.0, (0, 2, 1): -1.0, (2, 1, 0): -1.0, (1, 0, 2): -1.0}
 
 
-def velocity_products(wa: Sequence, wh: Sequence) -> list:
+def velocity_products(wa: Sequence, wh: Sequence, known: dict | None = None) -> list:
     """The entries of Pi = wa wh^T + wh wa^T: T_i = wa_i wh_i (Pi_ii = 2 T_i) for the
-    diagonal pairs and S_ij = wa_i wh_j + wa_j wh_i (= Pi_ij) for the others."""
-    return [mul(wa[i], wh[i]) if i == j else add(mul(wa[i], wh[j]), mul(wa[j], wh[i])) for i, j in SYMMETRIC_PAIRS]
+    diagonal pairs and S_ij = wa_i wh_j + wa_j wh_i (= Pi_ij) for the others; ``known`` gives
+    entries already computed (pair -> expression)."""
+    known = known or {}
+    return [known[(i, j)] if (i, j) in known else mul(wa[i], wh[i]) if i == j
+            else add(mul(wa[i], wh[j]), mul(wa[j], wh[i])) for i, j in SYMMETRIC_PAIRS]
+
+
+def _coordinate_index(axis: Sequence[float]) -> int | None:
+    """k when the axis is +-e_k exactly, else None."""
+    nonzero = [k for k, v in enumerate(axis) if v != 0]
+    return nonzero[0] if len(nonzero) == 1 else None
 
 
 def _share(pair: tuple[int, int], i: int, j: int) -> float:
@@ -273,14 +293,27 @@ def _axisymmetric(link, axis: Sequence[float]) -> bool:
     """Whether the link's parameters are invariant under rotations about its joint axis, a
     coordinate axis e_k: the first moment along it and J_O = lam (I - e_k e_k^T) + mu e_k e_k^T
     (compared exactly: the parameters are rounded once, ``inertia.LinkInertia``)."""
-    nonzero = [k for k, v in enumerate(axis) if v != 0]
-    if len(nonzero) != 1:
+    k = _coordinate_index(axis)
+    if k is None:
         return False
-    k = nonzero[0]
     i, j = (k + 1) % 3, (k + 2) % 3
     inertia = link.inertia
     return (link.first_moment[i] == 0 and link.first_moment[j] == 0 and inertia[i][i] == inertia[j][j]
             and all(inertia[r][c] == 0 for r in range(3) for c in range(3) if r != c))
+
+
+def _axis_moment_only_here(robot, i: int) -> bool:
+    """Whether the moment of joint i's wrench along its (revolute) axis reaches no other torque:
+    for the first joint, and for the second when its axis (constant in the first link's frame)
+    is orthogonal to the first's; the torque is then one linear combination with the armature's
+    term."""
+    if i == 0:
+        return True
+    first, second = robot.joints[0], robot.joints[1]
+    if i != 1 or first.kind != "revolute":
+        return False
+    origin = [[float(v) for v in row[:3]] for row in second.origin[:3]]
+    return dot([float(c) for c in first.axis], matvec(origin, [float(c) for c in second.axis])) == 0
 
 
 def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: tuple | None,
@@ -332,15 +365,24 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         revolute = joint.kind == "revolute"
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
         omegas_in = [matTvec(rt, omega) for omega in omegas]
+        known = {}  # entries of Pi that the transport term already holds
         if rates:
             (wa, wh), (ra, rh) = omegas_in, rates
-            transport = vadd(vscale(cross(wa, u), rh[i]), vscale(cross(wh, u), ra[i]))
+            k = _coordinate_index(u)
+            if revolute and k is not None and all(_num(w[k]) and w[k] == 0 for w in omegas_in):
+                # no incoming velocity along the axis: with inc_j = wa_j rh_i + ra_i wh_j the
+                # transport is inc x u and Pi's entries (j, k) are u_k inc_j (shared products)
+                inc = [0.0 if j == k else add(mul(wa[j], rh[i]), mul(ra[i], wh[j])) for j in range(3)]
+                transport = cross(inc, u)
+                known = {(min(j, k), max(j, k)): mul(u[k], inc[j]) for j in range(3) if j != k}
+            else:
+                transport = vadd(vscale(cross(wa, u), rh[i]), vscale(cross(wh, u), ra[i]))
             if revolute:
                 alpha = vadd(alpha, transport)
             else:
                 accel = vadd(accel, vscale(transport, 2.0))
         omegas = [vadd(w, vscale(u, r[i])) if revolute else w for w, r in zip(omegas_in, rates)]
-        products = velocity_products(*omegas) if rates else None
+        products = velocity_products(*omegas, known) if rates else None
         if not revolute:
             accel = vadd(accel, vscale(u, qdd[i]))
         first = list(link.first_moment)
@@ -360,7 +402,12 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
             moment_terms = _joined(moment_terms, _cross_terms(poses[i + 1].position, f_next))
         moment = _summed(moment_terms)
         u = [float(c) for c in joint.axis]
-        tau[i] = add(dot(moment if joint.kind == "revolute" else force, u), mul(float(joint.armature), qdd[i]))
+        armature = (float(joint.armature), qdd[i])
+        if joint.kind == "revolute" and _axis_moment_only_here(robot, i):
+            tau[i] = lincomb([(a * c, x) for a, terms in zip(u, moment_terms) for c, x in terms] + [armature])
+        else:
+            tau[i] = lincomb([_term(a, m) for a, m in zip(u, moment if joint.kind == "revolute" else force)]
+                             + [armature])
         f_next = matvec(rotations[i], force)
         n_next = matvec(rotations[i], moment)
     return tau
