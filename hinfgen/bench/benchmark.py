@@ -55,6 +55,16 @@ from .report import goals, markdown, write
 
 # codegen, dynamics, design and reference are imported where they are used, so that
 # registering ``hinfgen bench`` costs the other sub-commands nothing at start-up.
+def portable(path: str) -> str:
+    """A path as the results files record it: relative to the repository or the virtualenv
+    (``<venv>/...``), so that no path of the machine that ran the benchmark is written."""
+    resolved = Path(path).resolve()
+    for base, label in ((Path(sys.prefix).resolve(), "<venv>"), (ROOT.resolve(), ".")):
+        if resolved.is_relative_to(base):
+            return str(Path(label) / resolved.relative_to(base))
+    return str(path)
+
+
 SYMPY_SCRIPT = """
 import json, sys
 from hinfgen.dynamics.symbolic import derive
@@ -177,7 +187,7 @@ def bench_robot(spec: str, config: Config, work: Path, harness: Path | None, sou
     _say(config, f"[{p}] {n} joints: deriving, rendering, compiling...")
     design = table2_design(n)
     cspec = ControllerSpec(robot, design)
-    result: dict = {"robot": p, "source": spec, "ndof": n, "model_reduction": robot.model_reduction,
+    result: dict = {"robot": p, "source": portable(spec) if Path(spec).is_file() else spec, "ndof": n, "model_reduction": robot.model_reduction,
                     "masses": list(robot.masses)}
 
     derive_s, _ = _median_time(lambda: dynamics.derive(robot, "casadi"), config.repeats)
@@ -298,7 +308,8 @@ def run(config: Config) -> dict:
     harness = None
     if pin is not None:
         harness, seconds = pinocchio_harness(pin, sources, config)
-        results["pinocchio"] = {"version": pin.version, "include": list(pin.include), "eigen": pin.eigen,
+        results["pinocchio"] = {"version": pin.version, "include": [portable(p) for p in pin.include],
+                                "eigen": portable(pin.eigen),
                                 "cxxflags": " ".join(["-O2", "-std=c++17", *PIN_DEFINES]),
                                 "build": "header-only, into one executable with the generated C",
                                 "harness_compile_seconds": seconds}
