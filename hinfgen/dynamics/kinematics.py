@@ -129,11 +129,7 @@ def matmul(a: Sequence[Sequence], b: Sequence[Sequence]) -> list:
 
 
 def cross(u: Sequence, v: Sequence) -> list:
-    out = []
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        (c1, x1), (c2, x2) = _term(u[j], v[k]), _term(u[k], v[j])
-        out.append(lincomb([(c1, x1), (-c2, x2)]))
-    return out
+    return _summed(_cross_terms(u, v))
 
 
 def vadd(u, v):
