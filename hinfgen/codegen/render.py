@@ -20,7 +20,7 @@ import jinja2
 
 from .. import __version__
 from ..util import exact
-from ..targets import footprint
+from ..targets import cortexm, footprint
 from . import lawgraph, sincos
 from ..design import sampling
 from ..design.law import law_matrices
@@ -35,29 +35,36 @@ MANIFEST = ".hinfgen-manifest"
 PAPER_QF = (0.6, -0.3, -0.3, 0.6, 0.6, 0.6)
 PAPER_T = 4.3
 
+#: Every --target; the Cortex-M ones get the host files and their bare-metal example.
+CORTEX_M = tuple(cortexm.CORES)
+ALL_TARGETS = ("host", "ds1103", *CORTEX_M)
 # (template, output file name with {p} for the prefix, targets that get it)
 FILES = (
-    ("c/hinf.h.j2", "{p}_hinf.h", ("host", "ds1103")),
-    ("c/hinf.c.j2", "{p}_hinf.c", ("host", "ds1103")),
-    ("c/traj.h.j2", "{p}_traj.h", ("host", "ds1103")),
-    ("c/traj.c.j2", "{p}_traj.c", ("host", "ds1103")),
-    ("c/Makefile.j2", "Makefile", ("host", "ds1103")),
+    ("c/hinf.h.j2", "{p}_hinf.h", ALL_TARGETS),
+    ("c/hinf.c.j2", "{p}_hinf.c", ALL_TARGETS),
+    ("c/traj.h.j2", "{p}_traj.h", ALL_TARGETS),
+    ("c/traj.c.j2", "{p}_traj.c", ALL_TARGETS),
+    ("c/Makefile.j2", "Makefile", ALL_TARGETS),
     # the target-independent real-time step, its board-adapter interface and the host SIL harness
-    ("rt/rt.h.j2", "{p}_rt.h", ("host", "ds1103")),
-    ("rt/rt.c.j2", "{p}_rt.c", ("host", "ds1103")),
-    ("rt/board.h.j2", "{p}_board.h", ("host", "ds1103")),
-    ("sil/board_sil.h.j2", "{p}_board_sil.h", ("host", "ds1103")),
-    ("sil/board_sil.c.j2", "{p}_board_sil.c", ("host", "ds1103")),
-    ("sil/sil_main.c.j2", "{p}_sil_main.c", ("host", "ds1103")),
+    ("rt/rt.h.j2", "{p}_rt.h", ALL_TARGETS),
+    ("rt/rt.c.j2", "{p}_rt.c", ALL_TARGETS),
+    ("rt/board.h.j2", "{p}_board.h", ALL_TARGETS),
+    ("sil/board_sil.h.j2", "{p}_board_sil.h", ALL_TARGETS),
+    ("sil/board_sil.c.j2", "{p}_board_sil.c", ALL_TARGETS),
+    ("sil/sil_main.c.j2", "{p}_sil_main.c", ALL_TARGETS),
     # the hand-coded DS1103 application, its board adapter, and the RTLib declarations for the host check
     ("ds1103/board_ds1103.c.j2", "{p}_board_ds1103.c", ("ds1103",)),
     ("ds1103/ds1103_main.c.j2", "{p}_ds1103_main.c", ("ds1103",)),
     ("ds1103/rtlib_decl.h.j2", "ds1103_rtlib_decl.h", ("ds1103",)),
+    # the bare-metal Cortex-M example: vector table and start-up, memory map, SysTick main
+    ("cortexm/startup.c.j2", "{p}_cortexm_startup.c", CORTEX_M),
+    ("cortexm/link.ld.j2", "{p}_cortexm.ld", CORTEX_M),
+    ("cortexm/main.c.j2", "{p}_cortexm_main.c", CORTEX_M),
 )
 #: The excitation reference (``--reference``), for every target.
 EXCITE_FILES = (
-    ("c/excite.h.j2", "{p}_excite.h", ("host", "ds1103")),
-    ("c/excite.c.j2", "{p}_excite.c", ("host", "ds1103")),
+    ("c/excite.h.j2", "{p}_excite.h", ALL_TARGETS),
+    ("c/excite.c.j2", "{p}_excite.c", ALL_TARGETS),
 )
 
 #: Digital incremental-encoder channels of the DS1103 (1-6; channel 7 is the analogue sin/cos interface).
@@ -70,6 +77,8 @@ VEL_CUTOFF_PER_RATE = 0.25
 #: Default pass bounds of the SIL program: max |q - qr| over the run and at its end (rad or m).
 SIL_E_MAX = 0.02
 SIL_E_FINAL = 0.002
+#: The processor (and SysTick) clock of QEMU's mps2 boards, the Cortex-M example's default.
+QEMU_SYSTICK_HZ = 25_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -266,6 +275,7 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
     PowerPC 750 object size, measured by compiling the controller (``footprint``; ``on_compile``
     is told when that compiler runs)."""
     robot, p = spec.robot, spec.prefix
+    cortexm.check_precision(spec.target, spec.precision)
     upper = p.upper()
     lit = f"{upper}_LIT"
     graphs = build_graphs(spec)
@@ -302,6 +312,8 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "rt": _realtime_context(spec, lit),
         "excite": _excite_context(spec.reference, lit, spec.precision),
         "ppc750": None,
+        "core": cortexm.CORES.get(spec.target),
+        "core_hz": QEMU_SYSTICK_HZ, "core_hz_text": f"{QEMU_SYSTICK_HZ:,}".replace(",", " "),
     }
     env = _environment()
 

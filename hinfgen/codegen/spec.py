@@ -10,7 +10,7 @@ from .. import __version__
 from ..robot.model import Robot
 
 Precision = Literal["double", "float"]
-Target = Literal["host", "ds1103"]
+Target = Literal["host", "ds1103", "cortex-m7", "cortex-m4f"]
 
 
 DESIGN_FIELDS = ("law", "case", "n", "gamma", "rho", "rho_rule", "weights", "a2", "a3", "ku")

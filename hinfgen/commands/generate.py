@@ -9,6 +9,7 @@ from ..codegen import render as codegen
 from ..util.errors import HinfgenError
 from ..codegen.spec import ControllerSpec
 from ..ident.excitation import read_excitation
+from ..targets.cortexm import CORES
 from . import common
 from .gains import add_design_arguments, design_from_args
 
@@ -21,8 +22,10 @@ def register(subparsers) -> None:
     parser.add_argument("--out", type=Path, default=None, help="output directory (default generated/<name>)")
     parser.add_argument("--dt", type=float, default=1e-3, help="sample time in seconds (default 1e-3)")
     parser.add_argument("--precision", choices=["double", "float"], default="double")
-    parser.add_argument("--target", choices=["host", "ds1103"], default="host",
-                        help="ds1103 adds the real-time main and its board adapter")
+    parser.add_argument("--target", choices=["host", "ds1103", *CORES], default="host",
+                        help="ds1103 adds the real-time main and its board adapter; cortex-m7 (double or "
+                             "float) and cortex-m4f (float only: its FPU is single precision) add a "
+                             "bare-metal example (vector table, linker script, SysTick main, make qemu)")
     parser.add_argument("--reference", type=Path, default=None, metavar="EXCITE.yaml",
                         help="the real-time program follows this excitation file (hinfgen excite), ramped in "
                              "from the starting posture, instead of the quintic")
