@@ -106,10 +106,11 @@ class Report:
     patched_words: dict[str, int] = dataclasses.field(default_factory=dict)
     directories: dict[str, str] = dataclasses.field(default_factory=dict)
     seconds: float = 0.0
+    closed_loop: dict | None = None  # closedloop.compare_runs of a Cortex-M float run
 
     @property
     def passed(self) -> bool:
-        return all(r.passed for r in self.rows)
+        return all(r.passed for r in self.rows) and (self.closed_loop is None or self.closed_loop["passed"])
 
     def failures(self) -> list[Row]:
         return [r for r in self.rows if not r.passed]
@@ -124,6 +125,7 @@ class Report:
 
     def to_dict(self) -> dict:
         return {
+            "closed_loop": self.closed_loop,
             "directories": dict(sorted(self.directories.items())),
             "dt": self.dt,
             "law": self.law,
@@ -187,6 +189,17 @@ class Report:
         for name, count in sorted(self.patched_words.items()):
             out.append(f"{name}: {count} ISA 3.0 mffs word(s) of the static libm patched to plain mffs for "
                        f"qemu-ppc (none in the controller or driver objects)")
+        if self.closed_loop is not None:
+            c = self.closed_loop
+            out += ["", f"closed loop (the paper's experiment, {c['periods']} SysTick periods under QEMU): "
+                        f"{c['build']} against {c['against']} ({', '.join(c['verdicts'])})",
+                    "  " + "joint".ljust(16) + "".join(f"{i + 1:>12}" for i in range(len(c["e_max"]))),
+                    "  " + f"max|e| {c['build'].split()[0]}".ljust(16) + "".join(f"{v:12.4e}" for v in c["e_max"]),
+                    "  " + f"max|e| {c['against'].split()[0]}".ljust(16)
+                    + "".join(f"{v:12.4e}" for v in c["e_max_against"]),
+                    "  " + "|difference|".ljust(16) + "".join(f"{v:12.2e}" for v in c["e_max_difference"]),
+                    f"  largest difference of max|e| {c['largest_e_max_difference']:.3g} (of max|e| up to "
+                    f"{c['largest_e_max']:.3g}), of the final e {c['largest_e_final_difference']:.3g}"]
         failures = self.failures()
         out += ["", f"{len(self.rows) - len(failures)} of {len(self.rows)} checks passed"
                     + (f"; FAILED: {', '.join(f'{r.quantity} ({r.build} vs {r.against})' for r in failures)}"

@@ -14,6 +14,7 @@ import signal
 import subprocess
 from pathlib import Path
 
+from ..targets import cortexm
 from ..targets.toolchain import EM_PPC
 from ..targets.elf import ElfFile, ObjectSizes, find_isa3_mffs, object_sizes, patch_isa3_mffs
 from ..targets.toolchain import HOST, Toolchain, compile_source, require
@@ -59,9 +60,16 @@ def build_driver(directory, work, toolchain: Toolchain = HOST) -> DriverBuild:
     require(toolchain)
     directory, work = Path(directory), Path(work)
     p, _, _ = read_prefix(directory)
+    bare_metal = toolchain.machine == cortexm.EM_ARM
     controller = compile_object(directory, work, toolchain)
+    defines = (f"HP={p}", f"HPU={p.upper()}") + ((f'HINFGEN_VECTORS_FILE="{VECTORS_FILE}"',) if bare_metal else ())
     driver = compile_source(toolchain, driver_source(), work / f"vectors.{toolchain.name}.o", [directory],
-                      defines=(f"HP={p}", f"HPU={p.upper()}"))
+                      defines=defines)
+    extra: list[str] = []
+    if bare_metal:  # the generated start-up and memory map of the Cortex-M example
+        startup = compile_source(toolchain, directory / cortexm.startup_file(p), work / f"startup.{toolchain.name}.o",
+                                 [directory])
+        extra = [str(startup), "-T", str(directory / cortexm.linker_script(p))]
     if toolchain.machine is not None:
         for obj in (controller, driver):
             machine = ElfFile.read(obj).machine
@@ -75,7 +83,7 @@ def build_driver(directory, work, toolchain: Toolchain = HOST) -> DriverBuild:
                 raise HinfgenError(f"{obj}: contains {len(found)} ISA 3.0 mffs instruction(s) (first "
                                    f"0x{found[0][2]:08x} in {found[0][0]}), which a PowerPC 750 does not have")
     exe = work / f"vectors-{p}.{toolchain.name}"
-    command = [toolchain.cc, *toolchain.flags, *toolchain.link_flags, str(driver), str(controller), "-lm",
+    command = [toolchain.cc, *toolchain.flags, *toolchain.link_flags, *extra, str(driver), str(controller), "-lm",
                "-o", str(exe)]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
@@ -83,6 +91,10 @@ def build_driver(directory, work, toolchain: Toolchain = HOST) -> DriverBuild:
     if toolchain.machine == EM_PPC:
         patched = patch_isa3_mffs(exe)
     return DriverBuild(toolchain, exe, controller, driver, patched)
+
+
+#: The input file of a bare-metal driver, in its executable's directory (QEMU runs there).
+VECTORS_FILE = "vectors.txt"
 
 
 def _no_core_dumps() -> None:
@@ -94,9 +106,13 @@ def run_driver(build: DriverBuild, vectors: str, timeout: float = 600.0) -> str:
     including any output on standard error (a sanitizer report)."""
     command = [*build.toolchain.runner, str(build.executable)]
     env = dict(os.environ, **dict(build.toolchain.env))
+    run = {"input": vectors}
+    if build.toolchain.machine == cortexm.EM_ARM:  # semihosting reads the vectors from a host file
+        (build.executable.parent / VECTORS_FILE).write_text(vectors)
+        run = {"stdin": subprocess.DEVNULL, "cwd": build.executable.parent}
     try:
-        result = subprocess.run(command, input=vectors, capture_output=True, text=True, timeout=timeout, env=env,
-                                preexec_fn=_no_core_dumps)
+        result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env,
+                                preexec_fn=_no_core_dumps, **run)
     except subprocess.TimeoutExpired as err:
         raise HinfgenError(f"{build.toolchain.name}: {' '.join(command)} timed out after {timeout:g} s") from err
     if result.returncode != 0 or result.stderr.strip():

@@ -18,6 +18,8 @@
  *
  * Inputs are read as double and converted to <p>_real; for a float controller the caller sends
  * float values, so the conversion is exact. Exit status 0, or 2 on malformed input.
+ * With -DHINFGEN_VECTORS_FILE="name" the input is read from that file instead of stdin (a bare-metal
+ * build under QEMU, whose semihosting opens the file on the host).
  */
 #include <stdio.h>
 #include <string.h>
@@ -70,6 +72,12 @@ int main(void)
     real q[N], qd[N], qr[N], qdr[N], qddr[N], ei[N], tau[N], G[N], M[N * N], C[N * N];
     FN(state) state;
 
+#if defined(HINFGEN_VECTORS_FILE)
+    if (freopen(HINFGEN_VECTORS_FILE, "r", stdin) == NULL) {
+        fprintf(stderr, "vectors: cannot open %s\n", HINFGEN_VECTORS_FILE);
+        return 2;
+    }
+#endif
     if (scanf("%31s %d %d %ld %ld", magic, &version, &ndof, &nstates, &nsteps) != 5 ||
         strcmp(magic, "hinfgen-vectors") != 0 || version != 1 || nstates < 0 || nsteps < 0) {
         return fail("header", 0L);

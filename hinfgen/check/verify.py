@@ -25,24 +25,32 @@ compared with the reference and with the same driver built for the host with the
 """
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 import time
 from pathlib import Path
 
-from . import driver
+from . import closedloop, driver
 from ..codegen import render as codegen
 from ..codegen.spec import ControllerSpec
 from ..robot.model import Robot
-from ..targets import elf, toolchain
+from ..targets import cortexm, elf, toolchain
 from ..util.errors import HinfgenError
 from .binding import DEFAULT_FLAGS, load_controller
 from .compare import PPC_HOST_TOLERANCE, Report, Row, TOLERANCE, compare
 from .outputs import Outputs, Progress, _quiet, controller_outputs, driver_outputs, reference_outputs
 from .testvectors import Vectors, make_vectors
 
+#: ``target`` values of :func:`verify_controller`.
+TARGETS = ("host", "ppc750", *cortexm.CORES)
+#: The Cortex-M cores and the host agree exactly (both IEEE 754 binary64/binary32 with correctly
+#: rounded +, -, *, no fused multiply-add in ISO C mode, and the same source): any difference fails.
+CORTEXM_HOST_TOLERANCE = {"double": 0.0, "float": 0.0}
 
-def _generate(robot: Robot, design, dt: float, precision: str, base: Path, compensation=None) -> Path:
-    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision,
+
+def _generate(robot: Robot, design, dt: float, precision: str, base: Path, compensation=None,
+              target: str = "host") -> Path:
+    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision, target=target,
                           friction_compensation=compensation)
     return codegen.write(codegen.render(spec), base / f"{robot.name}_{precision}")
 
@@ -52,7 +60,7 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
                       flags: tuple[str, ...] = DEFAULT_FLAGS, sizes: bool = False,
                       vectors: Vectors | None = None, reference: Outputs | None = None,
                       progress: Progress = _quiet, compensation=None,
-                      tolerance: float | None = None) -> Report:
+                      tolerance: float | None = None, closed_loop: bool = True) -> Report:
     """Generate, build and compare (module docstring); never raises on a mismatch, see
     :attr:`Report.passed`.
 
@@ -65,12 +73,19 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
     of the spec (``compensation.FrictionCompensation``), in the C and in the reference.
     ``tolerance``: the bound against the reference in place of :data:`TOLERANCE` (a robot whose
     numbers span many orders of magnitude rounds more than the built-in models).
+    ``target='cortex-m7'`` or ``'cortex-m4f'``: the vectors on the emulated core (:func:`_run_on_core`);
+    with ``precision='float'`` and ``closed_loop`` also the generated example (the paper's experiment)
+    in float on the core against double on the M7 (:mod:`hinfgen.check.closedloop`).
     """
     if precision not in ("double", "float"):
         raise HinfgenError(f"precision must be 'double' or 'float', got {precision!r}")
-    if target not in ("host", "ppc750"):
-        raise HinfgenError(f"target must be 'host' or 'ppc750', got {target!r}")
+    if target not in TARGETS:
+        raise HinfgenError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
     start = time.perf_counter()
+    core = cortexm.CORES.get(target)
+    if core is not None:
+        cortexm.check_precision(target, precision)
+        cortexm.require_tools()
     if target == "ppc750":
         missing = toolchain.missing_tools(toolchain.PPC750)
         if missing:
@@ -99,7 +114,9 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
         directories: dict[str, Path] = {}
         for prec in builds:
             progress(f"generating and compiling the {prec} controller")
-            directory = _generate(robot, design, vectors.dt, prec, base, compensation)
+            on_core = core is not None and prec in core.precisions
+            directory = _generate(robot, design, vectors.dt, prec, base, compensation,
+                                  target=target if on_core else "host")
             directories[prec] = directory
             if out is not None:
                 report.directories[prec] = str(directory)
@@ -126,9 +143,41 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
                 report.patched_words[f"{prec} ppc750"] = ppc_build.patched_words
                 report.sizes[f"{prec} {host}"] = native.sizes()
                 report.sizes[f"{prec} ppc750"] = ppc_build.sizes()
+        elif core is not None:
+            _run_on_core(core, [prec for prec in builds if prec in core.precisions], directories, vectors,
+                         reference, against_reference, tmp, rows, report, progress)
+            if precision == "float" and closed_loop:
+                double = directories["double"] if core.double_fpu else _generate(
+                    robot, design, vectors.dt, "double", base / cortexm.CORTEX_M7.name, compensation,
+                    target=cortexm.CORTEX_M7.name)
+                progress(f"closed loop: the paper's experiment in float on the {core.name} and in double on the "
+                         f"{cortexm.CORTEX_M7.name}")
+                report.closed_loop = closedloop.compare_runs(closedloop.run_example(directories["float"], core),
+                                                             closedloop.run_example(double, cortexm.CORTEX_M7))
         elif sizes:
             for prec in builds:
                 obj = driver.compile_object(directories[prec], tmp / f"sizes-{prec}", toolchain.HOST)
                 report.sizes[f"{prec} {host}"] = elf.object_sizes(obj, toolchain.HOST)
     report.seconds = time.perf_counter() - start
     return report
+
+
+def _run_on_core(core, precisions, directories, vectors, reference, against_reference, tmp, rows, report,
+                 progress) -> None:
+    """The vectors on the emulated Cortex-M core: against the reference, and against the same
+    driver built for the host in the same C standard with the same flags, which must agree bit
+    for bit (:data:`CORTEXM_HOST_TOLERANCE`)."""
+    target = core.toolchain()
+    host = dataclasses.replace(toolchain.HOST, name=f"{toolchain.HOST.name}-c99", flags=cortexm.C99_FLAGS)
+    for prec in precisions:
+        directory, work = directories[prec], tmp / f"{core.name}-{prec}"
+        progress(f"cross-compiling the {prec} controller for the {core.name}")
+        build = driver.build_driver(directory, work, target)
+        native = driver.build_driver(directory, work, host)
+        progress(f"running the {prec} controller under qemu-system-arm -M {core.machine}")
+        on_core = driver_outputs(build, vectors)
+        rows += compare(on_core, reference, build=f"{prec} {core.name}", against="reference",
+                        tolerance=against_reference[prec])
+        rows += compare(on_core, driver_outputs(native, vectors), build=f"{prec} {core.name}",
+                        against=f"{host.name} build", tolerance=CORTEXM_HOST_TOLERANCE[prec])
+        report.sizes[f"{prec} {core.name}"] = build.sizes()

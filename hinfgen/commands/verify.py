@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..check.verify import verify_controller
+from ..check.verify import TARGETS, verify_controller
 from ..util.errors import HinfgenError
 from . import common
 from .gains import add_design_arguments, design_from_args
@@ -22,6 +22,10 @@ or --tolerance (a robot whose numbers span many orders of magnitude rounds more)
 --precision float also checks the double build and reports what float loses against it.
 --target ppc750 cross-compiles for the PowerPC 750 (C89, -mcpu=750, static) and runs the same
 vectors under qemu-ppc (apt-get install gcc-powerpc-linux-gnu libc6-dev-powerpc-cross qemu-user).
+--target cortex-m7 or cortex-m4f builds them bare metal for the core and runs them under
+qemu-system-arm (mps2-an500, mps2-an386) with semihosting; the core must agree bit for bit with
+the same driver built for the host (apt-get install gcc-arm-none-eabi libnewlib-arm-none-eabi
+qemu-system-arm). The cortex-m4f has a single-precision FPU: use --precision float there.
 Exit status 0 when every check passes, 1 when one fails, 2 on a usage or input error.
 """
 
@@ -30,6 +34,8 @@ examples:
   hinfgen verify rm10
   hinfgen verify my_robot.yaml --states 10000 --precision float
   hinfgen verify rm10 --target ppc750
+  hinfgen verify rm10 --target cortex-m7
+  hinfgen verify rm10 --target cortex-m4f --precision float
   hinfgen verify puma560 --json > verify.json
 """
 
@@ -46,8 +52,9 @@ def register(subparsers) -> None:
                         help="consecutive step calls (default 1000)")
     parser.add_argument("--precision", choices=["double", "float"], default="double",
                         help="build to check; float also checks double and compares the two")
-    parser.add_argument("--target", choices=["host", "ppc750"], default="host",
-                        help="ppc750: also cross-compile and run under qemu-ppc")
+    parser.add_argument("--target", choices=list(TARGETS), default="host",
+                        help="ppc750: also cross-compile and run under qemu-ppc; cortex-m7 (double or float), "
+                             "cortex-m4f (float): under qemu-system-arm with semihosting")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random vectors (default 0)")
     parser.add_argument("--dt", type=float, default=1e-3, help="sample time in seconds (default 1e-3)")
     parser.add_argument("--out", type=Path, default=None,

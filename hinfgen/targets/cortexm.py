@@ -24,6 +24,18 @@ APT_PACKAGES = ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm
 
 EM_ARM = 40
 
+#: The embedded flags in C99: ISO mode keeps ``-ffp-contract=off`` (no fused multiply-add), as C89.
+C99_FLAGS = tuple("-std=c99" if f == "-std=c89" else f for f in C_FLAGS)
+
+#: Files of a generated Cortex-M directory that a bare-metal program links besides its own code.
+def startup_file(prefix: str) -> str:
+    return f"{prefix}_cortexm_startup.c"
+
+
+def linker_script(prefix: str) -> str:
+    return f"{prefix}_cortexm.ld"
+
+
 
 @dataclasses.dataclass(frozen=True)
 class Core:
@@ -41,9 +53,10 @@ class Core:
         return ("double", "float") if self.double_fpu else ("float",)
 
     def toolchain(self) -> Toolchain:
-        """The embedded flags (C89, pedantic, warnings as errors) for this core; its programs run
-        under ``qemu-system-arm`` with semihosting (the executable follows ``-kernel``)."""
-        return Toolchain(self.name, "arm-none-eabi-gcc", (*self.cpu_flags, *C_FLAGS),
+        """The embedded flags for this core (:data:`C_FLAGS`, C99 for the float functions ``sinf``,
+        ``sqrtf``); its programs run under ``qemu-system-arm`` with semihosting (the executable
+        follows ``-kernel``)."""
+        return Toolchain(self.name, "arm-none-eabi-gcc", (*self.cpu_flags, *C99_FLAGS),
                          link_flags=("--specs=rdimon.specs", "-nostartfiles"),
                          runner=qemu_command(self), machine=EM_ARM)
 
