@@ -63,6 +63,7 @@ $(BENCH_STAMP): $(STAMP)
 bench: $(BENCH_STAMP)
 	$(PY) -m hinfgen.bench
 	$(PY) -m hinfgen.bench.identification
+	$(PY) -m hinfgen.bench.cortexm
 
 # The host SIL: the generated real-time step at a fixed DT against the simulated RM-10 (SIL_ARGS="-h").
 sil: $(STAMP)

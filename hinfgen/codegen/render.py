@@ -20,7 +20,7 @@ import jinja2
 
 from .. import __version__
 from ..util import exact
-from ..targets import cortexm, footprint
+from ..targets import budget, cortexm, footprint
 from . import lawgraph, sincos
 from ..design import sampling
 from ..design.law import law_matrices
@@ -313,6 +313,7 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "excite": _excite_context(spec.reference, lit, spec.precision),
         "ppc750": None,
         "core": cortexm.CORES.get(spec.target),
+        "cortexm_figures": None,
         "core_hz": QEMU_SYSTICK_HZ, "core_hz_text": f"{QEMU_SYSTICK_HZ:,}".replace(",", " "),
     }
     env = _environment()
@@ -325,6 +326,9 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
     files = render_files()
     if spec.target == "ds1103":  # the size is a comment: the measured code is the final code
         context["ppc750"] = footprint.measure(p, files, on_compile)
+        files = render_files()
+    elif spec.target in CORTEX_M:  # the stack bound likewise
+        context["cortexm_figures"] = budget.header_figures(p, files, cortexm.CORES[spec.target])
         files = render_files()
     files[MANIFEST] = _manifest(files, digest)
     return Rendered(p, files, {k: v for k, v in ops.items()}, digest, context["ppc750"])

@@ -6,6 +6,8 @@ import json
 import sys
 
 from ..bench import benchmark
+from ..bench import cortexm as cortexm_bench
+from ..targets.cortexm import CORES, check_precision
 from ..bench.report import markdown
 from . import common
 
@@ -20,6 +22,7 @@ examples:
   hinfgen bench puma560
   hinfgen bench myarm.urdf --tip tool0 --skip-pinocchio
   hinfgen bench rm10 --with-sympy --json
+  hinfgen bench rm10 --target cortex-m4f --precision float
 """
 
 
@@ -32,12 +35,27 @@ def register(subparsers) -> None:
                         help="also time the SymPy derivation (slow: about 30 s for 6 joints)")
     parser.add_argument("--out", default=None, metavar="DIR",
                         help="also write results.md and results.json into DIR")
+    parser.add_argument("--target", choices=["host", *CORES], default="host",
+                        help="cortex-m7 or cortex-m4f: instructions per step under QEMU, a cycle estimate, the "
+                             "stack bound and the sizes on that core, instead of the host timing")
+    parser.add_argument("--precision", choices=["double", "float"], default=None,
+                        help="with --target: the controller's precision (default double on the M7, float on "
+                             "the M4F)")
     benchmark.add_options(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     common.robot_from_args(args)  # validate and show the robot file's warnings once, up front
+    if args.target != "host":
+        precision = args.precision or CORES[args.target].precisions[0]
+        check_precision(args.target, precision)
+        result = cortexm_bench.measure(args.robot, args.target, precision, base=args.base, tip=args.tip)
+        if args.json:
+            sys.stdout.write(json.dumps(result[1].to_dict(), indent=2, sort_keys=True) + "\n")
+        else:
+            sys.stdout.write("\n".join(cortexm_bench.rows([result])) + "\n")
+        return 0
     config = benchmark.config_from_args(args, robots=(args.robot,), out=args.out, sympy=args.with_sympy,
                                     reduction=args.reduction, base=args.base, tip=args.tip)
     results = benchmark.run(config)

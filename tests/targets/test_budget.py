@@ -1,0 +1,47 @@
+"""The Cortex-M budget: the QEMU instruction-count plugin on a loop of known count, and the RM-10's step."""
+from __future__ import annotations
+
+import pytest
+
+from hinfgen.bench import cortexm as cortexm_bench
+from hinfgen.codegen import render as codegen
+from hinfgen.codegen.spec import ControllerSpec
+from hinfgen.design.closed_form import particular_design
+from hinfgen.robot.robotfile import load_robot
+from hinfgen.targets import budget, cortexm
+
+
+def require_tools():
+    if cortexm.missing_tools():
+        pytest.fail(f"missing {cortexm.missing_tools()}: apt-get install {' '.join(cortexm.APT_PACKAGES)}")
+
+
+@pytest.mark.slow
+def test_plugin_counts_a_loop_of_known_length(tmp_path):
+    """hinfgen_probe_loop(n) executes, between its two marks, 2 n + 3 instructions (stepbench.c)."""
+    require_tools()
+    core = cortexm.CORTEX_M4F
+    spec = ControllerSpec(load_robot("planar2"), particular_design(2, 0.5, 1.0, 3.0, 0.4), precision="float",
+                          target=core.name)
+    directory = codegen.write(codegen.render(spec), tmp_path / "planar2")
+    work = tmp_path / "work"
+    work.mkdir()
+    bench = budget._compile(core, budget._package_file("stepbench.c"), work / "stepbench.o", [directory],
+                            ("HP=planar2", "HPU=PLANAR2"))
+    startup = budget._compile(core, directory / "planar2_cortexm_startup.c", work / "startup.o", [directory])
+    exe = budget._link(core, [startup, bench], directory / "planar2_cortexm.ld", work / "stepbench.elf")
+    marks, _ = budget.run_with_counter(core, exe, work)
+    assert marks[1] - marks[0] == 2 * 10 + 3
+    assert marks[3] - marks[2] == 2 * 1000 + 3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("target,precision", [("cortex-m4f", "float"), ("cortex-m7", "double")])
+def test_rm10_step_within_the_instruction_goal(target, precision):
+    require_tools()
+    _, b = cortexm_bench.measure("rm10", target, precision)
+    # measured: 1175 (M4F float) and 1224 (M7 double) instructions; goal 2000 (README)
+    assert 900 < b.step <= cortexm_bench.GOAL
+    assert b.law < b.step < b.step_saturated and b.saturated_joints == 6
+    assert b.sincos_calls == 5 and 0 < b.sincos * b.sincos_calls < b.law / 3
+    assert b.stack_step < b.stack_rt_cycle < 4096
