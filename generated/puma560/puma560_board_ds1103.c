@@ -60,7 +60,7 @@ int puma560_board_init(void)
     puma560_board_stop();
     for (i = 0; i < PUMA560_NDOF; ++i) {
         ds1103_inc_init(puma560_channel[i],
-                        (UInt16)(puma560_channel[i] <= 5 ? PUMA560_INC_MODE_CH1_5 : PUMA560_INC_MODE_CH6));
+                        (puma560_channel[i] <= 5U) ? (UInt16)PUMA560_INC_MODE_CH1_5 : (UInt16)PUMA560_INC_MODE_CH6);
     }
     for (i = 0; i < PUMA560_NDOF; ++i) {
         puma560_lines_at_init[i] = ds1103_inc_position_read(puma560_channel[i], DS1103_INC_LINE_SUBDIV_4);
@@ -72,11 +72,11 @@ int puma560_board_init(void)
 void puma560_board_read_positions(puma560_real q[])
 {
     int i;
-    Float64 lines;
+    Float64 lines, position;
     for (i = 0; i < PUMA560_NDOF; ++i) {
         lines = ds1103_inc_position_read(puma560_channel[i], DS1103_INC_LINE_SUBDIV_4);
-        q[i] = (puma560_real)(puma560_encoder_direction[i] * (lines - puma560_lines_at_init[i]) /
-                          puma560_lines_per_unit[i]);
+        position = puma560_encoder_direction[i] * (lines - puma560_lines_at_init[i]) / puma560_lines_per_unit[i];
+        q[i] = (puma560_real)position;
     }
 }
 

@@ -230,6 +230,8 @@ void puma560_board_write_torques(const puma560_real u[])
             x = PUMA560_LIT(1.0);
         } else if (x < -PUMA560_LIT(1.0)) {
             x = -PUMA560_LIT(1.0);
+        } else {
+            /* within the DAC range */
         }
         if (!puma560_sil_ideal) { /* the DAC word: truncated toward zero */
             x = (puma560_real)(long)(x * PUMA560_SIL_DAC_SCALE) / PUMA560_SIL_DAC_SCALE;
@@ -255,7 +257,7 @@ void puma560_sil_use_host_clock(int on)
 void puma560_board_tic(void)
 {
     ++puma560_sil_period;
-    if (puma560_sil_host_clock) {
+    if (puma560_sil_host_clock != 0) {
         puma560_sil_t0 = puma560_sil_clock();
     }
 }

@@ -134,14 +134,14 @@ static void puma560_take_commands(void)
     int i;
     for (i = 0; i < PUMA560_NDOF; ++i) {
         x = puma560_vel_alpha[i];
-        if (puma560_in_range(x, PUMA560_LIT(0.0), PUMA560_LIT(1.0))) {
+        if (puma560_in_range(x, PUMA560_LIT(0.0), PUMA560_LIT(1.0)) != 0) {
             puma560_rt_cfg.vel_alpha[i] = x;
         } else {
             puma560_vel_alpha[i] = puma560_rt_cfg.vel_alpha[i];
             ++puma560_param_rejected;
         }
         x = puma560_e_max[i];
-        if (puma560_in_range(x, PUMA560_LIT(0.0), PUMA560_LIT(1e30))) {
+        if (puma560_in_range(x, PUMA560_LIT(0.0), PUMA560_LIT(1e30)) != 0) {
             puma560_rt_cfg.e_max[i] = x;
         } else {
             puma560_e_max[i] = puma560_rt_cfg.e_max[i];
@@ -149,19 +149,19 @@ static void puma560_take_commands(void)
         }
     }
     x = puma560_turnaround_limit;
-    if (puma560_in_range(x, PUMA560_LIT(0.0), PUMA560_DT)) {
+    if (puma560_in_range(x, PUMA560_LIT(0.0), PUMA560_DT) != 0) {
         puma560_rt_cfg.turnaround_max = x;
     } else {
         puma560_turnaround_limit = puma560_rt_cfg.turnaround_max;
         ++puma560_param_rejected;
     }
-    if (puma560_stop_request) {
+    if (puma560_stop_request != 0) {
         puma560_rt_stop(&puma560_rt_state, PUMA560_RT_STOP_REQUEST, -1);
     }
-    if (puma560_watchdog_tripped) {
+    if (puma560_watchdog_tripped != 0) {
         puma560_rt_stop(&puma560_rt_state, PUMA560_RT_STOP_WATCHDOG, -1);
     }
-    if (puma560_move_request) {
+    if (puma560_move_request != 0) {
         for (i = 0; i < PUMA560_NDOF; ++i) {
             qf[i] = puma560_move_qf[i];
         }

@@ -2783,10 +2783,10 @@ static void puma560_clamp(puma560_real tau[])
 static void puma560_safe_torque(const puma560_state *s, puma560_real tau[])
 {
     int i;
-    if (s->safe_valid) {
+    if (s->safe_valid != 0) {
         puma560_gravity(s->q_safe, tau);
         puma560_clamp(tau);
-        if (puma560_all_finite(tau, PUMA560_NDOF)) {
+        if (puma560_all_finite(tau, PUMA560_NDOF) != 0) {
             return;
         }
     }

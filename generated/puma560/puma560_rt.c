@@ -115,7 +115,7 @@ int puma560_rt_step(puma560_rt *rt, const puma560_rt_config *c, const puma560_re
     for (i = 0; i < PUMA560_NDOF; ++i) {
         rt->q[i] = q[i];
     }
-    if (rt->stopped) {
+    if (rt->stopped != 0) {
         return puma560_rt_halt(rt, u, rt->stop_reason, rt->stop_joint);
     }
     /* velocity estimate: backward difference, first-order low-pass */
@@ -143,7 +143,7 @@ int puma560_rt_step(puma560_rt *rt, const puma560_rt_config *c, const puma560_re
         }
     }
     /* reference: a requested move starts from the current (resting) reference */
-    if (rt->move_pending) {
+    if (rt->move_pending != 0) {
         (void)puma560_traj_init(&rt->traj, rt->qr, rt->move_qf, rt->move_T);
         rt->move_ticks = 0;
         rt->move_pending = 0;
@@ -182,10 +182,12 @@ int puma560_rt_step(puma560_rt *rt, const puma560_rt_config *c, const puma560_re
         } else if (u[i] < -PUMA560_LIT(1.0)) {
             u[i] = -PUMA560_LIT(1.0);
             clipped = 1;
+        } else {
+            /* within the DAC range */
         }
         rt->u[i] = u[i];
     }
-    if (clipped) {
+    if (clipped != 0) {
         ++rt->clipped_steps;
     }
     ++rt->ticks;
@@ -199,7 +201,7 @@ int puma560_rt_cycle(puma560_rt *rt, const puma560_rt_config *c)
     puma560_board_tic();
     puma560_board_read_positions(q);
     (void)puma560_rt_step(rt, c, q, rt->u);
-    if (rt->stopped) {
+    if (rt->stopped != 0) {
         puma560_board_stop();
     } else {
         puma560_board_write_torques(rt->u);

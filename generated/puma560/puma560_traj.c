@@ -31,6 +31,8 @@ void puma560_traj_eval(const puma560_traj *t, puma560_real time, puma560_real qr
         s = PUMA560_LIT(0.0);
     } else if (s > PUMA560_LIT(1.0)) {
         s = PUMA560_LIT(1.0);
+    } else {
+        /* within the move */
     }
     s2 = s * s;
     s3 = s2 * s;

@@ -60,7 +60,7 @@ int rm10_board_init(void)
     rm10_board_stop();
     for (i = 0; i < RM10_NDOF; ++i) {
         ds1103_inc_init(rm10_channel[i],
-                        (UInt16)(rm10_channel[i] <= 5 ? RM10_INC_MODE_CH1_5 : RM10_INC_MODE_CH6));
+                        (rm10_channel[i] <= 5U) ? (UInt16)RM10_INC_MODE_CH1_5 : (UInt16)RM10_INC_MODE_CH6);
     }
     for (i = 0; i < RM10_NDOF; ++i) {
         rm10_lines_at_init[i] = ds1103_inc_position_read(rm10_channel[i], DS1103_INC_LINE_SUBDIV_4);
@@ -72,11 +72,11 @@ int rm10_board_init(void)
 void rm10_board_read_positions(rm10_real q[])
 {
     int i;
-    Float64 lines;
+    Float64 lines, position;
     for (i = 0; i < RM10_NDOF; ++i) {
         lines = ds1103_inc_position_read(rm10_channel[i], DS1103_INC_LINE_SUBDIV_4);
-        q[i] = (rm10_real)(rm10_encoder_direction[i] * (lines - rm10_lines_at_init[i]) /
-                          rm10_lines_per_unit[i]);
+        position = rm10_encoder_direction[i] * (lines - rm10_lines_at_init[i]) / rm10_lines_per_unit[i];
+        q[i] = (rm10_real)position;
     }
 }
 

@@ -230,6 +230,8 @@ void rm10_board_write_torques(const rm10_real u[])
             x = RM10_LIT(1.0);
         } else if (x < -RM10_LIT(1.0)) {
             x = -RM10_LIT(1.0);
+        } else {
+            /* within the DAC range */
         }
         if (!rm10_sil_ideal) { /* the DAC word: truncated toward zero */
             x = (rm10_real)(long)(x * RM10_SIL_DAC_SCALE) / RM10_SIL_DAC_SCALE;
@@ -255,7 +257,7 @@ void rm10_sil_use_host_clock(int on)
 void rm10_board_tic(void)
 {
     ++rm10_sil_period;
-    if (rm10_sil_host_clock) {
+    if (rm10_sil_host_clock != 0) {
         rm10_sil_t0 = rm10_sil_clock();
     }
 }

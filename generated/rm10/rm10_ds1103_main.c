@@ -134,14 +134,14 @@ static void rm10_take_commands(void)
     int i;
     for (i = 0; i < RM10_NDOF; ++i) {
         x = rm10_vel_alpha[i];
-        if (rm10_in_range(x, RM10_LIT(0.0), RM10_LIT(1.0))) {
+        if (rm10_in_range(x, RM10_LIT(0.0), RM10_LIT(1.0)) != 0) {
             rm10_rt_cfg.vel_alpha[i] = x;
         } else {
             rm10_vel_alpha[i] = rm10_rt_cfg.vel_alpha[i];
             ++rm10_param_rejected;
         }
         x = rm10_e_max[i];
-        if (rm10_in_range(x, RM10_LIT(0.0), RM10_LIT(1e30))) {
+        if (rm10_in_range(x, RM10_LIT(0.0), RM10_LIT(1e30)) != 0) {
             rm10_rt_cfg.e_max[i] = x;
         } else {
             rm10_e_max[i] = rm10_rt_cfg.e_max[i];
@@ -149,19 +149,19 @@ static void rm10_take_commands(void)
         }
     }
     x = rm10_turnaround_limit;
-    if (rm10_in_range(x, RM10_LIT(0.0), RM10_DT)) {
+    if (rm10_in_range(x, RM10_LIT(0.0), RM10_DT) != 0) {
         rm10_rt_cfg.turnaround_max = x;
     } else {
         rm10_turnaround_limit = rm10_rt_cfg.turnaround_max;
         ++rm10_param_rejected;
     }
-    if (rm10_stop_request) {
+    if (rm10_stop_request != 0) {
         rm10_rt_stop(&rm10_rt_state, RM10_RT_STOP_REQUEST, -1);
     }
-    if (rm10_watchdog_tripped) {
+    if (rm10_watchdog_tripped != 0) {
         rm10_rt_stop(&rm10_rt_state, RM10_RT_STOP_WATCHDOG, -1);
     }
-    if (rm10_move_request) {
+    if (rm10_move_request != 0) {
         for (i = 0; i < RM10_NDOF; ++i) {
             qf[i] = rm10_move_qf[i];
         }

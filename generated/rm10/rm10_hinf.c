@@ -2561,10 +2561,10 @@ static void rm10_clamp(rm10_real tau[])
 static void rm10_safe_torque(const rm10_state *s, rm10_real tau[])
 {
     int i;
-    if (s->safe_valid) {
+    if (s->safe_valid != 0) {
         rm10_gravity(s->q_safe, tau);
         rm10_clamp(tau);
-        if (rm10_all_finite(tau, RM10_NDOF)) {
+        if (rm10_all_finite(tau, RM10_NDOF) != 0) {
             return;
         }
     }

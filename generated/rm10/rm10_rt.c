@@ -115,7 +115,7 @@ int rm10_rt_step(rm10_rt *rt, const rm10_rt_config *c, const rm10_real q[], rm10
     for (i = 0; i < RM10_NDOF; ++i) {
         rt->q[i] = q[i];
     }
-    if (rt->stopped) {
+    if (rt->stopped != 0) {
         return rm10_rt_halt(rt, u, rt->stop_reason, rt->stop_joint);
     }
     /* velocity estimate: backward difference, first-order low-pass */
@@ -143,7 +143,7 @@ int rm10_rt_step(rm10_rt *rt, const rm10_rt_config *c, const rm10_real q[], rm10
         }
     }
     /* reference: a requested move starts from the current (resting) reference */
-    if (rt->move_pending) {
+    if (rt->move_pending != 0) {
         (void)rm10_traj_init(&rt->traj, rt->qr, rt->move_qf, rt->move_T);
         rt->move_ticks = 0;
         rt->move_pending = 0;
@@ -182,10 +182,12 @@ int rm10_rt_step(rm10_rt *rt, const rm10_rt_config *c, const rm10_real q[], rm10
         } else if (u[i] < -RM10_LIT(1.0)) {
             u[i] = -RM10_LIT(1.0);
             clipped = 1;
+        } else {
+            /* within the DAC range */
         }
         rt->u[i] = u[i];
     }
-    if (clipped) {
+    if (clipped != 0) {
         ++rt->clipped_steps;
     }
     ++rt->ticks;
@@ -199,7 +201,7 @@ int rm10_rt_cycle(rm10_rt *rt, const rm10_rt_config *c)
     rm10_board_tic();
     rm10_board_read_positions(q);
     (void)rm10_rt_step(rt, c, q, rt->u);
-    if (rt->stopped) {
+    if (rt->stopped != 0) {
         rm10_board_stop();
     } else {
         rm10_board_write_torques(rt->u);

@@ -31,6 +31,8 @@ void rm10_traj_eval(const rm10_traj *t, rm10_real time, rm10_real qr[], rm10_rea
         s = RM10_LIT(0.0);
     } else if (s > RM10_LIT(1.0)) {
         s = RM10_LIT(1.0);
+    } else {
+        /* within the move */
     }
     s2 = s * s;
     s3 = s2 * s;

@@ -314,7 +314,9 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "ppc750": None,
         "core": cortexm.CORES.get(spec.target),
         "cortexm_figures": None,
-        "core_hz": QEMU_SYSTICK_HZ, "core_hz_text": f"{QEMU_SYSTICK_HZ:,}".replace(",", " "),
+        "core_hz_text": f"{QEMU_SYSTICK_HZ:,}".replace(",", " "),
+        "period_cycles": int(exact.rational(spec.dt) * QEMU_SYSTICK_HZ + exact.rational(0.5)),
+        "run_periods": int((exact.rational(PAPER_T) + 1) / exact.rational(spec.dt) + exact.rational(0.5)),
     }
     env = _environment()
 
@@ -343,6 +345,14 @@ def _environment() -> jinja2.Environment:
                               bytecode_cache=jinja2.FileSystemBytecodeCache(str(compiled)),
                               autoescape=False, keep_trailing_newline=True, trim_blocks=True,
                               lstrip_blocks=True)
+
+
+def with_file(rendered: Rendered, name: str, text: str) -> Rendered:
+    """``rendered`` with one more file (a report made from the others, e.g. ``MISRA.md``)."""
+    files = {k: v for k, v in rendered.files.items() if k != MANIFEST}
+    files[name] = text
+    files[MANIFEST] = _manifest(files, rendered.digest)
+    return dataclasses.replace(rendered, files=files)
 
 
 def _manifest(files: dict[str, str], digest: str) -> str:

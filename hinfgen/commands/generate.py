@@ -9,6 +9,7 @@ from ..codegen import render as codegen
 from ..util.errors import HinfgenError
 from ..codegen.spec import ControllerSpec
 from ..ident.excitation import read_excitation
+from ..targets import misra
 from ..targets.cortexm import CORES
 from . import common
 from .gains import add_design_arguments, design_from_args
@@ -48,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or Path("generated") / spec.prefix
     rendered = codegen.render(spec, on_compile=lambda command: print(
         f"measuring the PowerPC 750 object size: {command} ...", file=sys.stderr))
+    analysis = misra.analyse(rendered.files)
+    rendered = codegen.with_file(rendered, "MISRA.md", misra.markdown(spec.prefix, spec.target, analysis))
     codegen.write(rendered, out)
     print(f"wrote {out}/ ({', '.join(sorted(n for n in rendered.files if not n.startswith('.')))})")
     print(f"  spec {rendered.digest[:16]}, {spec.precision}, dt = {spec.dt:g} s, law {spec.design.law}")
@@ -59,6 +62,14 @@ def run(args: argparse.Namespace) -> int:
               f"{size.constants} bytes of constants")
     elif size is not None:
         print(f"warning: PowerPC 750 object size not measured: {size.missing}", file=sys.stderr)
+    if analysis.missing:
+        print(f"warning: MISRA C:2012 not checked: {analysis.missing}", file=sys.stderr)
+    else:
+        required = sum(1 for rule in analysis.counts if misra.category(rule) == "required")
+        print(f"  MISRA C:2012 ({analysis.cppcheck}): {sum(analysis.counts.values())} findings of "
+              f"{len(analysis.counts)} rules, {required} required rules deviated (MISRA.md)")
+        for problem in misra.problems(analysis):
+            print(f"warning: MISRA C:2012: {problem}", file=sys.stderr)
     for warning in codegen.warnings(spec):
         print(f"warning: {warning}", file=sys.stderr)
     return 0
