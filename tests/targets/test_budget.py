@@ -45,3 +45,20 @@ def test_rm10_step_within_the_instruction_goal(target, precision):
     assert b.law < b.step < b.step_saturated and b.saturated_joints == 6
     assert b.sincos_calls == 5 and 0 < b.sincos * b.sincos_calls < b.law / 3
     assert b.stack_step < b.stack_rt_cycle < 4096
+
+
+@pytest.mark.slow
+def test_header_states_the_measured_stack_bound(tmp_path):
+    require_tools()
+    core = cortexm.CORTEX_M4F
+    spec = ControllerSpec(load_robot("rm10"), particular_design(6, 0.5, 1.0, 3.0, 0.4), precision="float",
+                          target=core.name)
+    directory = codegen.write(codegen.render(spec), tmp_path / "rm10")
+    (tmp_path / "work").mkdir()
+    bounds = budget.stack_bounds(directory, "rm10", core, tmp_path / "work")
+    header = (directory / "rm10_hinf.h").read_text()
+    assert f"rm10_step at most\n *   {bounds['step'].bytes} bytes" in header
+    assert f"SIL board {bounds['rt_cycle'].bytes} bytes" in header
+    # the step's own frames come from gcc; the deepest path runs through rm10_control_law
+    assert [name for name, _ in bounds["step"].path[:2]] == ["rm10_step", "rm10_control_law"]
+    assert bounds["rt_cycle"].bytes > bounds["step"].bytes
