@@ -56,9 +56,9 @@ typedef double puma560_real;
 typedef struct {
     puma560_real ei[PUMA560_NDOF];     /* integral of the position error, rad s (or m s) */
     puma560_real q_safe[PUMA560_NDOF]; /* last posture at which a step succeeded */
-    int safe_valid;                  /* 1 once q_safe holds a posture */
-    int saturated;                   /* joints saturated in the last step */
-    int fault;                       /* PUMA560_FAULT_*: latched until puma560_init */
+    int safe_valid;                    /* 1 once q_safe holds a posture */
+    int saturated;                     /* joints saturated in the last step */
+    int fault;                         /* PUMA560_FAULT_*: latched until puma560_init */
 } puma560_state;
 
 /* Clear the integral and the fault. */

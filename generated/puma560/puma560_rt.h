@@ -73,46 +73,46 @@ extern "C" {
 
 /* Tuning and limits of the real-time step (puma560_rt_config_default fills them from the robot file). */
 typedef struct {
-    puma560_real vel_alpha[PUMA560_NDOF];   /* velocity filter coefficient, 0 < alpha <= 1 */
-    puma560_real q_min[PUMA560_NDOF];       /* position limits, rad (m) */
+    puma560_real vel_alpha[PUMA560_NDOF];  /* velocity filter coefficient, 0 < alpha <= 1 */
+    puma560_real q_min[PUMA560_NDOF];      /* position limits, rad (m) */
     puma560_real q_max[PUMA560_NDOF];
-    puma560_real qd_max[PUMA560_NDOF];      /* velocity limit, rad/s (m/s) */
-    puma560_real e_max[PUMA560_NDOF];       /* tracking-error limit, rad (m) */
-    puma560_real full_scale[PUMA560_NDOF];  /* torque at DAC full scale (+-10 V), N m (N) */
-    puma560_real turnaround_max;          /* s: a longer period is an overrun */
+    puma560_real qd_max[PUMA560_NDOF];     /* velocity limit, rad/s (m/s) */
+    puma560_real e_max[PUMA560_NDOF];      /* tracking-error limit, rad (m) */
+    puma560_real full_scale[PUMA560_NDOF]; /* torque at DAC full scale (+-10 V), N m (N) */
+    puma560_real turnaround_max;           /* s: a longer period is an overrun */
 } puma560_rt_config;
 
 /* State of the real-time step: the controller, the reference, the estimate and diagnostics. */
 typedef struct {
     puma560_state ctrl;                   /* the H-infinity controller (puma560_hinf.h) */
     puma560_traj traj;                    /* the current reference */
-    puma560_real q[PUMA560_NDOF];           /* measured position */
-    puma560_real q_prev[PUMA560_NDOF];      /* position of the previous step */
-    puma560_real qd[PUMA560_NDOF];          /* velocity estimate */
-    puma560_real qr[PUMA560_NDOF];          /* reference position, velocity, acceleration */
+    puma560_real q[PUMA560_NDOF];         /* measured position */
+    puma560_real q_prev[PUMA560_NDOF];    /* position of the previous step */
+    puma560_real qd[PUMA560_NDOF];        /* velocity estimate */
+    puma560_real qr[PUMA560_NDOF];        /* reference position, velocity, acceleration */
     puma560_real qdr[PUMA560_NDOF];
     puma560_real qddr[PUMA560_NDOF];
-    puma560_real e[PUMA560_NDOF];           /* q - qr */
-    puma560_real e_abs_max[PUMA560_NDOF];   /* largest |q - qr| so far */
-    puma560_real tau[PUMA560_NDOF];         /* torque of the last step (0 once stopped), N m (N) */
-    puma560_real u[PUMA560_NDOF];           /* DAC command, tau / full_scale in [-1, 1] */
-    puma560_real move_qf[PUMA560_NDOF];     /* requested move */
+    puma560_real e[PUMA560_NDOF];         /* q - qr */
+    puma560_real e_abs_max[PUMA560_NDOF]; /* largest |q - qr| so far */
+    puma560_real tau[PUMA560_NDOF];       /* torque of the last step (0 once stopped), N m (N) */
+    puma560_real u[PUMA560_NDOF];         /* DAC command, tau / full_scale in [-1, 1] */
+    puma560_real move_qf[PUMA560_NDOF];   /* requested move */
     puma560_real move_T;
     puma560_real time;                    /* s of control since puma560_rt_init */
     puma560_real turnaround;              /* s, last period */
     puma560_real turnaround_max;          /* s, largest so far */
-    unsigned long ticks;                /* control steps taken */
-    unsigned long move_ticks;           /* steps into the current reference */
-    unsigned long saturated_steps;      /* steps in which puma560_step saturated a joint */
-    unsigned long clipped_steps;        /* steps in which a DAC command was clipped to +-1 */
-    int saturated;                      /* joints saturated in the last step */
-    int primed;                         /* 1 after the first step */
-    int move_pending;                   /* a move starts at the next step */
-    int moving;                         /* 1 while the reference moves */
-    int stopped;                        /* latched until puma560_rt_init */
-    int stop_reason;                    /* PUMA560_RT_STOP_* */
-    int stop_joint;                     /* 0-based joint of a per-joint stop, else -1 */
-    int fault;                          /* puma560_step's PUMA560_FAULT_* */
+    unsigned long ticks;                  /* control steps taken */
+    unsigned long move_ticks;             /* steps into the current reference */
+    unsigned long saturated_steps;        /* steps in which puma560_step saturated a joint */
+    unsigned long clipped_steps;          /* steps in which a DAC command was clipped to +-1 */
+    int saturated;                        /* joints saturated in the last step */
+    int primed;                           /* 1 after the first step */
+    int move_pending;                     /* a move starts at the next step */
+    int moving;                           /* 1 while the reference moves */
+    int stopped;                          /* latched until puma560_rt_init */
+    int stop_reason;                      /* PUMA560_RT_STOP_* */
+    int stop_joint;                       /* 0-based joint of a per-joint stop, else -1 */
+    int fault;                            /* puma560_step's PUMA560_FAULT_* */
 } puma560_rt;
 
 /* Defaults from the robot file: limits, drive full scale, alpha, turnaround limit. */

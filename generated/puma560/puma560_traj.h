@@ -17,8 +17,8 @@ extern "C" {
 
 typedef struct {
     puma560_real q0[PUMA560_NDOF];
-    puma560_real dq[PUMA560_NDOF];  /* qf - q0 */
-    puma560_real T;               /* transition time, s (> 0) */
+    puma560_real dq[PUMA560_NDOF]; /* qf - q0 */
+    puma560_real T;                /* transition time, s (> 0) */
 } puma560_traj;
 
 /* The paper's experiment: 0 -> [0.6, -0.3, -0.3, 0.6, 0.6, 0.6] rad in 4.3 s

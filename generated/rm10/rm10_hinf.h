@@ -56,9 +56,9 @@ typedef double rm10_real;
 typedef struct {
     rm10_real ei[RM10_NDOF];     /* integral of the position error, rad s (or m s) */
     rm10_real q_safe[RM10_NDOF]; /* last posture at which a step succeeded */
-    int safe_valid;                  /* 1 once q_safe holds a posture */
-    int saturated;                   /* joints saturated in the last step */
-    int fault;                       /* RM10_FAULT_*: latched until rm10_init */
+    int safe_valid;              /* 1 once q_safe holds a posture */
+    int saturated;               /* joints saturated in the last step */
+    int fault;                   /* RM10_FAULT_*: latched until rm10_init */
 } rm10_state;
 
 /* Clear the integral and the fault. */

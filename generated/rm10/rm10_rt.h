@@ -73,46 +73,46 @@ extern "C" {
 
 /* Tuning and limits of the real-time step (rm10_rt_config_default fills them from the robot file). */
 typedef struct {
-    rm10_real vel_alpha[RM10_NDOF];   /* velocity filter coefficient, 0 < alpha <= 1 */
-    rm10_real q_min[RM10_NDOF];       /* position limits, rad (m) */
+    rm10_real vel_alpha[RM10_NDOF];  /* velocity filter coefficient, 0 < alpha <= 1 */
+    rm10_real q_min[RM10_NDOF];      /* position limits, rad (m) */
     rm10_real q_max[RM10_NDOF];
-    rm10_real qd_max[RM10_NDOF];      /* velocity limit, rad/s (m/s) */
-    rm10_real e_max[RM10_NDOF];       /* tracking-error limit, rad (m) */
-    rm10_real full_scale[RM10_NDOF];  /* torque at DAC full scale (+-10 V), N m (N) */
-    rm10_real turnaround_max;          /* s: a longer period is an overrun */
+    rm10_real qd_max[RM10_NDOF];     /* velocity limit, rad/s (m/s) */
+    rm10_real e_max[RM10_NDOF];      /* tracking-error limit, rad (m) */
+    rm10_real full_scale[RM10_NDOF]; /* torque at DAC full scale (+-10 V), N m (N) */
+    rm10_real turnaround_max;        /* s: a longer period is an overrun */
 } rm10_rt_config;
 
 /* State of the real-time step: the controller, the reference, the estimate and diagnostics. */
 typedef struct {
-    rm10_state ctrl;                   /* the H-infinity controller (rm10_hinf.h) */
-    rm10_traj traj;                    /* the current reference */
-    rm10_real q[RM10_NDOF];           /* measured position */
-    rm10_real q_prev[RM10_NDOF];      /* position of the previous step */
-    rm10_real qd[RM10_NDOF];          /* velocity estimate */
-    rm10_real qr[RM10_NDOF];          /* reference position, velocity, acceleration */
+    rm10_state ctrl;                /* the H-infinity controller (rm10_hinf.h) */
+    rm10_traj traj;                 /* the current reference */
+    rm10_real q[RM10_NDOF];         /* measured position */
+    rm10_real q_prev[RM10_NDOF];    /* position of the previous step */
+    rm10_real qd[RM10_NDOF];        /* velocity estimate */
+    rm10_real qr[RM10_NDOF];        /* reference position, velocity, acceleration */
     rm10_real qdr[RM10_NDOF];
     rm10_real qddr[RM10_NDOF];
-    rm10_real e[RM10_NDOF];           /* q - qr */
-    rm10_real e_abs_max[RM10_NDOF];   /* largest |q - qr| so far */
-    rm10_real tau[RM10_NDOF];         /* torque of the last step (0 once stopped), N m (N) */
-    rm10_real u[RM10_NDOF];           /* DAC command, tau / full_scale in [-1, 1] */
-    rm10_real move_qf[RM10_NDOF];     /* requested move */
+    rm10_real e[RM10_NDOF];         /* q - qr */
+    rm10_real e_abs_max[RM10_NDOF]; /* largest |q - qr| so far */
+    rm10_real tau[RM10_NDOF];       /* torque of the last step (0 once stopped), N m (N) */
+    rm10_real u[RM10_NDOF];         /* DAC command, tau / full_scale in [-1, 1] */
+    rm10_real move_qf[RM10_NDOF];   /* requested move */
     rm10_real move_T;
-    rm10_real time;                    /* s of control since rm10_rt_init */
-    rm10_real turnaround;              /* s, last period */
-    rm10_real turnaround_max;          /* s, largest so far */
-    unsigned long ticks;                /* control steps taken */
-    unsigned long move_ticks;           /* steps into the current reference */
-    unsigned long saturated_steps;      /* steps in which rm10_step saturated a joint */
-    unsigned long clipped_steps;        /* steps in which a DAC command was clipped to +-1 */
-    int saturated;                      /* joints saturated in the last step */
-    int primed;                         /* 1 after the first step */
-    int move_pending;                   /* a move starts at the next step */
-    int moving;                         /* 1 while the reference moves */
-    int stopped;                        /* latched until rm10_rt_init */
-    int stop_reason;                    /* RM10_RT_STOP_* */
-    int stop_joint;                     /* 0-based joint of a per-joint stop, else -1 */
-    int fault;                          /* rm10_step's RM10_FAULT_* */
+    rm10_real time;                 /* s of control since rm10_rt_init */
+    rm10_real turnaround;           /* s, last period */
+    rm10_real turnaround_max;       /* s, largest so far */
+    unsigned long ticks;            /* control steps taken */
+    unsigned long move_ticks;       /* steps into the current reference */
+    unsigned long saturated_steps;  /* steps in which rm10_step saturated a joint */
+    unsigned long clipped_steps;    /* steps in which a DAC command was clipped to +-1 */
+    int saturated;                  /* joints saturated in the last step */
+    int primed;                     /* 1 after the first step */
+    int move_pending;               /* a move starts at the next step */
+    int moving;                     /* 1 while the reference moves */
+    int stopped;                    /* latched until rm10_rt_init */
+    int stop_reason;                /* RM10_RT_STOP_* */
+    int stop_joint;                 /* 0-based joint of a per-joint stop, else -1 */
+    int fault;                      /* rm10_step's RM10_FAULT_* */
 } rm10_rt;
 
 /* Defaults from the robot file: limits, drive full scale, alpha, turnaround limit. */

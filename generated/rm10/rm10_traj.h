@@ -17,8 +17,8 @@ extern "C" {
 
 typedef struct {
     rm10_real q0[RM10_NDOF];
-    rm10_real dq[RM10_NDOF];  /* qf - q0 */
-    rm10_real T;               /* transition time, s (> 0) */
+    rm10_real dq[RM10_NDOF]; /* qf - q0 */
+    rm10_real T;             /* transition time, s (> 0) */
 } rm10_traj;
 
 /* The paper's experiment: 0 -> [0.6, -0.3, -0.3, 0.6, 0.6, 0.6] rad in 4.3 s
