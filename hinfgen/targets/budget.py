@@ -158,7 +158,7 @@ def count_instructions(directory: Path, p: str, core: cortexm.Core, work: Path) 
             "sincos_calls": source.split(f"void {p}_control_law(", 1)[1].split("\n}\n", 1)[0].count(f"{p}_sincos(")}
 
 
-EXAMPLE_SOURCES = ("{p}_hinf.c", "{p}_rt.c", "{p}_traj.c", "{p}_board_sil.c", "{p}_cortexm_main.c",
+EXAMPLE_SOURCES = ("{p}_hinf.c", "{p}_rt.c", "{p}_traj.c", "{p}_excite.c", "{p}_board_sil.c", "{p}_cortexm_main.c",
                    "{p}_cortexm_startup.c")
 
 
@@ -169,7 +169,7 @@ def stack_bounds(directory: Path, p: str, core: cortexm.Core, work: Path,
     for name in EXAMPLE_SOURCES:
         source = directory / name.format(p=p)
         if not source.exists():
-            continue  # an excitation build has <p>_excite.c; nothing else is optional
+            continue  # only a build with --reference has <p>_excite.c
         obj = work / (source.stem + ".o")
         _compile(core, source, obj, [directory], extra=("-fstack-usage", "-fcallgraph-info=su",
                                                          f"-dumpbase", str(work / source.name)))
