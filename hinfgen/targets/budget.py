@@ -20,6 +20,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import importlib.resources
+import json
+import os
 import re
 import subprocess
 import tempfile
@@ -234,8 +236,6 @@ class HeaderFigures:
 
 def header_figures(prefix: str, files: dict[str, str], core: cortexm.Core) -> HeaderFigures:
     """Stack bounds and sizes of the rendered ``files`` on ``core`` (cached by their text)."""
-    import json
-    import os
     if cortexm.missing_tools():
         return HeaderFigures(missing=f"{cortexm.missing_tools()[0]} not found (apt-get install "
                                      f"{' '.join(cortexm.APT_PACKAGES)})")

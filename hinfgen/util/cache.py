@@ -1,4 +1,5 @@
-"""hinfgen's cache directory: compiled templates, cffi builds, PowerPC footprints, plant builds."""
+"""hinfgen's cache directory: compiled templates, cffi builds, PowerPC footprints, plant builds, Cortex-M
+stack figures, MISRA analyses, the QEMU instruction-count plugin."""
 from __future__ import annotations
 
 import os
