@@ -65,6 +65,7 @@ bench: $(BENCH_STAMP)
 	$(PY) -m hinfgen.bench.identification
 	$(PY) -m hinfgen.bench.cli_startup
 	$(PY) -m hinfgen.bench.campaign
+	$(PY) -m hinfgen.bench.cortexm
 
 LINT_STAMP := $(VENV)/.installed-lint
 

@@ -228,7 +228,7 @@ def verify(
     states: int = 1000,
     steps: int = 1000,
     precision: Literal["double", "float"] = "double",
-    target: Literal["host", "ppc750"] = "host",
+    target: Literal["host", "ppc750", "cortex-m7", "cortex-m4f"] = "host",
     seed: int = 0,
     dt: float = 1e-3,
     out: str | Path | None = None,

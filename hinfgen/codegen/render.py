@@ -21,7 +21,7 @@ import jinja2
 
 from .. import __version__
 from ..util import exact
-from ..targets import ds1103, footprint
+from ..targets import budget, cortexm, ds1103, footprint
 from . import lawgraph, sincos
 from ..design.law import law_matrices
 from ..dynamics.graphs import coriolis_matrix_function, gravity_function, mass_matrix_function
@@ -36,29 +36,36 @@ MANIFEST = ".hinfgen-manifest"
 PAPER_QF = motion.PAPER_QF
 PAPER_T = motion.PAPER_T
 
+#: Every --target; the Cortex-M ones get the host files and their bare-metal example.
+CORTEX_M = tuple(cortexm.CORES)
+ALL_TARGETS = ("host", "ds1103", *CORTEX_M)
 # (template, output file name with {p} for the prefix, targets that get it)
 FILES = (
-    ("c/hinf.h.j2", "{p}_hinf.h", ("host", "ds1103")),
-    ("c/hinf.c.j2", "{p}_hinf.c", ("host", "ds1103")),
-    ("c/traj.h.j2", "{p}_traj.h", ("host", "ds1103")),
-    ("c/traj.c.j2", "{p}_traj.c", ("host", "ds1103")),
-    ("c/Makefile.j2", "Makefile", ("host", "ds1103")),
+    ("c/hinf.h.j2", "{p}_hinf.h", ALL_TARGETS),
+    ("c/hinf.c.j2", "{p}_hinf.c", ALL_TARGETS),
+    ("c/traj.h.j2", "{p}_traj.h", ALL_TARGETS),
+    ("c/traj.c.j2", "{p}_traj.c", ALL_TARGETS),
+    ("c/Makefile.j2", "Makefile", ALL_TARGETS),
     # the target-independent real-time step, its board-adapter interface and the host SIL harness
-    ("rt/rt.h.j2", "{p}_rt.h", ("host", "ds1103")),
-    ("rt/rt.c.j2", "{p}_rt.c", ("host", "ds1103")),
-    ("rt/board.h.j2", "{p}_board.h", ("host", "ds1103")),
-    ("sil/board_sil.h.j2", "{p}_board_sil.h", ("host", "ds1103")),
-    ("sil/board_sil.c.j2", "{p}_board_sil.c", ("host", "ds1103")),
-    ("sil/sil_main.c.j2", "{p}_sil_main.c", ("host", "ds1103")),
+    ("rt/rt.h.j2", "{p}_rt.h", ALL_TARGETS),
+    ("rt/rt.c.j2", "{p}_rt.c", ALL_TARGETS),
+    ("rt/board.h.j2", "{p}_board.h", ALL_TARGETS),
+    ("sil/board_sil.h.j2", "{p}_board_sil.h", ALL_TARGETS),
+    ("sil/board_sil.c.j2", "{p}_board_sil.c", ALL_TARGETS),
+    ("sil/sil_main.c.j2", "{p}_sil_main.c", ALL_TARGETS),
     # the hand-coded DS1103 application, its board adapter, and the RTLib declarations for the host check
     ("ds1103/board_ds1103.c.j2", "{p}_board_ds1103.c", ("ds1103",)),
     ("ds1103/ds1103_main.c.j2", "{p}_ds1103_main.c", ("ds1103",)),
     ("ds1103/rtlib_decl.h.j2", "ds1103_rtlib_decl.h", ("ds1103",)),
+    # the bare-metal Cortex-M example: vector table and start-up, memory map, SysTick main
+    ("cortexm/startup.c.j2", "{p}_cortexm_startup.c", CORTEX_M),
+    ("cortexm/link.ld.j2", "{p}_cortexm.ld", CORTEX_M),
+    ("cortexm/main.c.j2", "{p}_cortexm_main.c", CORTEX_M),
 )
 #: The excitation reference (``--reference``), for every target.
 EXCITE_FILES = (
-    ("c/excite.h.j2", "{p}_excite.h", ("host", "ds1103")),
-    ("c/excite.c.j2", "{p}_excite.c", ("host", "ds1103")),
+    ("c/excite.h.j2", "{p}_excite.h", ALL_TARGETS),
+    ("c/excite.c.j2", "{p}_excite.c", ALL_TARGETS),
 )
 
 #: Default velocity-filter cutoff as a fraction of the sample rate (see the rt header).
@@ -69,6 +76,8 @@ SIL_E_FINAL = 0.002
 #: The SIL fails a run with joints saturated in more than this fraction of its periods (the rule of
 #: ``sim/verdict.py``, which a later stage holds: a test keeps the two equal).
 SIL_SATURATION_FRACTION = 0.5
+#: The processor (and SysTick) clock of QEMU's mps2 boards, the Cortex-M example's default.
+QEMU_SYSTICK_HZ = 25_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -306,6 +315,7 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
     PowerPC 750 object size, measured by compiling the controller (``footprint``; ``on_compile``
     is told when that compiler runs)."""
     robot, p = spec.robot, spec.prefix
+    cortexm.check_precision(spec.target, spec.precision)
     upper = p.upper()
     lit = f"{upper}_LIT"
     graphs = build_graphs(spec)
@@ -344,6 +354,11 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "excite": _excite_context(spec.reference, lit, spec.precision),
         "motion": _motion_context(spec, lit),
         "ppc750": None,
+        "core": cortexm.CORES.get(spec.target),
+        "cortexm_figures": None,
+        "core_hz_text": f"{QEMU_SYSTICK_HZ:,}".replace(",", " "),
+        "period_cycles": int(exact.rational(spec.dt) * QEMU_SYSTICK_HZ + exact.rational(0.5)),
+        "run_periods": int((exact.rational(PAPER_T) + 1) / exact.rational(spec.dt) + exact.rational(0.5)),
     }
     env = _environment()
 
@@ -355,6 +370,9 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
     files = render_files()
     if spec.target == "ds1103":  # the size is a comment: the measured code is the final code
         context["ppc750"] = footprint.measure(p, files, on_compile)
+        files = render_files()
+    elif spec.target in CORTEX_M:  # the stack bound likewise
+        context["cortexm_figures"] = budget.header_figures(p, files, cortexm.CORES[spec.target])
         files = render_files()
     files[MANIFEST] = _manifest(files, digest)
     return Rendered(p, files, {k: v for k, v in ops.items()}, digest, context["ppc750"])
@@ -369,6 +387,14 @@ def _environment() -> jinja2.Environment:
                               bytecode_cache=jinja2.FileSystemBytecodeCache(str(compiled)),
                               autoescape=False, keep_trailing_newline=True, trim_blocks=True,
                               lstrip_blocks=True)
+
+
+def with_file(rendered: Rendered, name: str, text: str) -> Rendered:
+    """``rendered`` with one more file (a report made from the others, e.g. ``MISRA.md``)."""
+    files = {k: v for k, v in rendered.files.items() if k != MANIFEST}
+    files[name] = text
+    files[MANIFEST] = _manifest(files, rendered.digest)
+    return dataclasses.replace(rendered, files=files)
 
 
 def _manifest(files: dict[str, str], digest: str) -> str:

@@ -10,6 +10,8 @@ from ..util.errors import HinfgenError
 from ..codegen.spec import ControllerSpec
 from ..ident.excitation import read_excitation
 from ..robot.motion import paper_motion
+from ..targets import misra
+from ..targets.cortexm import CORES
 from . import common
 from .gains import add_design_arguments, add_sampling_arguments, print_notes, synthesis_from_args
 
@@ -22,8 +24,10 @@ def register(subparsers) -> None:
     parser.add_argument("--out", type=Path, default=None, help="output directory (default generated/<name>)")
     add_sampling_arguments(parser)
     parser.add_argument("--precision", choices=["double", "float"], default="double")
-    parser.add_argument("--target", choices=["host", "ds1103"], default="host",
-                        help="ds1103 adds the real-time main and its board adapter")
+    parser.add_argument("--target", choices=["host", "ds1103", *CORES], default="host",
+                        help="ds1103 adds the real-time main and its board adapter; cortex-m7 (double or "
+                             "float) and cortex-m4f (float only: its FPU is single precision) add a "
+                             "bare-metal example (vector table, linker script, SysTick main, make qemu)")
     parser.add_argument("--reference", type=Path, default=None, metavar="EXCITE.yaml",
                         help="the real-time program follows this excitation file (hinfgen excite), ramped in "
                              "from the starting posture, instead of the quintic")
@@ -61,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
     codegen.check_destination(out)  # before the rendering and the PowerPC compile
     rendered = codegen.render(spec, on_compile=lambda command: print(
         f"measuring the PowerPC 750 object size: {command} ...", file=sys.stderr))
+    analysis = misra.analyse(rendered.files)
+    rendered = codegen.with_file(rendered, "MISRA.md", misra.markdown(spec.prefix, spec.target, analysis))
     codegen.write(rendered, out)
     print(f"wrote {out}/ ({', '.join(sorted(n for n in rendered.files if not n.startswith('.')))})")
     print(f"  spec {rendered.digest[:16]}, {spec.precision}, dt = {spec.dt:g} s, law {spec.design.law}")
@@ -79,5 +85,13 @@ def run(args: argparse.Namespace) -> int:
               f"{size.constants} bytes of constants")
     elif size is not None:
         print(f"warning: PowerPC 750 object size not measured: {size.missing}", file=sys.stderr)
+    if analysis.missing:
+        print(f"warning: MISRA C:2012 not checked: {analysis.missing}", file=sys.stderr)
+    else:
+        required = sum(1 for rule in analysis.counts if misra.category(rule) == "required")
+        print(f"  MISRA C:2012 ({analysis.cppcheck}): {sum(analysis.counts.values())} findings of "
+              f"{len(analysis.counts)} rules, {required} required rules deviated (MISRA.md)")
+        for problem in misra.problems(analysis):
+            print(f"warning: MISRA C:2012: {problem}", file=sys.stderr)
     print_notes(spec.synthesis)
     return 0

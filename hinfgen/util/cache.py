@@ -1,5 +1,6 @@
 """hinfgen's cache directory (compiled templates, cffi builds, PowerPC footprints, plant builds, the
-benchmark harness) and the one way something is built into it: :func:`cached`."""
+benchmark harness, Cortex-M stack figures, MISRA analyses, the QEMU instruction-count plugin) and the one
+way something is built into it: :func:`cached`."""
 from __future__ import annotations
 
 import os
