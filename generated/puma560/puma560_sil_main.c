@@ -29,6 +29,7 @@
  * Exit status: 0 pass; 1 the run failed; 2 bad options, the CSV cannot be written, or a target
  * outside the position limits.
  */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -63,7 +64,7 @@ static int puma560_sil_target(const char *what, const puma560_real q[], const pu
     int i;
     for (i = 0; i < PUMA560_NDOF; ++i) {
         if (!(q[i] >= c->q_min[i] && q[i] <= c->q_max[i])) {
-            printf("SIL puma560: FAIL (%s: joint %d (%s): q = %.6g %s is outside its range [%.6g, %.6g] %s)\n",
+            (void)printf("SIL puma560: FAIL (%s: joint %d (%s): q = %.6g %s is outside its range [%.6g, %.6g] %s)\n",
                    what, i + 1, puma560_sil_joint_names[i], (double)q[i], puma560_sil_units[i],
                    (double)c->q_min[i], (double)c->q_max[i], puma560_sil_units[i]);
             return 2;
@@ -74,22 +75,24 @@ static int puma560_sil_target(const char *what, const puma560_real q[], const pu
 
 static void puma560_sil_usage(FILE *f)
 {
-    fprintf(f, "usage: puma560_sil [-t s] [-d frac] [-m frac] [-s n] [-a alpha] [-x] [-e bound] [-f bound]\n"
+    (void)fprintf(f, "usage: puma560_sil [-t s] [-d frac] [-m frac] [-s n] [-a alpha] [-x] [-e bound] [-f bound]\n"
                "                [-o file.csv | -n] [-k n] [-F k] [-O k] [-c sim|host]\n");
 }
 
 static int puma560_sil_number(const char *text, double *x)
 {
     char *end;
+    errno = 0;
     *x = strtod(text, &end);
-    return end != text && *end == '\0' && *x - *x == 0.0;
+    return errno == 0 && end != text && *end == '\0' && *x - *x == 0.0;
 }
 
 static int puma560_sil_integer(const char *text, long *k)
 {
     char *end;
+    errno = 0;
     *k = strtol(text, &end, 10);
-    return end != text && *end == '\0';
+    return errno == 0 && end != text && *end == '\0';
 }
 
 /* 0 to run, 1 to exit successfully (-h), 2 on a usage error */
@@ -101,7 +104,7 @@ static int puma560_sil_parse(int argc, char **argv, puma560_sil_options *o)
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i];
         if (a[0] != '-' || a[1] == '\0' || a[2] != '\0') {
-            fprintf(stderr, "puma560_sil: unknown argument '%s'\n", a);
+            (void)fprintf(stderr, "puma560_sil: unknown argument '%s'\n", a);
             return 2;
         }
         if (a[1] == 'h') {
@@ -113,9 +116,11 @@ static int puma560_sil_parse(int argc, char **argv, puma560_sil_options *o)
         } else if (a[1] == 'n') {
             o->csv = NULL;
             continue;
+        } else {
+            /* an option with a value: below */
         }
         if (i + 1 >= argc || strchr("tdmaefoskFOc", a[1]) == NULL) {
-            fprintf(stderr, "puma560_sil: unknown option or missing value: %s\n", a);
+            (void)fprintf(stderr, "puma560_sil: unknown option or missing value: %s\n", a);
             return 2;
         }
         value = argv[++i];
@@ -139,7 +144,7 @@ static int puma560_sil_parse(int argc, char **argv, puma560_sil_options *o)
         default: ok = puma560_sil_integer(value, &o->overrun_at) && o->overrun_at >= 0; break;
         }
         if (!ok) {
-            fprintf(stderr, "puma560_sil: bad value '%s' for %s\n", value, a);
+            (void)fprintf(stderr, "puma560_sil: bad value '%s' for %s\n", value, a);
             return 2;
         }
     }
@@ -150,36 +155,36 @@ static void puma560_sil_csv_header(FILE *f)
 {
     static const char *const columns[] = { "q", "qr", "e", "qd_est", "tau" };
     int c, i;
-    fprintf(f, "t");
+    (void)fprintf(f, "t");
     for (c = 0; c < 5; ++c) {
         for (i = 0; i < PUMA560_NDOF; ++i) {
-            fprintf(f, ",%s%d", columns[c], i + 1);
+            (void)fprintf(f, ",%s%d", columns[c], i + 1);
         }
     }
-    fprintf(f, ",stopped\n");
+    (void)fprintf(f, ",stopped\n");
 }
 
 static void puma560_sil_csv_row(FILE *f, double t, const puma560_real q[], const puma560_rt *rt,
                              const puma560_real tau[])
 {
     int i;
-    fprintf(f, "%.6f", t);
+    (void)fprintf(f, "%.6f", t);
     for (i = 0; i < PUMA560_NDOF; ++i) {
-        fprintf(f, ",%.9g", (double)q[i]);
+        (void)fprintf(f, ",%.9g", (double)q[i]);
     }
     for (i = 0; i < PUMA560_NDOF; ++i) {
-        fprintf(f, ",%.9g", (double)rt->qr[i]);
+        (void)fprintf(f, ",%.9g", (double)rt->qr[i]);
     }
     for (i = 0; i < PUMA560_NDOF; ++i) {
-        fprintf(f, ",%.9g", (double)(q[i] - rt->qr[i]));
+        (void)fprintf(f, ",%.9g", (double)(q[i] - rt->qr[i]));
     }
     for (i = 0; i < PUMA560_NDOF; ++i) {
-        fprintf(f, ",%.9g", (double)rt->qd[i]);
+        (void)fprintf(f, ",%.9g", (double)rt->qd[i]);
     }
     for (i = 0; i < PUMA560_NDOF; ++i) {
-        fprintf(f, ",%.9g", (double)tau[i]);
+        (void)fprintf(f, ",%.9g", (double)tau[i]);
     }
-    fprintf(f, ",%d\n", rt->stopped);
+    (void)fprintf(f, ",%d\n", rt->stopped);
 }
 
 int main(int argc, char **argv)
@@ -190,7 +195,7 @@ int main(int argc, char **argv)
     puma560_real zero[PUMA560_NDOF], dist[PUMA560_NDOF], q[PUMA560_NDOF], qd[PUMA560_NDOF], tau[PUMA560_NDOF];
     puma560_real start[PUMA560_NDOF];
     double e_max[PUMA560_NDOF], e_last[PUMA560_NDOF], tau_max[PUMA560_NDOF], e, t, turn_sum = 0.0;
-    double cpu, cpu_max = 0.0, cpu_sum = 0.0;
+    double cpu, cpu_max = 0.0, cpu_sum = 0.0, periods_wanted;
     long k, steps, periods = 0;
     int i, status, plant_failed = 0, bound_failed = 0;
     FILE *csv = NULL;
@@ -226,7 +231,7 @@ int main(int argc, char **argv)
     if (o.csv != NULL) {
         csv = fopen(o.csv, "w");
         if (csv == NULL) {
-            fprintf(stderr, "puma560_sil: cannot write %s\n", o.csv);
+            (void)fprintf(stderr, "puma560_sil: cannot write %s\n", o.csv);
             return 2;
         }
         puma560_sil_csv_header(csv);
@@ -259,12 +264,13 @@ int main(int argc, char **argv)
     for (i = 0; i < PUMA560_NDOF; ++i) {
         e = (1.0 + o.mass_error) * (double)tau[i] - (double)dist[i];
         if (fabs(e) > (double)puma560_sil_tau_ref[i]) {
-            printf("warning: joint %d needs %.6g to hold the start posture, more than its torque limit "
+            (void)printf("warning: joint %d needs %.6g to hold the start posture, more than its torque limit "
                    "%.6g: the arm cannot hold itself\n", i + 1, fabs(e), (double)puma560_sil_tau_ref[i]);
         }
     }
 
-    steps = (long)(o.t_end / (double)PUMA560_DT + 0.5);
+    periods_wanted = o.t_end / (double)PUMA560_DT + 0.5;
+    steps = (long)periods_wanted;
     for (k = 0; k < steps; ++k) {
         t = (double)k * (double)PUMA560_DT;
         cpu = (double)puma560_sil_clock();
@@ -295,73 +301,75 @@ int main(int argc, char **argv)
         }
     }
     if (csv != NULL && fclose(csv) != 0) {
-        fprintf(stderr, "puma560_sil: cannot write %s\n", o.csv);
+        (void)fprintf(stderr, "puma560_sil: cannot write %s\n", o.csv);
         return 2;
     }
 
-    printf("SIL puma560: %ld periods of DT = %g s (%g s), RK4 x %d, %s I/O, disturbance %g x tau_ref, "
+    (void)printf("SIL puma560: %ld periods of DT = %g s (%g s), RK4 x %d, %s I/O, disturbance %g x tau_ref, "
            "mass error %g\n", periods, (double)PUMA560_DT, (double)periods * (double)PUMA560_DT, o.substeps,
            o.ideal ? "ideal" : "quantised", o.dist, o.mass_error);
-    printf("%-6s %14s %14s %14s\n", "joint", "max|e|", "final e", "max|tau|");
+    (void)printf("%-6s %14s %14s %14s\n", "joint", "max|e|", "final e", "max|tau|");
     for (i = 0; i < PUMA560_NDOF; ++i) {
-        printf("%-6d %14.6e %14.6e %14.6g\n", i + 1, e_max[i], e_last[i], tau_max[i]);
+        (void)printf("%-6d %14.6e %14.6e %14.6g\n", i + 1, e_max[i], e_last[i], tau_max[i]);
         if (!(e_max[i] <= o.e_max && fabs(e_last[i]) <= o.e_final)) {
             bound_failed = 1;
         }
     }
-    printf("turnaround (%s): max %.3g us, mean %.3g us; limit %.3g us\n",
+    (void)printf("turnaround (%s): max %.3g us, mean %.3g us; limit %.3g us\n",
            o.host_clock ? "host CPU time" : "simulated time", 1e6 * (double)rt.turnaround_max,
            periods > 0 ? 1e6 * turn_sum / (double)periods : 0.0, 1e6 * (double)cfg.turnaround_max);
-    printf("host CPU time of puma560_rt_cycle (this machine, information only): max %.3g us, mean %.3g us\n",
+    (void)printf("host CPU time of puma560_rt_cycle (this machine, information only): max %.3g us, mean %.3g us\n",
            1e6 * cpu_max, periods > 0 ? 1e6 * cpu_sum / (double)periods : 0.0);
-    printf("saturated steps %lu, DAC-clipped steps %lu, board stops %ld\n", rt.saturated_steps,
+    (void)printf("saturated steps %lu, DAC-clipped steps %lu, board stops %ld\n", rt.saturated_steps,
            rt.clipped_steps, puma560_sil_stops());
-    if (rt.stopped) {
-        printf("stopped: %s", puma560_sil_reasons[rt.stop_reason]);
+    if (rt.stopped != 0) {
+        (void)printf("stopped: %s", puma560_sil_reasons[rt.stop_reason]);
         if (rt.stop_joint >= 0) {
             i = rt.stop_joint;
-            printf(" (joint %d (%s)", i + 1, puma560_sil_joint_names[i]);
+            (void)printf(" (joint %d (%s)", i + 1, puma560_sil_joint_names[i]);
             if (rt.stop_reason == PUMA560_RT_STOP_POSITION) {
-                printf(": q = %.6g %s outside [%.6g, %.6g] %s", (double)rt.q[i], puma560_sil_units[i],
+                (void)printf(": q = %.6g %s outside [%.6g, %.6g] %s", (double)rt.q[i], puma560_sil_units[i],
                        (double)cfg.q_min[i], (double)cfg.q_max[i], puma560_sil_units[i]);
             } else if (rt.stop_reason == PUMA560_RT_STOP_VELOCITY) {
-                printf(": |qd| = %.6g %s/s above %.6g %s/s", fabs((double)rt.qd[i]), puma560_sil_units[i],
+                (void)printf(": |qd| = %.6g %s/s above %.6g %s/s", fabs((double)rt.qd[i]), puma560_sil_units[i],
                        (double)cfg.qd_max[i], puma560_sil_units[i]);
             } else if (rt.stop_reason == PUMA560_RT_STOP_TRACKING) {
-                printf(": |e| = %.6g %s above %.6g %s", fabs((double)rt.e[i]), puma560_sil_units[i],
+                (void)printf(": |e| = %.6g %s above %.6g %s", fabs((double)rt.e[i]), puma560_sil_units[i],
                        (double)cfg.e_max[i], puma560_sil_units[i]);
+            } else {
+                /* the other per-joint stops have no value to show */
             }
-            printf(")");
+            (void)printf(")");
         }
         if (rt.fault != PUMA560_FAULT_NONE) {
-            printf(" (controller fault %d)", rt.fault);
+            (void)printf(" (controller fault %d)", rt.fault);
         }
-        printf(" at t = %.6f s\n", (double)rt.time);
+        (void)printf(" at t = %.6f s\n", (double)rt.time);
     } else {
-        printf("stopped: no\n");
+        (void)printf("stopped: no\n");
     }
-    if (plant_failed) {
-        printf("SIL puma560: FAIL (the simulation failed at t = %.6f s: a non-finite state or mass matrix)\n",
+    if (plant_failed != 0) {
+        (void)printf("SIL puma560: FAIL (the simulation failed at t = %.6f s: a non-finite state or mass matrix)\n",
                (double)k * (double)PUMA560_DT);
         return 1;
     }
-    if (rt.stopped) {
-        printf("SIL puma560: FAIL (stopped: %s", puma560_sil_reasons[rt.stop_reason]);
+    if (rt.stopped != 0) {
+        (void)printf("SIL puma560: FAIL (stopped: %s", puma560_sil_reasons[rt.stop_reason]);
         if (rt.stop_joint >= 0) {
-            printf(", joint %d (%s)", rt.stop_joint + 1, puma560_sil_joint_names[rt.stop_joint]);
+            (void)printf(", joint %d (%s)", rt.stop_joint + 1, puma560_sil_joint_names[rt.stop_joint]);
         }
-        printf(")\n");
+        (void)printf(")\n");
         return 1;
     }
     if ((double)rt.saturated_steps > (0.5) * (double)periods) {
-        printf("SIL puma560: FAIL (saturated in %lu of %ld periods, more than %g %%)\n", rt.saturated_steps,
+        (void)printf("SIL puma560: FAIL (saturated in %lu of %ld periods, more than %g %%)\n", rt.saturated_steps,
                periods, 100.0 * (0.5));
         return 1;
     }
-    if (bound_failed) {
-        printf("SIL puma560: FAIL (tracking bound: max |e| <= %g, final |e| <= %g)\n", o.e_max, o.e_final);
+    if (bound_failed != 0) {
+        (void)printf("SIL puma560: FAIL (tracking bound: max |e| <= %g, final |e| <= %g)\n", o.e_max, o.e_final);
         return 1;
     }
-    printf("SIL puma560: PASS (max |e| <= %g, final |e| <= %g)\n", o.e_max, o.e_final);
+    (void)printf("SIL puma560: PASS (max |e| <= %g, final |e| <= %g)\n", o.e_max, o.e_final);
     return 0;
 }
