@@ -4,14 +4,15 @@ from __future__ import annotations
 import argparse
 import importlib.resources
 import sys
+import tempfile
 from pathlib import Path
-from typing import Callable
 
 from ..util.errors import HinfgenError
-from ..ident.identfile import identified_yaml, write_together
+from ..util.outdir import check_writable, write_files
+from ..ident.identfile import identified_yaml
 from ..ident.identify import identify
 from ..ident.identurdf import identified_urdf
-from ..ident.identreport import FIGURE, figure, table
+from ..ident.identreport import figure, figure_path, table
 from ..ident.measurements import read_measurement
 from ..robot.robotfile import BUILTIN_ALIASES, parse_robot
 from ..robot.urdf import load_urdf
@@ -24,7 +25,7 @@ optional qd1..qdn, qdd1..qddn): zero-phase filtering and differentiation with pa
 of the torques, OLS and WLS of the base parameters with relative standard deviations, then the
 physically consistent robot (an SDP). Writes the identified robot file (YAML in, YAML out; URDF in,
 URDF out: <inertial>, <dynamics> and hinfgen's extension elements replaced, docs/urdf.md) and,
-beside it, identify_report.png.
+beside it, <out>_report.png (e.g. rm10_identified_report.png).
 """
 
 EPILOG = """\
@@ -66,20 +67,20 @@ def _is_urdf(spec: str) -> bool:
     return Path(spec).suffix.lower() == ".urdf"
 
 
-def _identified_file(args, result, method: str) -> Callable[[Path], None]:
-    """The identified robot file's text and its writer, which checks that it loads as a robot file
-    (on the staged copy, before anything is renamed into place)."""
+def _identified_file(args, result, method: str) -> str | bytes:
+    """The identified robot file's contents, checked to load as a normal robot file before anything
+    is written."""
     if _is_urdf(args.robot):
         data = identified_urdf(args.robot, args.base, args.tip, result, method)
-
-        def write_urdf(path: Path) -> None:
-            path.write_bytes(data)
-            load_urdf(path, args.base, args.tip)  # it must be a normal robot file
-        return write_urdf
+        with tempfile.TemporaryDirectory(prefix="hinfgen-identify-") as scratch:
+            check = Path(scratch) / Path(args.out).name
+            check.write_bytes(data)
+            load_urdf(check, args.base, args.tip)
+        return data
     text, source = _source_text(args.robot)
     yaml_text = identified_yaml(text, source, result, method)
-    parse_robot(yaml_text, args.out)  # it must be a normal robot file
-    return lambda path: path.write_text(yaml_text)
+    parse_robot(yaml_text, args.out)
+    return yaml_text
 
 
 def run(args) -> int:
@@ -88,6 +89,9 @@ def run(args) -> int:
     if out.suffix.lower() not in allowed:
         raise HinfgenError(f"--out {out}: the identified robot file of {args.robot} must be "
                            f"{' or '.join(allowed)} (the same format as the input)")
+    report = figure_path(out)
+    for path in (out, report):  # before the long computation
+        check_writable(path)
     robot = common.robot_from_args(args)
     data = [read_measurement(f, robot.ndof) for f in args.data]
     checks = [read_measurement(f, robot.ndof) for f in args.validate]
@@ -98,12 +102,11 @@ def run(args) -> int:
     result = identify(robot, data, args.cutoff, checks, progress)
     for note in result.notes:
         progress(note)
-    write_robot = _identified_file(args, result, METHOD.format(cutoff=args.cutoff))
+    robot_file = _identified_file(args, result, METHOD.format(cutoff=args.cutoff))
     shown = result.validations[0] if result.validations else None
     measured, predicted = (shown.measured, shown.predicted) if shown else (result.measured, result.predicted)
     title = f"validation on {shown.file}" if shown else "fit on the identification data (no --validate)"
-    write_together({out.with_name(FIGURE): lambda path: figure(result, measured, predicted, title, path),
-                    out: write_robot})
+    write_files(out.parent, {report.name: figure(result, measured, predicted, title), out.name: robot_file})
     print(table(result))
     unexcited = result.unexcited()
     if unexcited:
@@ -111,5 +114,5 @@ def run(args) -> int:
               f"file): {'; '.join(unexcited)}")
     print(f"{len(result.consistent.from_prior)} standard parameters are (partly) set by the input file's values, "
           "the data do not determine them: " + ", ".join(result.base.names[k] for k in result.consistent.from_prior))
-    print(f"identified in {result.seconds:.2f} s; wrote {out} and {out.with_name(FIGURE)}")
+    print(f"identified in {result.seconds:.2f} s; wrote {out} and {report}")
     return 0

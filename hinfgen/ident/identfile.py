@@ -11,10 +11,6 @@ parameters with their relative standard deviations and the residual and validati
 """
 from __future__ import annotations
 
-import os
-from pathlib import Path
-from typing import Callable
-
 import numpy as np
 import yaml
 
@@ -113,22 +109,11 @@ def record(result: Identification, method: str) -> dict:
         "not_excited": result.unexcited(),
         "from_input_file": [result.base.names[k] for k in result.consistent.from_prior],
         "residual_rms": _numbers(result.residual_rms),
+        "residual_rms_least_squares": _numbers(result.residual_rms_ls),
         "validation": [{"file": v.file, "sha256": v.sha256, "rms": _numbers(v.rms),
-                        "relative_rms": _numbers(v.relative_rms)} for v in result.validations],
+                        "relative_rms": _numbers(v.relative_rms), "total_relative": v.total_relative,
+                        "least_squares": {"rms": _numbers(v.rms_ls), "relative_rms": _numbers(v.relative_rms_ls),
+                                          "total_relative": v.total_relative_ls},
+                        "cost_of_consistency": v.cost_of_consistency} for v in result.validations],
     }
     return out
-
-
-def write_together(files: dict[Path, Callable[[Path], None]]) -> None:
-    """Write every file to a staging name beside it, then rename them all: on any error nothing
-    is written (a rename never fails half-way on one file system)."""
-    staged = {path: path.with_name(f".{path.stem}.tmp{path.suffix}") for path in files}
-    try:
-        for path, write in files.items():
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write(staged[path])
-        for path, staging in staged.items():
-            os.replace(staging, path)
-    finally:
-        for staging in staged.values():
-            staging.unlink(missing_ok=True)

@@ -24,8 +24,26 @@ from .preprocess import Samples, prepare
 from .regressor import Regressor, build_regressor, robot_with_parameters, standard_parameters
 
 
+def rms_error(predicted: np.ndarray, measured: np.ndarray) -> np.ndarray:
+    """Per joint RMS of the torque error, (n,)."""
+    return np.sqrt(np.mean((predicted - measured) ** 2, axis=0))
+
+
+def relative_rms_error(predicted: np.ndarray, measured: np.ndarray) -> np.ndarray:
+    """Per joint RMS of the error over the RMS of the measured torque, (n,)."""
+    return rms_error(predicted, measured) / np.sqrt(np.mean(measured ** 2, axis=0))
+
+
+def total_relative_error(predicted: np.ndarray, measured: np.ndarray) -> float:
+    """|tau_hat - tau| / |tau| over every joint and sample."""
+    return float(np.linalg.norm(predicted - measured) / np.linalg.norm(measured))
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class Validation:
+    """The torques of other data predicted by the consistent model and by the unconstrained
+    (weighted least-squares) base parameters: what consistency costs, measured."""
+
     file: str
     sha256: str
     measured: np.ndarray  # (N, n) filtered torques
@@ -34,19 +52,32 @@ class Validation:
 
     @property
     def rms(self) -> np.ndarray:
-        return np.sqrt(np.mean((self.predicted - self.measured) ** 2, axis=0))
+        return rms_error(self.predicted, self.measured)
 
     @property
     def relative_rms(self) -> np.ndarray:
-        return self.rms / np.sqrt(np.mean(self.measured ** 2, axis=0))
+        return relative_rms_error(self.predicted, self.measured)
 
     @property
     def total_relative(self) -> float:
-        return float(np.linalg.norm(self.predicted - self.measured) / np.linalg.norm(self.measured))
+        return total_relative_error(self.predicted, self.measured)
+
+    @property
+    def rms_ls(self) -> np.ndarray:
+        return rms_error(self.predicted_ls, self.measured)
+
+    @property
+    def relative_rms_ls(self) -> np.ndarray:
+        return relative_rms_error(self.predicted_ls, self.measured)
 
     @property
     def total_relative_ls(self) -> float:
-        return float(np.linalg.norm(self.predicted_ls - self.measured) / np.linalg.norm(self.measured))
+        return total_relative_error(self.predicted_ls, self.measured)
+
+    @property
+    def cost_of_consistency(self) -> float:
+        """Consistent over unconstrained total relative error (1: consistency costs nothing)."""
+        return self.total_relative / self.total_relative_ls
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -61,9 +92,14 @@ class Identification:
     residual_rms: np.ndarray  # (n,) of the consistent model on the identification data
     measured: np.ndarray  # (N, n) filtered torques of the identification data
     predicted: np.ndarray  # (N, n) the consistent model's torques there
+    predicted_ls: np.ndarray  # (N, n) the least-squares base parameters' torques there
     validations: list
     notes: tuple
     seconds: float
+
+    @property
+    def residual_rms_ls(self) -> np.ndarray:
+        return rms_error(self.predicted_ls, self.measured)
 
     @property
     def theta_consistent(self) -> np.ndarray:
@@ -115,12 +151,13 @@ def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: lis
     fitted = _predict(reg, samples, sdp.phi)
     residual = fitted - samples.tau
     theta_ls = np.where(ls.excited, ls.theta, base.K @ prior)
+    fitted_ls = _rows_of(reg, samples)[:, :, base.independent] @ theta_ls
     validations = []
     for m, s in checks:
         measured = s.tau
         predicted_ls = _rows_of(reg, s)[:, :, base.independent] @ theta_ls
         validations.append(Validation(m.file, m.sha256, measured, _predict(reg, s, sdp.phi), predicted_ls))
     return Identification(identified, robot, base, ls, sdp, [(m.file, m.sha256) for m in data], w_b.shape[0],
-                          np.sqrt(np.mean(residual ** 2, axis=0)), samples.tau, fitted, validations,
+                          np.sqrt(np.mean(residual ** 2, axis=0)), samples.tau, fitted, fitted_ls, validations,
                           samples.notes + tuple(n for _, s in checks for n in s.notes),
                           time.perf_counter() - start)

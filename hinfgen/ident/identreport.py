@@ -1,4 +1,4 @@
-"""The identification's table (text) and figure ``identify_report.png``.
+"""The identification's table (text) and figure (``<out>_report.png`` beside the identified file).
 
 The figure: measured against predicted torque per joint on the validation data (or, without
 ``--validate``, on the identification data), and the histogram of the residuals. Matplotlib's
@@ -6,6 +6,7 @@ object API with the Agg canvas, like ``plots.py``.
 """
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
@@ -15,7 +16,6 @@ from matplotlib.figure import Figure
 
 from .identify import Identification
 
-FIGURE = "identify_report.png"
 POORLY_EXCITED = 10.0  # a relative standard deviation this many times the median is flagged
 
 
@@ -28,16 +28,32 @@ def table(result: Identification) -> str:
         flag = "  not excited" if np.isnan(theta) else ("  poorly excited" if r > POORLY_EXCITED * typical else "")
         short = label if len(label) <= 58 else label[:55] + "..."
         lines.append(f"{short:<58} {theta:>12.5g} {r:>9.3g} {c:>12.5g}{flag}")
-    lines.append(f"cond(W_b) = {ls.condition_number:.4g} on {result.rows} rows; "
-                 f"residual RMS per joint: {', '.join(f'{v:.3g}' for v in result.residual_rms)}")
+    lines.append(f"cond(W_b) = {ls.condition_number:.4g} with unit-norm columns, on {result.rows} rows")
+    lines.append(f"residual RMS per joint: consistent {_joints(result.residual_rms, '.3g')}; "
+                 f"{ls.method} {_joints(result.residual_rms_ls, '.3g')}")
     for v in result.validations:
-        lines.append(f"validation {v.file}: RMS {', '.join(f'{x:.3g}' for x in v.rms)}; relative "
-                     f"{', '.join(f'{100 * x:.2f} %' for x in v.relative_rms)}; all joints "
-                     f"{100 * v.total_relative:.3f} % (least squares {100 * v.total_relative_ls:.3f} %)")
+        lines.append(f"validation {v.file}, relative RMS per joint: consistent {_percent(v.relative_rms)}; "
+                     f"{ls.method} {_percent(v.relative_rms_ls)}")
+        lines.append(f"  all joints: consistent {100 * v.total_relative:.3f} %, {ls.method} (unconstrained) "
+                     f"{100 * v.total_relative_ls:.3f} %: consistency costs x {v.cost_of_consistency:.4f}")
     return "\n".join(lines)
 
 
-def figure(result: Identification, measured: np.ndarray, predicted: np.ndarray, title: str, path: Path) -> None:
+def _joints(values, spec: str) -> str:
+    return ", ".join(f"{v:{spec}}" for v in values)
+
+
+def _percent(values) -> str:
+    return ", ".join(f"{100 * v:.2f} %" for v in values)
+
+
+def figure_path(out: Path) -> Path:
+    """The figure's file beside the identified robot file ``out``: ``<stem>_report.png``."""
+    return out.with_name(f"{out.stem}_report.png")
+
+
+def figure(result: Identification, measured: np.ndarray, predicted: np.ndarray, title: str) -> bytes:
+    """The PNG (bytes) of measured and predicted torques and the residual histogram."""
     n = measured.shape[1]
     cols = min(3, n)
     rows = math.ceil(n / cols) + 1
@@ -60,4 +76,6 @@ def figure(result: Identification, measured: np.ndarray, predicted: np.ndarray, 
     ax.set_ylabel("samples", fontsize=8)
     fig.suptitle(f"{result.robot.name}: {title}", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=110)
+    return png.getvalue()

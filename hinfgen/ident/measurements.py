@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import hashlib
+import io
 import math
 import re
 from pathlib import Path
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..util.errors import InputFileError, Problem
+from ..util.outdir import write_file
 
 JITTER_TOLERANCE = 1e-6  # relative spread of the time steps below which a log counts as uniform
 
@@ -134,12 +136,13 @@ def held_torque_at_samples(tau: np.ndarray) -> np.ndarray:
 
 
 def write_measurement(path: str | Path, time, q, tau, qd=None, qdd=None) -> None:
-    """Write a measurement file of the contract above (full double precision)."""
+    """Write a measurement file of the contract above (full double precision), atomically."""
     n = np.shape(q)[1]
     blocks = [("q", q), ("tau", tau), ("qd", qd), ("qdd", qdd)]
     header = ["time"] + [f"{p}{i}" for p, v in blocks if v is not None for i in range(1, n + 1)]
     table = np.column_stack([time] + [v for _, v in blocks if v is not None])
-    with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(header)
-        writer.writerows([[repr(float(x)) for x in row] for row in table])
+    text = io.StringIO(newline="")
+    writer = csv.writer(text)
+    writer.writerow(header)
+    writer.writerows([[repr(float(x)) for x in row] for row in table])
+    write_file(path, text.getvalue())

@@ -21,7 +21,8 @@ def check_destination(out: Path, marker: str, writer: str) -> None:
 
 
 def _cannot_write(out: Path, err: OSError) -> HinfgenError:
-    where = f" ({err.filename})" if err.filename and str(err.filename) != str(out) else ""
+    staging = err.filename and Path(str(err.filename)).name.startswith(f".{out.name}.")  # never name a temp file
+    where = f" ({err.filename})" if err.filename and str(err.filename) != str(out) and not staging else ""
     return HinfgenError(f"cannot write {out}: {err.strerror or err}{where}; choose a writable destination")
 
 
@@ -91,9 +92,27 @@ def replace_directory(out, marker: str, writer: str, fill: Callable[[Path], None
     return out
 
 
-def write_files(directory, files: dict[str, str]) -> None:
-    """Write each of ``files`` (name → text) into ``directory`` through a temporary file and one
-    rename, so that a file is either the old one or the whole new one."""
+def check_writable(path) -> Path:
+    """Refuse, before any long computation, a file ``path`` that could not be written: a directory
+    of that name, an existing file without write permission, or a parent that is not a writable
+    directory (the nearest existing one, when the parents are to be created). The message names
+    ``path``."""
+    path = Path(path)
+    if path.is_dir():
+        raise HinfgenError(f"{path} is a directory; give a file name")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise HinfgenError(f"cannot write {path}: permission denied; choose a writable destination")
+    parent = next((p for p in (path.parent, *path.parent.parents) if p.exists()), Path("."))
+    if not parent.is_dir():
+        raise HinfgenError(f"cannot write {path}: {parent} is not a directory; choose a writable destination")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise HinfgenError(f"cannot write {path}: {parent} is not writable; choose a writable destination")
+    return path
+
+
+def write_files(directory, files: dict[str, str | bytes]) -> None:
+    """Write each of ``files`` (name → text or bytes) into ``directory`` through a temporary file
+    and one rename, so that a file is either the old one or the whole new one."""
     directory = Path(directory)
 
     def write_all() -> None:
@@ -101,7 +120,7 @@ def write_files(directory, files: dict[str, str]) -> None:
             target = directory / name
             handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.tmp-", dir=directory)
             try:
-                with os.fdopen(handle, "w") as stream:
+                with os.fdopen(handle, "wb" if isinstance(text, bytes) else "w") as stream:
                     stream.write(text)
                 os.replace(temporary, target)
             except BaseException:
@@ -111,7 +130,7 @@ def write_files(directory, files: dict[str, str]) -> None:
     _guarded(directory / next(iter(files)) if len(files) == 1 else directory, directory, write_all)
 
 
-def write_file(path, text: str) -> Path:
+def write_file(path, text: str | bytes) -> Path:
     """Write one file atomically (see :func:`write_files`); refuse a directory as the name."""
     path = Path(path)
     if path.is_dir():

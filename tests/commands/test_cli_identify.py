@@ -37,7 +37,7 @@ def test_identify_writes_a_normal_robot_file_that_predicts_the_torques(tmp_path,
     printed = capsys.readouterr().out
     assert "validation" in printed and "cond(W_b)" in printed
     identified = load_robot(out)
-    assert (out.parent / "identify_report.png").stat().st_size > 10_000
+    assert (out.parent / "planar2_identified_report.png").stat().st_size > 10_000
     block = yaml.safe_load(out.read_text())["identification"]
     assert [d["file"] for d in block["data"]] == [str(tmp_path / "fit.csv")]
     assert len(block["data"][0]["sha256"]) == 64 and block["not_excited"] == []
@@ -90,7 +90,7 @@ def test_identify_bad_inputs(tmp_path, capsys, kind):
     else:
         assert first in err and second in err
         assert kind == "few" or str(path) in err
-    assert not out.exists() and not (tmp_path / "identify_report.png").exists()
+    assert not out.exists() and not (tmp_path / "out_report.png").exists()
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
