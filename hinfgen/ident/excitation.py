@@ -5,8 +5,9 @@
 so ``qd_i = sum_l a_il cos(w_f l t) + b_il sin(w_f l t)`` and
 ``qdd_i = sum_l w_f l (b_il cos(w_f l t) - a_il sin(w_f l t))``, analytic; the period is
 ``2 pi / w_f``. The excitation file (YAML) holds ``robot``, ``period``, ``omega_f``,
-``harmonics``, ``q0`` (n), ``a`` and ``b`` (n x L), the achieved ``condition_number`` and the
-``margins`` to every limit.
+``harmonics``, ``q0`` (n), ``a`` and ``b`` (n x L), the achieved ``condition_number``, the
+``scaled_condition_number`` (columns of W_b at unit norm) and the ``margins`` to every limit,
+the ramp-in's included (``ramp_in``: how the generated program starts it from any posture).
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ import numpy as np
 import yaml
 
 from ..util.errors import HinfgenError, InputFileError
+from ..util.outdir import write_file
 from ..util.yamlsource import LocatedYaml
 
 
@@ -57,8 +59,31 @@ class Fourier:
         return q, qd, qdd
 
 
+def blend(tau, ramp_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The quintic blend s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 at tau = t / T (clipped to [0, 1])
+    and its time derivatives s', s'' (1/s, 1/s^2): the generated ``<p>_traj`` from 0 to 1 in T."""
+    tau = np.clip(np.asarray(tau, float), 0.0, 1.0)
+    s = tau ** 3 * (10 - tau * (15 - 6 * tau))
+    sd = tau ** 2 * (30 - tau * (60 - 30 * tau)) / ramp_time
+    sdd = tau * (60 - tau * (180 - 120 * tau)) / ramp_time ** 2
+    return s, sd, sdd
+
+
+def ramp_in(fourier: Fourier, start, t, ramp_time: float | None = None):
+    """q_r, q̇_r, q̈_r (each (N, n)) of the excitation ramped in from the posture ``start``:
+    q_r = q_s + s(t/T) (q(t) - q_s) over T = ``ramp_time`` (default one period), then the
+    excitation itself -- what the generated ``<p>_excite.c`` follows."""
+    ramp_time = fourier.period if ramp_time is None else ramp_time
+    q, qd, qdd = fourier.evaluate(t)
+    s, sd, sdd = (v[:, None] for v in blend(np.asarray(t, float) / ramp_time, ramp_time))
+    away = q - np.asarray(start, float)
+    return start + s * away, s * qd + sd * away, s * qdd + 2 * sd * qd + sdd * away
+
+
 def write_excitation(path: Path, robot_name: str, fourier: Fourier, condition_number: float,
-                     margins: dict) -> None:
+                     margins: dict, scaled_condition_number: float | None = None) -> None:
+    """The excitation file; ``condition_number`` is cond(W_b), ``scaled_condition_number`` that of
+    W_b with unit-norm columns (independent of the parameters' units)."""
     data = {
         "robot": robot_name,
         "period": float(fourier.period),
@@ -68,14 +93,13 @@ def write_excitation(path: Path, robot_name: str, fourier: Fourier, condition_nu
         "a": [[float(v) for v in row] for row in fourier.a],
         "b": [[float(v) for v in row] for row in fourier.b],
         "condition_number": float(condition_number),
+        **({} if scaled_condition_number is None else {"scaled_condition_number": float(scaled_condition_number)}),
         "margins": margins,
     }
     text = ("# Excitation trajectory (hinfgen excite): Swevers' Fourier form, q_i(t) = q_i0 + sum_l\n"
             "# [a_il/(omega_f l) sin(omega_f l t) - b_il/(omega_f l) cos(omega_f l t)]; starts at rest.\n"
             + yaml.safe_dump(data, sort_keys=False))
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    write_file(path, text)
 
 
 def read_excitation(path: Path, ndof: int, robot_name: str | None = None) -> Fourier:

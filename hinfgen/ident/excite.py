@@ -1,13 +1,13 @@
-"""Optimised excitation (Swevers et al. 1997; identification notes, section 3).
+"""Optimised excitation (Swevers et al. 1997; docs/theory.md §8).
 
-The Fourier coefficients (``excitation.Fourier``: q0, a, b) minimise log cond(W_b), W_b the
-base regressor (``regressor``, ``baseparams``: link, armature and friction columns) stacked at
-``POINTS`` instants of one period, by SLSQP from several seeds. The trajectory starts at rest
-(q̇(0) = sum_l a_il = 0, q̈(0) = w_f sum_l l b_il = 0, linear equalities) and keeps, at the same
-instants, within ``1 - MARGIN`` of the position, velocity, acceleration and torque limits
-(torques of the nominal model: Y phi). q, q̇, q̈ are linear in the coefficients; the gradient
-of log cond is ``u_1 v_1^T / s_1 - u_r v_r^T / s_r`` pulled back through the regressor by
-CasADi's reverse mode, and the torque constraints' Jacobian is CasADi's too.
+The Fourier coefficients (``excitation.Fourier``: q0, a, b) minimise the column-scaled
+condition number of the base regressor along ``POINTS`` instants of one period
+(``excitecriterion``: unit-free, unlike cond(W_b), which is reported beside it), by SLSQP from
+several seeds. The trajectory starts at rest and keeps, at the same instants and along the
+ramp-in from the starting posture (``excitation.ramp_in``), within ``1 - MARGIN`` of the
+position, velocity, acceleration and torque limits (``exciteconstraints``); a final iterate
+outside them is scaled down about q0. ``random_excitation`` is the baseline: a random
+trajectory of the same form, scaled to the largest amplitude within the same limits.
 """
 from __future__ import annotations
 
@@ -15,21 +15,24 @@ import dataclasses
 import time
 from typing import Callable
 
-import casadi as ca
 import numpy as np
 import scipy.optimize
 from threadpoolctl import threadpool_limits
 
 from . import baseparams
 from ..util.errors import HinfgenError
-from .excitation import Fourier
+from .excitation import Fourier, ramp_in
+from .excitecriterion import Criterion
+from .exciteconstraints import feasible, limit_constraint, rest_constraint, torque_constraint
+from .excitemaps import fourier_maps, ramp_maps, rest_matrix, unpack
 from ..robot.model import Robot
-from .regressor import build_regressor, drive_columns, standard_parameters
+from .regressor import Regressor, build_regressor, standard_parameters
 
 POINTS = 100  # instants per period where W_b and the limits are evaluated
+RAMP_POINTS = 60  # instants of the ramp-in where its velocity and acceleration limits are evaluated
 MARGIN = 0.03  # the limits are kept with this relative margin between the instants
 SHRINK, SHRINK_STEPS = 0.98, 40  # a final iterate outside the limits is scaled down about q0 by these
-CHECK_POINTS = 2000  # instants per period where the final margins are measured
+CHECK_POINTS = 2000  # instants per period (and per ramp-in) where the final margins are measured
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,43 +67,27 @@ def limits_of(robot: Robot, max_velocity: float | None = None, max_acceleration:
 @dataclasses.dataclass(frozen=True, eq=False)
 class Excitation:
     fourier: Fourier
-    condition_number: float
+    condition_number: float  # cond(W_b)
+    scaled_condition_number: float  # cond(W_b D), unit-norm columns: what is minimised
     margins: dict
-    seeds: list  # (seed, condition number, iterations)
+    seeds: list  # (seed, scaled condition number, iterations, within the limits)
     seconds: float
 
 
-def _linear_maps(omega: float, harmonics: int, n: int, t: np.ndarray):
-    """Matrices B (len(t) n x nx) with q = Bq x etc., x = (q0, a row-major, b row-major)."""
-    wl = omega * np.arange(1, harmonics + 1)
-    s, c = np.sin(np.outer(t, wl)), np.cos(np.outer(t, wl))
-    eye = np.eye(n)
-
-    def block(coef_a, coef_b, offset):
-        # rows (k, i): state k, joint i
-        out = np.zeros((t.size, n, n * (1 + 2 * harmonics)))
-        out[:, :, :n] = offset * eye
-        out[:, :, n:n + n * harmonics] = np.einsum("ij,kl->kijl", eye, coef_a).reshape(t.size, n, -1)
-        out[:, :, n + n * harmonics:] = np.einsum("ij,kl->kijl", eye, coef_b).reshape(t.size, n, -1)
-        return out.reshape(t.size * n, -1)
-
-    return block(s / wl, -c / wl, 1.0), block(c, s, 0.0), block(-s * wl, c * wl, 0.0)
-
-
-def _unpack(x: np.ndarray, n: int, harmonics: int, omega: float) -> Fourier:
-    return Fourier(omega, x[:n].copy(), x[n:n + n * harmonics].reshape(n, harmonics).copy(),
-                   x[n + n * harmonics:].reshape(n, harmonics).copy())
-
-
-def margins_of(robot: Robot, fourier: Fourier, limits: ExcitationLimits, regressor=None) -> dict:
-    """Smallest distance to every limit over one period, per joint (finely sampled)."""
+def margins_of(robot: Robot, fourier: Fourier, limits: ExcitationLimits, regressor=None, start=None) -> dict:
+    """Smallest distance to every limit over one period, per joint (finely sampled), and over the
+    ramp-in from ``start`` (default: the excitation's own q(0)) for the velocity and acceleration."""
     reg = regressor or build_regressor(robot)
     t = np.linspace(0, fourier.period, CHECK_POINTS, endpoint=False)
     q, qd, qdd = fourier.evaluate(t)
+    start = q[0] if start is None else np.asarray(start, float)
+    _, ramp_qd, ramp_qdd = ramp_in(fourier, start, np.linspace(0, fourier.period, CHECK_POINTS))
     out = {
         "position": np.minimum(q.min(0) - limits.position[:, 0], limits.position[:, 1] - q.max(0)).tolist(),
         "velocity": (limits.velocity - np.abs(qd).max(0)).tolist(),
         "acceleration": (limits.acceleration - np.abs(qdd).max(0)).tolist(),
+        "ramp_in_velocity": (limits.velocity - np.abs(ramp_qd).max(0)).tolist(),
+        "ramp_in_acceleration": (limits.acceleration - np.abs(ramp_qdd).max(0)).tolist(),
     }
     if limits.torque is not None:
         tau = reg.evaluate(q, qd, qdd) @ standard_parameters(robot)
@@ -108,124 +95,152 @@ def margins_of(robot: Robot, fourier: Fourier, limits: ExcitationLimits, regress
     return out
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class Problem:
+    """What every seed shares: the criterion, the constraints, the centre of the position limits."""
+
+    n: int
+    harmonics: int
+    omega: float
+    regressor: Regressor
+    criterion: Criterion
+    constraints: list
+    centre: np.ndarray
+
+    def feasible(self, x: np.ndarray) -> bool:
+        return feasible(self.constraints, x)
+
+    def fourier(self, x: np.ndarray) -> Fourier:
+        return unpack(x, self.n, self.harmonics, self.omega)
+
+
+def _check_start(robot: Robot, limits: ExcitationLimits, start) -> np.ndarray | None:
+    if start is None:
+        return None
+    start = np.asarray(start, float)
+    if start.shape != (robot.ndof,) or not np.all(np.isfinite(start)):
+        raise HinfgenError(f"the starting posture must be {robot.ndof} finite numbers, got {start.tolist()}")
+    outside = [robot.joints[i].name for i in range(robot.ndof)
+               if not limits.position[i, 0] <= start[i] <= limits.position[i, 1]]
+    if outside:
+        raise HinfgenError(f"the starting posture is outside the position limits of {', '.join(outside)}")
+    return start
+
+
+def problem_of(robot: Robot, limits: ExcitationLimits, period: float, harmonics: int, start=None) -> Problem:
+    n, omega = robot.ndof, 2 * np.pi / period
+    reg = build_regressor(robot)
+    maps = fourier_maps(omega, harmonics, n, np.arange(POINTS) * period / POINTS)
+    ramp = ramp_maps(omega, harmonics, n, period, RAMP_POINTS, _check_start(robot, limits, start))
+    keep = 1.0 - MARGIN
+    constraints = [limit_constraint(maps, ramp, limits, keep)]
+    if limits.torque is not None:
+        constraints.append(torque_constraint(reg, robot, maps, limits.torque, keep))
+    constraints.append(rest_constraint(n, harmonics))
+    return Problem(n, harmonics, omega, reg, Criterion(reg, baseparams.numeric(reg), maps), constraints,
+                   limits.position.mean(axis=1))
+
+
+def _random_coefficients(problem: Problem, limits: ExcitationLimits, seed: int) -> np.ndarray:
+    """q0 uniform in the middle half of the position limits (drawn again while the robot could not
+    hold it still within the torque limits), a_il and b_il normal with standard deviation 1 / l
+    (the harmonics' velocities decay like 1/l), at rest at t = 0 (projected onto the rest
+    conditions), then each joint's motion scaled to its own position, velocity and acceleration
+    limits (along one period)."""
+    n, harmonics = problem.n, problem.harmonics
+    rng = np.random.default_rng(seed)
+    quarter = (limits.position[:, 1] - limits.position[:, 0]) / 4
+    for _ in range(100):
+        q0 = problem.centre + rng.uniform(-quarter, quarter)
+        if problem.feasible(np.concatenate([q0, np.zeros(2 * n * harmonics)])):
+            break
+    decay = np.tile(np.tile(1.0 / np.arange(1, harmonics + 1), n), 2)
+    x = np.concatenate([q0, decay * rng.normal(size=2 * n * harmonics)])
+    rest = rest_matrix(n, harmonics)
+    x -= np.linalg.pinv(rest) @ (rest @ x)
+    fourier = problem.fourier(x)
+    q, qd, qdd = fourier.evaluate(np.linspace(0, fourier.period, CHECK_POINTS, endpoint=False))
+    joint = np.min([np.minimum(limits.position[:, 1] - q0, q0 - limits.position[:, 0]) / np.abs(q - q0).max(0), limits.velocity / np.abs(qd).max(0),
+                    limits.acceleration / np.abs(qdd).max(0)], axis=0)
+    return np.concatenate([x[:n], (x[n:].reshape(2, n, harmonics) * joint[:, None]).reshape(-1)])
+
+
+def _largest_within_limits(problem: Problem, x: np.ndarray, steps: int = 20) -> np.ndarray:
+    """x with its motion about q0 scaled by the largest factor that keeps it within the limits: the
+    affine limits' factor exactly, then bisection below it for the torques."""
+    n = problem.n
+
+    def scaled(factor):
+        return np.concatenate([x[:n], factor * x[n:]])
+
+    linear = problem.constraints[0]["fun"]
+    at_rest, slope = linear(scaled(0.0)), linear(scaled(1.0)) - linear(scaled(0.0))
+    shrinking = slope < 0
+    high = float(np.min(at_rest[shrinking] / -slope[shrinking])) if np.any(shrinking) else 1e6
+    if problem.feasible(scaled(high)):
+        return scaled(high)
+    low = 0.0
+    for _ in range(steps):
+        middle = (low + high) / 2
+        low, high = (middle, high) if problem.feasible(scaled(middle)) else (low, middle)
+    return scaled(low)
+
+
+def _shrunk_into_limits(problem: Problem, x: np.ndarray) -> tuple[np.ndarray, int]:
+    """SLSQP's last iterate, scaled down about q0 until it is within the limits (at most SHRINK_STEPS)."""
+    x, shrunk = x.copy(), 0
+    while not problem.feasible(x) and shrunk < SHRINK_STEPS:
+        x[problem.n:] *= SHRINK
+        shrunk += 1
+    return x, shrunk
+
+
+def random_excitation(robot: Robot, limits: ExcitationLimits, period: float, harmonics: int, seed: int,
+                      start=None, problem: Problem | None = None) -> Excitation:
+    """The baseline: random coefficients of the same form (at rest at t = 0, 1/l decay of the
+    harmonics), scaled to the largest amplitude within the same limits."""
+    begin = time.perf_counter()
+    problem = problem or problem_of(robot, limits, period, harmonics, start)
+    x = _largest_within_limits(problem, _random_coefficients(problem, limits, 1000 + seed))
+    plain, scaled = problem.criterion.condition_numbers(x)
+    fourier = problem.fourier(x)
+    return Excitation(fourier, plain, scaled, margins_of(robot, fourier, limits, problem.regressor, start),
+                      [(seed, scaled, 0, True)], time.perf_counter() - begin)
+
+
+def _one_seed(problem: Problem, limits: ExcitationLimits, seed: int, max_iterations: int):
+    x0 = _largest_within_limits(problem, _random_coefficients(problem, limits, seed))
+    x0[problem.n:] /= 1.5  # start inside the limits, not on them
+    result = scipy.optimize.minimize(problem.criterion, x0, jac=True, method="SLSQP",
+                                     constraints=problem.constraints,
+                                     options={"maxiter": max_iterations, "ftol": 1e-6})
+    x, shrunk = _shrunk_into_limits(problem, result.x)
+    return x, shrunk, result
+
+
 @threadpool_limits.wrap(limits=1, user_api="blas")  # small SVDs: BLAS threads only cost (15x on 2 loaded cores)
 def optimise(robot: Robot, limits: ExcitationLimits, period: float = 10.0, harmonics: int = 5,
-             seeds: int = 3, max_iterations: int = 50, progress: Callable[[str], None] = lambda _: None) -> Excitation:
-    start = time.perf_counter()
-    n = robot.ndof
-    omega = 2 * np.pi / period
-    reg = build_regressor(robot)
-    base = baseparams.numeric(reg)
-    t = np.arange(POINTS) * period / POINTS
-    bq, bqd, bqdd = _linear_maps(omega, harmonics, n, t)
-    nx = bq.shape[1]
-    x_sym = ca.MX.sym("x", nx)
-
-    def states(matrix):
-        return ca.reshape(ca.mtimes(ca.DM(matrix), x_sym), n, POINTS)
-
-    mapped = reg.function.map(POINTS, "serial")
-    links_of = ca.Function("links", [x_sym], [mapped(states(bq), states(bqd), states(bqdd))])  # n x 10n POINTS
-    links_reverse = links_of.reverse(1)
-    phi = standard_parameters(robot)
-    q_s, qd_s, qdd_s = (ca.SX.sym(k, n) for k in ("q", "qd", "qdd"))
-    tau_s = ca.mtimes(reg.function(q_s, qd_s, qdd_s), ca.DM(phi[:10 * n]))
-    torque_map = ca.Function("torque", [q_s, qd_s, qdd_s], [tau_s, ca.jacobian(tau_s, ca.vertcat(q_s, qd_s, qdd_s))]
-                             ).map(POINTS, "serial")
-    maps = np.stack([m.reshape(POINTS, n, nx) for m in (bq, bqd, bqdd)], axis=2)  # (POINTS, n, 3, nx)
-
-    def torque_links(x):
-        tau, jac = torque_map(*((b @ x).reshape(POINTS, n).T for b in (bq, bqd, bqdd)))
-        jac = np.asarray(jac).reshape(n, POINTS, 3, n).transpose(1, 0, 2, 3)  # (k, i, kind, j)
-        return np.asarray(tau).T.reshape(-1), np.einsum("kiaj,kjax->kix", jac, maps).reshape(POINTS * n, nx)
-
-    drive_phi = phi[10 * n:].reshape(n, 4)
-    independent = base.independent
-
-    def rows(x):
-        block = np.asarray(links_of(x)).reshape(n, POINTS, 10 * n).transpose(1, 0, 2)
-        qd, qdd = (bqd @ x).reshape(POINTS, n), (bqdd @ x).reshape(POINTS, n)
-        return np.concatenate([block, drive_columns(qd, qdd)], axis=2)
-
-    def objective(x):
-        w = rows(x)[:, :, independent].reshape(POINTS * n, -1)
-        u, s, vt = np.linalg.svd(w, full_matrices=False)
-        if s[-1] <= 0:
-            return 1e3, np.zeros(nx)
-        g = np.outer(u[:, 0], vt[0]) / s[0] - np.outer(u[:, -1], vt[-1]) / s[-1]
-        full = np.zeros((POINTS, n, 14 * n))
-        full[:, :, independent] = g.reshape(POINTS, n, -1)
-        adj = full[:, :, :10 * n].transpose(1, 0, 2).reshape(n, POINTS * 10 * n)
-        grad = np.asarray(links_reverse(x, 0, adj)).reshape(-1)
-        drive = full[:, :, 10 * n:].reshape(POINTS, n, n, 4)
-        grad += bqdd.T @ np.einsum("kii->ki", drive[..., 0]).reshape(-1)
-        grad += bqd.T @ np.einsum("kii->ki", drive[..., 1]).reshape(-1)
-        return float(np.log(s[0] / s[-1])), grad
-
-    keep = 1.0 - MARGIN
-    lo, hi = limits.position[:, 0], limits.position[:, 1]
-    span = keep * (hi - lo) / 2
-    centre = (hi + lo) / 2
-    velocity, acceleration = np.tile(keep * limits.velocity, POINTS), np.tile(keep * limits.acceleration, POINTS)
-    lin_a = np.vstack([bq, -bq, bqd, -bqd, bqdd, -bqdd])
-    lin_b = np.concatenate([-(np.tile(centre - span, POINTS)), np.tile(centre + span, POINTS),
-                            velocity, velocity, acceleration, acceleration])
-    constraints = [{"type": "ineq", "fun": lambda x: lin_a @ x + lin_b, "jac": lambda x: lin_a}]
-    if limits.torque is not None:
-        t_max = np.tile(keep * limits.torque, POINTS)
-        drive_rows = (bqdd * np.tile(drive_phi[:, 0], POINTS)[:, None]
-                      + bqd * np.tile(drive_phi[:, 1], POINTS)[:, None])  # armature and viscous torques
-        coulomb = np.tile(np.maximum(drive_phi[:, 2], -drive_phi[:, 3]), POINTS)
-
-        cache = {}
-
-        def torque(x):
-            key = x.tobytes()
-            if key not in cache:
-                tau, jac = torque_links(x)
-                cache.clear()
-                cache[key] = (tau + drive_rows @ x, jac + drive_rows)
-            return cache[key]
-
-        constraints.append({"type": "ineq", "fun": lambda x: np.concatenate([t_max - coulomb - torque(x)[0],
-                                                                              t_max - coulomb + torque(x)[0]]),
-                            "jac": lambda x: np.vstack([-torque(x)[1], torque(x)[1]])})
-    rest = np.zeros((2 * n, nx))
-    for i in range(n):
-        rest[i, n + i * harmonics:n + (i + 1) * harmonics] = 1.0
-        first_b = n + n * harmonics + i * harmonics
-        rest[n + i, first_b:first_b + harmonics] = np.arange(1, harmonics + 1)
-    constraints.append({"type": "eq", "fun": lambda x: rest @ x, "jac": lambda x: rest})
-
-    def feasible(x):
-        return all(np.all(c["fun"](x) >= 0) for c in constraints if c["type"] == "ineq")
-
+             seeds: int = 3, max_iterations: int = 50, progress: Callable[[str], None] = lambda _: None,
+             start=None) -> Excitation:
+    """The best of ``seeds`` SLSQP runs (``start``: the posture the ramp-in begins at, default the
+    excitation's own q(0))."""
+    begin = time.perf_counter()
+    problem = problem_of(robot, limits, period, harmonics, start)
     best, tried = None, []
     for seed in range(seeds):
-        rng = np.random.default_rng(seed)
-        x0 = np.concatenate([centre, 0.2 * rng.normal(size=2 * n * harmonics) * np.repeat(
-            np.tile(limits.velocity, 2), harmonics) / harmonics])
-        x0 -= np.linalg.pinv(rest) @ (rest @ x0)  # at rest at t = 0
-        shrink = max(1.0, float(np.max(np.abs(bqd @ x0) / velocity)),
-                     float(np.max(np.abs(bq @ x0 - np.tile(centre, POINTS)) / np.tile(span, POINTS))))
-        x0[n:] /= 1.5 * shrink
-        result = scipy.optimize.minimize(objective, x0, jac=True, method="SLSQP", constraints=constraints,
-                                         options={"maxiter": max_iterations, "ftol": 1e-6})
-        x, shrunk = result.x.copy(), 0
-        while not feasible(x) and shrunk < SHRINK_STEPS:  # scale the motion about q0 into the limits
-            x[n:] *= SHRINK
-            shrunk += 1
-        cond = float(np.exp(objective(x)[0]))
-        ok = feasible(x)
-        tried.append((seed, cond, int(result.nit), ok))
+        x, shrunk, result = _one_seed(problem, limits, seed, max_iterations)
+        plain, scaled = problem.criterion.condition_numbers(x)
+        ok = problem.feasible(x)
+        tried.append((seed, scaled, int(result.nit), ok))
         note = f", amplitude x {SHRINK ** shrunk:.3g} to stay within the limits" if shrunk and ok else ""
-        progress(f"seed {seed}: cond(W_b) = {cond:.4g} after {result.nit} SLSQP iterations "
-                 f"({result.message.rstrip('.')}){note}"
-                 f"{'' if ok else ' (outside the limits, discarded)'} ({time.perf_counter() - start:.1f} s)")
-        if ok and (best is None or cond < best[1]):
-            best = (x, cond)
+        progress(f"seed {seed}: scaled cond(W_b D) = {scaled:.4g} (plain cond(W_b) = {plain:.4g}) after "
+                 f"{result.nit} SLSQP iterations ({result.message.rstrip('.')}){note}"
+                 f"{'' if ok else ' (outside the limits, discarded)'} ({time.perf_counter() - begin:.1f} s)")
+        if ok and (best is None or scaled < best[2]):
+            best = (x, plain, scaled)
     if best is None:
         raise HinfgenError("no seed found an excitation within the limits; widen the limits or change "
                            "--period / --harmonics")
-    fourier = _unpack(best[0], n, harmonics, omega)
-    return Excitation(fourier, best[1], margins_of(robot, fourier, limits, reg), tried, time.perf_counter() - start)
+    fourier = problem.fourier(best[0])
+    return Excitation(fourier, best[1], best[2], margins_of(robot, fourier, limits, problem.regressor, start),
+                      tried, time.perf_counter() - begin)
