@@ -130,7 +130,8 @@ def _check_start(robot: Robot, limits: ExcitationLimits, start) -> np.ndarray | 
 def problem_of(robot: Robot, limits: ExcitationLimits, period: float, harmonics: int, start=None) -> Problem:
     n, omega = robot.ndof, 2 * np.pi / period
     reg = build_regressor(robot)
-    maps = fourier_maps(omega, harmonics, n, np.arange(POINTS) * period / POINTS)
+    # half a step off the period boundary, where the excitation is at rest and the Coulomb columns jump
+    maps = fourier_maps(omega, harmonics, n, (np.arange(POINTS) + 0.5) * period / POINTS)
     ramp = ramp_maps(omega, harmonics, n, period, RAMP_POINTS, _check_start(robot, limits, start))
     keep = 1.0 - MARGIN
     constraints = [limit_constraint(maps, ramp, limits, keep)]
