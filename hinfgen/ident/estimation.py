@@ -202,10 +202,17 @@ def _consistent(cp, w_weighted, y_weighted, base, ndof, prior) -> Consistent:
                                "robot enough (see the relative standard deviations)")
         return np.array(phi.value, dtype=float), str(problem.status)
 
-    best = start
-    for _ in range(REFINEMENTS):  # re-centred: the solver's relative accuracy applies to ever smaller moves
-        best, solved = around(best, lambda phi, misfit: (misfit, []))
-    status = f"closest consistent fit ({solved}, {REFINEMENTS} refinements)"
+    best, solved = around(start, lambda phi, misfit: (misfit, []))
+    refined = 1
+    for _ in range(REFINEMENTS - 1):  # re-centred: the solver's relative accuracy applies to ever smaller moves
+        try:
+            closer, solved_closer = around(best, lambda phi, misfit: (misfit, []))
+        except HinfgenError:
+            break  # a numerical failure of a refinement keeps the consistent fit already found
+        if misfit_of(closer) <= misfit_of(best) and physical(closer, ndof):
+            best, solved = closer, solved_closer
+            refined += 1
+    status = f"closest consistent fit ({solved}, {refined} solution{'s' if refined > 1 else ''})"
     if null.size:
         bound = misfit_of(best) * (1 + FIT_SLACK)
         closer, solved = around(best, lambda phi, misfit: (cp.norm(null @ (phi - prior)), [misfit <= bound]))

@@ -2,8 +2,8 @@
 
 Every link's ``mass``, ``com`` and ``inertia`` (back in the file's DH link frame) and every
 joint's ``armature`` and ``friction`` (viscous, Coulomb) are replaced by the physically
-consistent estimate; the rest of the file is kept (comments are not: the file is re-written
-from its data). A payload is already part of the identified last link, so it is removed.
+consistent estimate; the rest of the file is kept as it was -- comments, key order and the
+style of every sequence (a ``ruamel.yaml`` round trip). A payload is already part of the identified last link, so it is removed.
 Static friction, Stribeck velocity and dead zone are not identified: they are kept, and a
 static friction below the new Coulomb friction is raised to it (the header says which).
 An ``identification:`` block records, date-free, the data files' hashes, the method, the base
@@ -11,8 +11,9 @@ parameters with their relative standard deviations and the residual and validati
 """
 from __future__ import annotations
 
+import io
+
 import numpy as np
-import yaml
 
 from ..util import exact
 from ..util.errors import HinfgenError
@@ -57,8 +58,40 @@ def consistent_values(joint) -> dict:
             "coulomb": [max(float(joint.friction.coulomb[0]), 0.0), min(float(joint.friction.coulomb[1]), 0.0)]}
 
 
+def _round_trip():
+    from ruamel.yaml import YAML
+
+    yaml_rt = YAML(typ="rt")
+    yaml_rt.width = 110
+    yaml_rt.preserve_quotes = True
+    yaml_rt.indent(mapping=2, sequence=4, offset=2)
+    return yaml_rt
+
+
+def _set_sequence(mapping, key: str, values: list) -> None:
+    """``mapping[key] = values``, keeping the style (flow or block) of a sequence already there."""
+    from ruamel.yaml.comments import CommentedSeq
+
+    old = mapping.get(key) if isinstance(mapping, dict) else mapping[key]
+    if isinstance(old, CommentedSeq) and len(old) == len(values):
+        for k, value in enumerate(values):
+            if isinstance(value, list):
+                _set_sequence(old, k, value)
+            else:
+                old[k] = value
+        return
+    new = CommentedSeq(values)
+    new.fa.set_flow_style()
+    mapping[key] = new
+
+
 def identified_yaml(source_text: str, source_name: str, result: Identification, method: str) -> str:
-    data = yaml.safe_load(source_text)
+    """The input file with the identified values in place: its comments, key order and styles kept
+    (a ruamel.yaml round trip)."""
+    from ruamel.yaml.comments import CommentedMap
+
+    yaml_rt = _round_trip()
+    data = yaml_rt.load(source_text)
     if not isinstance(data, dict) or not isinstance(data.get("links"), list):
         raise HinfgenError(f"{source_name}: not a YAML robot file with links; cannot write the identified file")
     notes = []
@@ -68,28 +101,31 @@ def identified_yaml(source_text: str, source_name: str, result: Identification, 
         values = consistent_values(joint)
         com, inertia = _to_dh_frame(link, data.get("convention"), values["com"], values["inertia"])
         link["mass"] = values["mass"]
-        link["com"] = _numbers(com)
-        link["inertia"] = [_numbers(row) for row in _cone(inertia)]
+        _set_sequence(link, "com", _numbers(com))
+        _set_sequence(link, "inertia", [_numbers(row) for row in _cone(inertia)])
         link["armature"] = values["armature"]
         if isinstance(link.get("drive"), dict):
             link["drive"].pop("rotor_inertia", None)  # the identified armature replaces it
-        friction = dict(link.get("friction") or {})
+        if not isinstance(link.get("friction"), dict):
+            link["friction"] = CommentedMap()
+        friction = link["friction"]
         friction["viscous"] = values["viscous"]
         coulomb = values["coulomb"]
-        friction["coulomb"] = coulomb
+        _set_sequence(friction, "coulomb", coulomb)
         if "static" in friction and friction["static"] < max(coulomb[0], -coulomb[1]):
             friction["static"] = max(coulomb[0], -coulomb[1])
             notes.append(f"links[{i}].friction.static raised to the identified Coulomb friction")
-        link["friction"] = friction
     if isinstance(data.get("assumed"), list):
-        data["assumed"] = [k for k in data["assumed"] if k not in ("com", "inertia", "friction")]
+        _set_sequence(data, "assumed", [k for k in data["assumed"] if k not in ("com", "inertia", "friction")])
     data["source"] = f"{data.get('source', source_name)} Inertial parameters, armature and friction: identified."
     data["identification"] = record(result, method)
     header = ["# Identified by hinfgen identify from the robot file " + source_name + ":",
               "# every link's mass, com, inertia, armature and friction are the physically consistent",
               "# estimate from the measurements listed under identification (sha256 of each file)."]
     header += [f"# Note: {note}." for note in notes]
-    return "\n".join(header) + "\n" + yaml.safe_dump(data, sort_keys=False, width=110)
+    text = io.StringIO()
+    yaml_rt.dump(data, text)
+    return "\n".join(header) + "\n" + text.getvalue()
 
 
 def record(result: Identification, method: str) -> dict:
