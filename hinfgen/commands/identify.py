@@ -52,6 +52,13 @@ def register(subparsers) -> None:
     parser.add_argument("--cutoff", type=float, default=10.0, metavar="HZ",
                         help="cut-off of the zero-phase low-pass filter (default 10 Hz; 5-10 x the excitation's "
                              "highest frequency)")
+    parser.add_argument("--torque-offset", action="store_true",
+                        help="the torques carry a constant offset per joint (motor currents times gains): identify "
+                             "it (reported, not written into the robot; the Coulomb pair's asymmetry is then not "
+                             "separable from it)")
+    parser.add_argument("--keep-prior", action="store_true",
+                        help="leave armature and friction that no data can separate from the link inertias at the "
+                             "input file's values (default: regroup them into the link parameters, value 0)")
     parser.set_defaults(func=run)
 
 
@@ -99,7 +106,8 @@ def run(args) -> int:
     def progress(message):
         print(f"identify: {message}", file=sys.stderr, flush=True)
 
-    result = identify(robot, data, args.cutoff, checks, progress)
+    result = identify(robot, data, args.cutoff, checks, progress, torque_offset=args.torque_offset,
+                      keep_prior=args.keep_prior)
     for note in result.notes:
         progress(note)
     robot_file = _identified_file(args, result, METHOD.format(cutoff=args.cutoff))
@@ -114,5 +122,9 @@ def run(args) -> int:
               f"file): {'; '.join(unexcited)}")
     print(f"{len(result.consistent.from_prior)} standard parameters are (partly) set by the input file's values, "
           "the data do not determine them: " + ", ".join(result.base.names[k] for k in result.consistent.from_prior))
+    for line in result.inseparable_report():
+        print(f"INSEPARABLE {line}")
+    if result.torque_offset is not None:
+        print("torque offset per joint: " + ", ".join(f"{v:.4g}" for v in result.torque_offset))
     print(f"identified in {result.seconds:.2f} s; wrote {out} and {report}")
     return 0

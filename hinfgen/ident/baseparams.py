@@ -52,6 +52,18 @@ class BaseParameters:
         return out
 
 
+def inseparable(base: BaseParameters, indices, tolerance: float = 1e-6) -> dict[int, list[str]]:
+    """The standard parameters among ``indices`` that no data can separate from others: e_k is not
+    in the row space of K (theta_b = K phi). Each with the base parameters it is part of."""
+    projector = np.linalg.pinv(base.K) @ base.K
+    labels = base.labels()
+    out = {}
+    for k in indices:
+        if np.linalg.norm(projector[:, k] - np.eye(len(base.names))[:, k]) > tolerance:
+            out[int(k)] = [labels[r] for r in np.flatnonzero(np.abs(base.K[:, k]) > 1e-9)]
+    return out
+
+
 def random_states(robot: Robot, count: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``count`` states: q uniform over the position limits (else [-pi, pi], [-1, 1] m for prismatic),
     qd and qdd standard normal; seeded, so always the same."""
@@ -79,11 +91,21 @@ def from_matrix(w: np.ndarray, names: list[str]) -> BaseParameters:
     return BaseParameters(names, independent, k[order], np.sqrt(np.mean(w[:, independent] ** 2, axis=0)))
 
 
-def numeric(regressor: Regressor, seed: int = 0) -> BaseParameters:
-    """The base parameters of the whole model (link and drive columns) from random states."""
+def offset_columns(rows: int, ndof: int) -> np.ndarray:
+    """(rows, n): a constant torque on each joint, for rows ordered state by state."""
+    return np.tile(np.eye(ndof), (rows // ndof, 1))
+
+
+def numeric(regressor: Regressor, seed: int = 0, offsets: bool = False) -> BaseParameters:
+    """The base parameters of the whole model (link and drive columns, and with ``offsets`` a
+    constant torque offset per joint, ``offset_i``) from random states."""
     robot = regressor.robot
     count = max(50, STATES_PER_PARAMETER * len(regressor.names) // robot.ndof)
-    return from_matrix(regressor.stacked(*random_states(robot, count, seed)), regressor.names)
+    w, names = regressor.stacked(*random_states(robot, count, seed)), list(regressor.names)
+    if offsets:
+        w = np.hstack([w, offset_columns(w.shape[0], robot.ndof)])
+        names += [f"offset_{i + 1}" for i in range(robot.ndof)]
+    return from_matrix(w, names)
 
 
 def regrouping_matrix(robot: Robot) -> np.ndarray:

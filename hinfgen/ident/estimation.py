@@ -125,7 +125,7 @@ def physical(phi: np.ndarray, ndof: int, tolerance: float = 1e-9) -> bool:
         pseudo = pseudo_inertia(phi, j)
         if np.linalg.eigvalsh(pseudo)[0] < -tolerance * max(1.0, float(np.abs(pseudo).max())):
             return False
-    drive = phi[10 * ndof:].reshape(ndof, 4) * [1, 1, 1, -1]
+    drive = phi[10 * ndof:14 * ndof].reshape(ndof, 4) * [1, 1, 1, -1]  # a torque offset after them is free
     return bool(np.all(drive >= -tolerance * max(1.0, float(np.abs(drive).max()))))
 
 

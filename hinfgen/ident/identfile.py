@@ -144,6 +144,8 @@ def record(result: Identification, method: str) -> dict:
         "base_parameters": base,
         "not_excited": result.unexcited(),
         "from_input_file": [result.base.names[k] for k in result.consistent.from_prior],
+        "inseparable": result.inseparable_report(),
+        **({} if result.torque_offset is None else {"torque_offset": _numbers(result.torque_offset)}),
         "residual_rms": _numbers(result.residual_rms),
         "residual_rms_least_squares": _numbers(result.residual_rms_ls),
         "validation": [{"file": v.file, "sha256": v.sha256, "rms": _numbers(v.rms),

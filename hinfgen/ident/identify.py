@@ -96,6 +96,30 @@ class Identification:
     validations: list
     notes: tuple
     seconds: float
+    inseparable: dict  # drive (and offset) parameter index -> the base parameters it is only seen in
+    kept_prior: bool  # the inseparable ones left at the input file's values (else regrouped: 0)
+
+    @property
+    def torque_offset(self) -> np.ndarray | None:
+        """(n,) the identified torque offsets, or None when they were not identified."""
+        n = self.robot.ndof
+        return self.consistent.phi[14 * n:] if self.consistent.phi.size > 14 * n else None
+
+    def inseparable_report(self) -> list[str]:
+        """One line per inseparable drive parameter: which, why, and what was done."""
+        names = self.base.names
+        prior = standard_parameters(self.prior)
+        out = []
+        for k, groups in self.inseparable.items():
+            kind = {"Ia": "armature", "Fv": "viscous friction", "Fc+": "Coulomb friction Tc+",
+                    "Fc-": "Coulomb friction Tc-", "offset": "torque offset"}[names[k].rsplit("_", 1)[0]]
+            joint = names[k].rsplit("_", 1)[1]
+            seen = "; ".join(groups) if groups else "nothing (it never acts)"
+            done = (f"left at the input file's value {prior[k]:.4g} (--keep-prior)" if self.kept_prior and k < prior.size
+                    else "regrouped: set to 0, the combination is carried by the parameters it is grouped with")
+            out.append(f"joint {joint}: the {kind} ({names[k]}) cannot be separated by any data: it acts only "
+                       f"through {seen}; {done}")
+        return out
 
     @property
     def residual_rms_ls(self) -> np.ndarray:
@@ -110,23 +134,31 @@ class Identification:
         return [labels[k] for k in np.flatnonzero(~self.least_squares.excited)]
 
 
-def _rows(reg: Regressor, samples: Samples) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _rows_of(reg: Regressor, samples: Samples, offsets: bool) -> np.ndarray:
+    """(N, n, p) regressor rows, with a unit column per joint's torque offset when ``offsets``."""
+    rows = reg.evaluate(samples.q, samples.qd, samples.qdd, samples.coulomb)
+    if offsets:
+        rows = np.concatenate([rows, np.broadcast_to(np.eye(reg.ndof), (samples.count, reg.ndof, reg.ndof))], axis=2)
+    return rows
+
+
+def _rows(reg: Regressor, samples: Samples, offsets: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stacked regressor rows, torques and the joint of every row."""
-    w = reg.stacked(samples.q, samples.qd, samples.qdd, samples.coulomb)
-    return w, samples.tau.reshape(-1), np.tile(np.arange(reg.ndof), samples.count)
-
-
-def _rows_of(reg: Regressor, samples: Samples) -> np.ndarray:
-    return reg.evaluate(samples.q, samples.qd, samples.qdd, samples.coulomb)
-
-
-def _predict(reg: Regressor, samples: Samples, phi: np.ndarray) -> np.ndarray:
-    return _rows_of(reg, samples) @ phi
+    w = _rows_of(reg, samples, offsets)
+    return w.reshape(-1, w.shape[2]), samples.tau.reshape(-1), np.tile(np.arange(reg.ndof), samples.count)
 
 
 @threadpool_limits.wrap(limits=1, user_api="blas")  # tall-thin least squares: BLAS threads only cost
 def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: list[Measurement] = (),
-             progress: Callable[[str], None] = lambda _: None) -> Identification:
+             progress: Callable[[str], None] = lambda _: None, torque_offset: bool = False,
+             keep_prior: bool = False) -> Identification:
+    """``torque_offset``: the measured torques carry a constant offset per joint (motor currents
+    times the drive gains usually do), identified with the other parameters (``offset_i``, last in
+    phi, unconstrained); it is not part of the identified robot. Without it an offset can only
+    hide in the asymmetric Coulomb friction, where consistency (Tc+ >= 0 >= Tc-) refuses it.
+    Drive parameters that no data can separate from the link parameters (``baseparams.inseparable``:
+    a first joint's armature and the link's Jzz, ...) are regrouped (their prior set to 0, so the
+    consistent estimate puts the combination on the link) unless ``keep_prior``."""
     start = time.perf_counter()
     n = robot.ndof
     progress(f"filtering {len(data)} file(s) at {cutoff:g} Hz (zero-phase Butterworth, parallel on tau)")
@@ -134,8 +166,8 @@ def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: lis
     checks = [(m, prepare(m, cutoff)) for m in validate]
     progress(f"regressor of {robot.name} ({n} joints, {10 * n} link + {4 * n} drive parameters)")
     reg = build_regressor(robot)
-    base = baseparams.numeric(reg)
-    w, y, joint = _rows(reg, samples)
+    base = baseparams.numeric(reg, offsets=torque_offset)
+    w, y, joint = _rows(reg, samples, torque_offset)
     w_b = w[:, base.independent]
     if w_b.shape[0] < 2 * base.rank:
         raise HinfgenError(f"{samples.count} samples give {w_b.shape[0]} regression rows, too few for the "
@@ -145,19 +177,21 @@ def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: lis
     ls = estimation.least_squares(w_b, y, joint, n, base.scale)
     weight = ls.joint_weight[joint]
     progress("physically consistent parameters (SDP, Clarabel)")
-    prior = standard_parameters(robot)
+    prior = np.concatenate([standard_parameters(robot), np.zeros(n if torque_offset else 0)])
+    inseparable = baseparams.inseparable(base, range(10 * n, len(base.names)))
+    if not keep_prior:
+        prior[list(inseparable)] = 0.0
     sdp = estimation.consistent(w_b * weight[:, None], y * weight, base, n, prior)
-    identified = robot_with_parameters(robot, sdp.phi)
-    fitted = _predict(reg, samples, sdp.phi)
+    identified = robot_with_parameters(robot, sdp.phi[:14 * n])
+    fitted = _rows_of(reg, samples, torque_offset) @ sdp.phi
     residual = fitted - samples.tau
     theta_ls = np.where(ls.excited, ls.theta, base.K @ prior)
-    fitted_ls = _rows_of(reg, samples)[:, :, base.independent] @ theta_ls
+    fitted_ls = _rows_of(reg, samples, torque_offset)[:, :, base.independent] @ theta_ls
     validations = []
     for m, s in checks:
-        measured = s.tau
-        predicted_ls = _rows_of(reg, s)[:, :, base.independent] @ theta_ls
-        validations.append(Validation(m.file, m.sha256, measured, _predict(reg, s, sdp.phi), predicted_ls))
+        rows = _rows_of(reg, s, torque_offset)
+        validations.append(Validation(m.file, m.sha256, s.tau, rows @ sdp.phi, rows[:, :, base.independent] @ theta_ls))
     return Identification(identified, robot, base, ls, sdp, [(m.file, m.sha256) for m in data], w_b.shape[0],
                           np.sqrt(np.mean(residual ** 2, axis=0)), samples.tau, fitted, fitted_ls, validations,
                           samples.notes + tuple(n for _, s in checks for n in s.notes),
-                          time.perf_counter() - start)
+                          time.perf_counter() - start, inseparable, keep_prior)
