@@ -148,6 +148,17 @@ def _rows(reg: Regressor, samples: Samples, offsets: bool) -> tuple[np.ndarray, 
     return w.reshape(-1, w.shape[2]), samples.tau.reshape(-1), np.tile(np.arange(reg.ndof), samples.count)
 
 
+def _regrouped(prior: np.ndarray, base: baseparams.BaseParameters, indices: list[int]) -> np.ndarray:
+    """The prior with the parameters ``indices`` at 0 and what they contributed moved onto the others
+    of their base parameters (K phi unchanged): phi - phi_k d, d in the null space of K with d_k = 1."""
+    out = prior.copy()
+    others = [j for j in range(prior.size) if j not in indices]
+    for k in indices:
+        out[others] += out[k] * (np.linalg.pinv(base.K[:, others]) @ base.K[:, k])
+        out[k] = 0.0
+    return out
+
+
 @threadpool_limits.wrap(limits=1, user_api="blas")  # tall-thin least squares: BLAS threads only cost
 def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: list[Measurement] = (),
              progress: Callable[[str], None] = lambda _: None, torque_offset: bool = False,
@@ -180,7 +191,7 @@ def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: lis
     prior = np.concatenate([standard_parameters(robot), np.zeros(n if torque_offset else 0)])
     inseparable = baseparams.inseparable(base, range(10 * n, len(base.names)))
     if not keep_prior:
-        prior[list(inseparable)] = 0.0
+        prior = _regrouped(prior, base, list(inseparable))
     sdp = estimation.consistent(w_b * weight[:, None], y * weight, base, n, prior)
     identified = robot_with_parameters(robot, sdp.phi[:14 * n])
     fitted = _rows_of(reg, samples, torque_offset) @ sdp.phi
