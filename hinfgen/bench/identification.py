@@ -59,7 +59,8 @@ def bench_robot(spec: str, work: Path, config: Config) -> dict:
     excitation = yaml.safe_load(excite_file.read_text())
     record = yaml.safe_load(identified.read_text())["identification"]
     return {"robot": name, "excite_s": excite_wall, "excite_cpu_s": excite_cpu,
-            "condition_number": excitation["condition_number"], "measurement_s": simulate,
+            "condition_number": excitation["condition_number"],
+            "scaled_condition_number": excitation.get("scaled_condition_number"), "measurement_s": simulate,
             "identify_s": identify_wall, "identify_cpu_s": identify_cpu,
             "validation_relative_rms": record["validation"][0]["relative_rms"],
             "samples": int(PERIODS * PERIOD * 1000)}
@@ -69,13 +70,14 @@ def table(results: list[dict]) -> str:
     lines = ["# Identification workflow (`python -m hinfgen.bench.identification`)", "",
              f"Each step is one `hinfgen` process; {PERIODS} periods of {PERIOD:g} s at 1 kHz; goal: "
              f"`excite` and `identify` each under {GOAL_SECONDS:g} s.", "",
-             "| robot | excite s (CPU) | cond(W_b) | measurement s (each) | identify s (CPU) "
+             "| robot | excite s (CPU) | cond(W_b) | cond, unit-norm columns | measurement s (each) | identify s (CPU) "
              "| validation relative RMS, worst joint |",
-             "|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|"]
     for r in results:
         sims = ", ".join(f"{s:.1f}" for s in r["measurement_s"])
+        scaled = r.get("scaled_condition_number")
         lines.append(f"| {r['robot']} | {r['excite_s']:.1f} ({r['excite_cpu_s']:.1f}) | {r['condition_number']:.4g} "
-                     f"| {sims} | {r['identify_s']:.1f} ({r['identify_cpu_s']:.1f}) | "
+                     f"| {'-' if scaled is None else format(scaled, '.4g')} | {sims} | {r['identify_s']:.1f} ({r['identify_cpu_s']:.1f}) | "
                      f"{100 * max(r['validation_relative_rms']):.3g} % |")
     return "\n".join(lines) + "\n"
 

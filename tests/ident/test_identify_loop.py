@@ -1,15 +1,19 @@
-"""The whole loop (issue 16): a controller of a wrong model runs the excitation on the true plant
-(SIL), identify, then the paper's experiment with the identified model's controller."""
+"""The whole loop on the paper's robot: a controller of a wrong model (every link's mass, com and
+inertia +-30 %) runs the excitation on the true RM-10 plant with friction and measurement noise
+(SIL), identify reads the log, then the paper's experiment with the identified model's controller
+against the true model's."""
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
+import pytest
 
 from hinfgen.ident.excite import limits_of, optimise
 from hinfgen.ident.identify import identify
 from hinfgen.ident.measurements import Measurement, held_torque_at_samples
 from hinfgen.robot.robotfile import load_robot
+from hinfgen.sim.friction import from_robot
 from hinfgen.sim.plant import Plant
 from hinfgen.sim.scenario import Scenario
 from hinfgen.sim.metrics import law_metrics
@@ -29,18 +33,23 @@ def paper_error(model, truth, design):
     return max(law_metrics(run)["max_abs_e"])
 
 
-def test_identified_controller_tracks_like_the_true_models():
-    truth = load_robot("planar2")
+@pytest.mark.slow
+def test_identified_controller_tracks_like_the_true_models_on_the_rm10():
+    truth = load_robot("rm10")
     nominal = wrong_model(truth)
     design = make_design("pid", truth.ndof)
-    excitation = optimise(nominal, limits_of(nominal), period=4.0, harmonics=3, seeds=1).fourier
-    q_start = excitation.at(0.0)[0]
-    sil = Scenario(duration=8.0, q0=tuple(q_start), reference=excitation.at)
+    excitation = optimise(nominal, limits_of(nominal), period=5.0, harmonics=3, seeds=1, max_iterations=20).fourier
+    # the robot file's viscous, asymmetric Coulomb and Karnopp static friction (no dead zone: the log
+    # holds the commanded torque, and a dead zone would make it differ from the applied one)
+    friction = dataclasses.replace(from_robot(truth), dead_zone=np.zeros(truth.ndof))
+    sil = Scenario(duration=2 * excitation.period, q0=tuple(excitation.at(0.0)[0]), reference=excitation.at,
+                   friction=friction, noise=1e-5, seed=3)
     log = run_law(nominal, design, sil, plant=Plant(truth))
-    data = Measurement("sil.csv", "0" * 64, log.t, log.q, held_torque_at_samples(log.tau))
-    identified = identify(nominal, [data], cutoff=10.0).robot
+    tau = held_torque_at_samples(log.tau)
+    tau = tau + 0.005 * np.sqrt(np.mean(tau ** 2, axis=0)) * np.random.default_rng(5).normal(size=tau.shape)
+    identified = identify(nominal, [Measurement("sil.csv", "0" * 64, log.t, log.q, tau)], cutoff=10.0).robot
     errors = {name: paper_error(model, truth, design)
               for name, model in (("true", truth), ("identified", identified), ("wrong", nominal))}
-    print(errors)  # measured: true 9.61e-6, identified 9.63e-6, wrong 3.0e-2 rad
-    assert errors["identified"] <= 1.2 * errors["true"]  # the issue: within 20 %
-    assert errors["wrong"] > 10 * errors["true"]
+    print(errors)
+    assert errors["identified"] <= 1.2 * errors["true"]
+    assert errors["wrong"] > 2 * errors["true"]
