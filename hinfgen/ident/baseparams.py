@@ -1,4 +1,4 @@
-"""Base parameters, two ways (identification notes, section 2).
+"""Base parameters, two ways (docs/theory.md §8).
 
 * Numeric (Gautier 1990): stack the regressor (``regressor.py``) at random states, QR with
   column pivoting ``W P = Q R``; the rank r is the number of diagonal entries of R above

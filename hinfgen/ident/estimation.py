@@ -1,4 +1,4 @@
-"""Least-squares and physically consistent estimates of the dynamic parameters (notes, section 5).
+"""Least-squares and physically consistent estimates of the dynamic parameters (docs/theory.md §8).
 
 * ``least_squares``: the base parameters theta_b from the stacked base regressor W_b and the
   torques y, by ordinary least squares, then weighted (Gautier 1997: each joint's rows scaled

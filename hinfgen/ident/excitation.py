@@ -1,4 +1,4 @@
-"""Periodic excitation trajectories in Swevers' Fourier form (identification notes, section 3).
+"""Periodic excitation trajectories in Swevers' Fourier form (docs/theory.md §8).
 
     q_i(t) = q_i0 + sum_{l=1..L} [ a_il / (w_f l) sin(w_f l t) - b_il / (w_f l) cos(w_f l t) ]
 

@@ -1,4 +1,4 @@
-"""The identified robot file: the input YAML with every link's identified parameters (issue 16).
+"""The identified robot file: the input YAML with every link's identified parameters.
 
 Every link's ``mass``, ``com`` and ``inertia`` (back in the file's DH link frame) and every
 joint's ``armature`` and ``friction`` (viscous, Coulomb) are replaced by the physically

@@ -1,4 +1,4 @@
-"""Identification of a robot's dynamic parameters from measured motion (issue 16, notes sections 4-5).
+"""Identification of a robot's dynamic parameters from measured motion (docs/theory.md §8).
 
 measurements -> ``preprocess`` (resample, zero-phase filter, differentiate, parallel-filter tau)
 -> regressor rows (``regressor``) -> base columns (``baseparams``: Gautier's QR of the model)

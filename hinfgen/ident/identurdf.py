@@ -1,4 +1,4 @@
-"""The identified robot file of a URDF robot: the input URDF with the identified parameters (issue 16).
+"""The identified robot file of a URDF robot: the input URDF with the identified parameters.
 
 The document is kept as it is (elements, comments, meshes, links off the chain) except, for each
 moving joint of the chain between ``--base`` and ``--tip`` (``robot/urdf.py``):

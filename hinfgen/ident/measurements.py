@@ -1,6 +1,6 @@
 """Measurement CSV files: what ``identify`` reads and what a log of the robot writes.
 
-The contract (issue 16): a header row, then one row per sample with the columns ``time``
+The contract: a header row, then one row per sample with the columns ``time``
 (s, strictly increasing), ``q1..qn`` (rad or m), ``tau1..taun`` (N m or N, link side) and
 optionally ``qd1..qdn`` and ``qdd1..qddn`` (used instead of differentiating when present);
 other columns are ignored. A real controller's log jitters, so ``uniform`` resamples a

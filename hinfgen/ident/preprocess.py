@@ -1,4 +1,4 @@
-"""From measured q and tau to the samples of the regression (identification notes, section 4).
+"""From measured q and tau to the samples of the regression (docs/theory.md §8).
 
 q is low-pass filtered with a zero-phase Butterworth filter (``scipy.signal.filtfilt``, order
 ``ORDER``, cut-off ``cutoff`` Hz) and differentiated by fourth-order central differences

@@ -1,7 +1,7 @@
 """The joint-torque regressor: tau = Y(q, qd, qdd) phi, linear in every dynamic parameter.
 
 The paper's eq. (6) plus the drives, ``M(q) qdd + V(q, qd) + G(q) + I_a qdd + tau_f(qd) = tau``,
-is linear in the *standard parameters* ``phi`` (identification notes, section 1):
+is linear in the *standard parameters* ``phi`` (docs/theory.md §8):
 
 * per link j, the ten parameters about the link origin of ``inertia.py`` (Khalil &
   Kleinfinger): ``m, mx, my, mz`` (first moment ``h = m c``) and ``Jxx, Jyy, Jzz, Jxy, Jxz,

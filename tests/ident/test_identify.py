@@ -1,4 +1,4 @@
-"""Identification on simulated data from known robots (issue 16): noise-free, noisy, unexcited."""
+"""Identification on simulated data from known robots: noise-free, noisy, unexcited."""
 from __future__ import annotations
 
 import dataclasses

@@ -1,5 +1,5 @@
 """The regressor (symbolic, CasADi) against an independent numeric one (finite parameter
-perturbation of the NumPy reference), and the base parameters both ways (notes §2)."""
+perturbation of the NumPy reference), and the base parameters both ways (docs/theory.md §8)."""
 from __future__ import annotations
 
 
