@@ -77,7 +77,8 @@ def table(results: list[dict]) -> str:
         sims = ", ".join(f"{s:.1f}" for s in r["measurement_s"])
         scaled = r.get("scaled_condition_number")
         lines.append(f"| {r['robot']} | {r['excite_s']:.1f} ({r['excite_cpu_s']:.1f}) | {r['condition_number']:.4g} "
-                     f"| {'-' if scaled is None else format(scaled, '.4g')} | {sims} | {r['identify_s']:.1f} ({r['identify_cpu_s']:.1f}) | "
+                     f"| {'-' if scaled is None else format(scaled, '.4g')} | {sims} "
+                     f"| {r['identify_s']:.1f} ({r['identify_cpu_s']:.1f}) | "
                      f"{100 * max(r['validation_relative_rms']):.3g} % |")
     return "\n".join(lines) + "\n"
 

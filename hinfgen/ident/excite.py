@@ -161,7 +161,8 @@ def _random_coefficients(problem: Problem, limits: ExcitationLimits, seed: int) 
     x -= np.linalg.pinv(rest) @ (rest @ x)
     fourier = problem.fourier(x)
     q, qd, qdd = fourier.evaluate(np.linspace(0, fourier.period, CHECK_POINTS, endpoint=False))
-    joint = np.min([np.minimum(limits.position[:, 1] - q0, q0 - limits.position[:, 0]) / np.abs(q - q0).max(0), limits.velocity / np.abs(qd).max(0),
+    room = np.minimum(limits.position[:, 1] - q0, q0 - limits.position[:, 0])
+    joint = np.min([room / np.abs(q - q0).max(0), limits.velocity / np.abs(qd).max(0),
                     limits.acceleration / np.abs(qdd).max(0)], axis=0)
     return np.concatenate([x[:n], (x[n:].reshape(2, n, harmonics) * joint[:, None]).reshape(-1)])
 

@@ -3,7 +3,8 @@
 Every link's ``mass``, ``com`` and ``inertia`` (back in the file's DH link frame) and every
 joint's ``armature`` and ``friction`` (viscous, Coulomb) are replaced by the physically
 consistent estimate; the rest of the file is kept as it was -- comments, key order and the
-style of every sequence (a ``ruamel.yaml`` round trip). A payload is already part of the identified last link, so it is removed.
+style of every sequence (a ``ruamel.yaml`` round trip). A payload is already part of the
+identified last link, so it is removed.
 Static friction, Stribeck velocity and dead zone are not identified: they are kept, and a
 static friction below the new Coulomb friction is raised to it (the header says which).
 An ``identification:`` block records, date-free, the data files' hashes, the method, the base

@@ -115,7 +115,8 @@ class Identification:
                     "Fc-": "Coulomb friction Tc-", "offset": "torque offset"}[names[k].rsplit("_", 1)[0]]
             joint = names[k].rsplit("_", 1)[1]
             seen = "; ".join(groups) if groups else "nothing (it never acts)"
-            done = (f"left at the input file's value {prior[k]:.4g} (--keep-prior)" if self.kept_prior and k < prior.size
+            kept = self.kept_prior and k < prior.size
+            done = (f"left at the input file's value {prior[k]:.4g} (--keep-prior)" if kept
                     else "regrouped: set to 0, the combination is carried by the parameters it is grouped with")
             out.append(f"joint {joint}: the {kind} ({names[k]}) cannot be separated by any data: it acts only "
                        f"through {seen}; {done}")

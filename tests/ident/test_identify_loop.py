@@ -1,7 +1,7 @@
 """The whole loop on the paper's robot: a controller of a wrong model (every link's mass, com and
 inertia +-30 %) runs the excitation on the true RM-10 plant with viscous friction, measurement noise on q
-and torque noise in the log (SIL), identify reads the log, then the paper's experiment with the identified model's controller
-against the true model's."""
+and torque noise in the log (SIL), identify reads the log, then the paper's experiment with the identified
+model's controller against the true model's."""
 from __future__ import annotations
 
 import dataclasses
