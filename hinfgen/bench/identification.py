@@ -1,4 +1,4 @@
-"""Benchmark of the identification workflow (issue 16): `excite`, the SIL measurement and `identify`, timed as a user runs them.
+"""Benchmark of the identification workflow: `excite`, the SIL measurement and `identify`, timed as a user runs them.
 
 ``python -m hinfgen.bench.identification`` (part of ``make bench``) writes
 ``bench/identification.md`` and ``bench/identification.json``. For each robot (the
@@ -13,7 +13,7 @@
 * ``hinfgen identify ROBOT run1.csv --validate run2.csv``: the validation relative
   RMS torque error per joint is read back from the identified file.
 
-The goal of issue 16 is each of ``excite`` and ``identify`` under 30 s on a 2-core machine.
+The goal is each of ``excite`` and ``identify`` under 30 s on a 2-core machine.
 """
 from __future__ import annotations
 

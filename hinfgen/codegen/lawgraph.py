@@ -5,7 +5,7 @@ Every law hinfgen emits has the affine form
     tau = M(q) (qdd_r - Ka x) + C(q, qd) (qd - Kv x) + G(q) - Ku x,   x = [ed; e; ei],
 
 with constant n x 3n matrices (``law.law_matrices``). The H-infinity laws are the
-factored form of notes §4 (paper, section 4), Ka = [A2, A3, 0], Kv = [I, A2, A3]:
+factored form of docs/theory.md §4 (paper, section 4), Ka = [A2, A3, 0], Kv = [I, A2, A3]:
 
     tau = M(q) a_r + C(q, qd) v + G(q) - Ku x,
     a_r = qdd_r - A2 ed - A3 e,   v = qd_r - A2 e - A3 ei,

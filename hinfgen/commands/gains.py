@@ -69,7 +69,7 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
                    help="the gamma minimising gamma*rho, the bound from d_tau to z (golden section, inflation rule)")
     parser.add_argument("--inflate", action="store_true",
                         help="general case at a fixed gamma: raise Q1 to the smallest admissible Q1'(rho) "
-                             "and certify the HJ inequality (notes section 2(c))")
+                             "and certify the HJ inequality (docs/theory.md §2(c))")
     parser.add_argument("--tol", type=float, default=1e-4,
                         help="--min-gamma, --min-gamma-rho: tolerance on gamma (default 1e-4)")
     parser.add_argument("--gamma-hi", type=float, default=None,

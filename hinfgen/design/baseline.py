@@ -38,7 +38,7 @@ def _frozen(X) -> np.ndarray:
 
 
 def filter_bandwidth(w1: float, w3: float) -> float:
-    """``ω = √b = √(w3/w1)``: natural frequency of the H∞ error filter ``λ² + aλ + b`` (notes §1)."""
+    """``ω = √b = √(w3/w1)``: natural frequency of the H∞ error filter ``λ² + aλ + b`` (docs/theory.md §1)."""
     if not (w1 > 0 and w3 > 0):
         raise HinfgenError(f"w1 and w3 must be positive, got w1 = {shown(w1)}, w3 = {shown(w3)}")
     return math.sqrt(w3 / w1)

@@ -1,6 +1,6 @@
 """The certificate of a design: the whole of eq. (15), the storage (14), ``R > 0``, ``Q − C̄R⁻¹C̄ᵀ > 0``, ``γ² > λmax(R)``, the error filter.
 
-Notation (notes §0, §2): ``x = [ė; e; ∫e]``, ``A = R⁻¹ − γ⁻² I``,
+Notation (docs/theory.md §0, §2): ``x = [ė; e; ∫e]``, ``A = R⁻¹ − γ⁻² I``,
 ``Rm_ij = Q_ij − T_iᵀ A T_j − C̄_i R⁻¹ T_j − T_iᵀ R⁻¹ C̄_jᵀ − C̄_i R⁻¹ C̄_jᵀ``
 (``C̄_i`` the i-th n×n block row of ``C̄``), so that eq. (15) reads
 ``Π + Rm = 0`` with ``Π = [[0, Y, S], [Y, S + Sᵀ, Zp], [Sᵀ, Zp, 0]]`` and
@@ -56,7 +56,7 @@ def _check(name: str, description: str, value: float, relation: str, threshold: 
 
 @dataclasses.dataclass(frozen=True)
 class Certificate:
-    """Every quantity checked for a design (notes §2: "verify the whole of (15)").
+    """Every quantity checked for a design (docs/theory.md §2: "verify the whole of (15)").
 
     ``checks`` holds each test with its value, threshold and pass/fail. The
     other fields are the quantities a reader wants to see: the relative
@@ -103,7 +103,7 @@ class Certificate:
 
 
 def _pi_matrix(law: str, Y, S=None, Zp=None) -> np.ndarray:
-    """Π of notes §0 (PID, 3n) or §7 (PD, 2n): ``dV/dt = ½ xᵀΠx + (Tx)ᵀ(u + d)``."""
+    """Π of docs/theory.md §0 (PID, 3n) or §7 (PD, 2n): ``dV/dt = ½ xᵀΠx + (Tx)ᵀ(u + d)``."""
     n = Y.shape[0]
     Z0 = np.zeros((n, n))
     if law == "pd":
@@ -134,10 +134,10 @@ def certify(*, law: Law, Q, R, Cbar, gamma: float, rho: float, T2, T3=None, Y, S
     """Check a design numerically; never raises (see :attr:`Certificate.passed`).
 
     ``law='pid'``: x = [ė; e; ∫e], ``Q`` 3n×3n, ``C̄`` 3n×n, storage
-    ``P22 = [[Y, S], [Sᵀ, Zp]]`` (notes §0). ``law='pd'``: x = [ė; e], ``Q``
-    2n×2n, ``C̄`` 2n×n, storage ``P22 = Y`` (notes §7). ``Q_solved``, if given,
+    ``P22 = [[Y, S], [Sᵀ, Zp]]`` (docs/theory.md §0). ``law='pd'``: x = [ė; e], ``Q``
+    2n×2n, ``C̄`` 2n×n, storage ``P22 = Y`` (docs/theory.md §7). ``Q_solved``, if given,
     is the inflated ``Q' = Q + diag(Q1' − Q1, 0, 0)`` that eq. (15) was solved
-    for (notes §2(c)); the residual is then that of ``Q'`` and the HJ
+    for (docs/theory.md §2(c)); the residual is then that of ``Q'`` and the HJ
     inequality ``E15(Q) ≤ 0`` is checked for the given ``Q``.
     """
     Q, R, Cbar = (np.asarray(X, dtype=float) for X in (Q, R, Cbar))
@@ -161,7 +161,7 @@ def certify(*, law: Law, Q, R, Cbar, gamma: float, rho: float, T2, T3=None, Y, S
     if Q_solved is not None:
         E_given, _ = _e15(Q, R, Cbar, gamma, T, Pi)
         hj = float(np.linalg.eigvalsh(_sym(E_given)).max())
-        checks.append(_check("hj_inequality", "HJ inequality E15(Q) <= 0 (notes §2(c)), λmax/scale",
+        checks.append(_check("hj_inequality", "HJ inequality E15(Q) <= 0 (docs/theory.md §2(c)), λmax/scale",
                              hj / scale, "<=", RESIDUAL_TOL))
 
     checks.append(_check("rho_positive", "ρ > 0 (T1 = ρI)", rho, ">", 0.0))

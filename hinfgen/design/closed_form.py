@@ -1,4 +1,4 @@
-"""The particular case in closed form (paper section 4, notes §1): ``Q_i = w_i² I``, ``R = w_u² I``, no cross terms.
+"""The particular case in closed form (paper section 4, docs/theory.md §1): ``Q_i = w_i² I``, ``R = w_u² I``, no cross terms.
 
 ``a = √(w2² + 2 w1 w3)/w1``, ``b = w3/w1``, ``r = 1/w_u²``; the gains do not depend on γ.
 """
@@ -30,20 +30,20 @@ def _contract_from_T(rho, T2, T3, R, Cbar):
 
 def particular_design(n: int, w1: float, w2: float, w3: float | None, wu: float,
                       gamma: float | None = None, law: Law = "pid") -> Design:
-    """Closed-form design for ``Q_i = w_i² I``, ``R = w_u² I``, no cross terms (notes §1).
+    """Closed-form design for ``Q_i = w_i² I``, ``R = w_u² I``, no cross terms (docs/theory.md §1).
 
     ``a = √(w2² + 2 w1 w3)/w1``, ``b = w3/w1``, ``r = 1/w_u²``; ``ρ = γ w1 wu/√(γ² − wu²)``,
     ``T2 = aρI``, ``T3 = bρI``, ``S = w1 w3 I``, ``Y = w1² a I``, ``Zp = Z + 2S = w1² ab I``
     (the root ``s2 = s3 = +1``, the only one with ``P22 > 0``). The gains (paper
     section 4) are ``K_D = aM + C + rI``, ``K_P = bM + a(C + rI)``,
     ``K_I = b(C + rI)``, independent of γ. Every γ > w_u is admissible; the
-    default γ = √2·w_u is where ``γ·ρ = 2 w1 wu²`` is smallest (notes §2).
+    default γ = √2·w_u is where ``γ·ρ = 2 w1 wu²`` is smallest (docs/theory.md §2).
     Each number is computed exactly from the weights (``exact.py``) and rounded once.
     ``law='pd'`` delegates to :func:`pd_design` (``w3`` must then be ``None``).
     """
     if law == "pd":
         if w3 is not None:
-            raise HinfgenError("w3 weights the integral error, which the PD law (notes §7) does not have")
+            raise HinfgenError("w3 weights the integral error, which the PD law (docs/theory.md §7) does not have")
         return pd_design(n, w1, w2, wu, gamma)
     if law != "pid":
         raise HinfgenError(f"law must be 'pid' or 'pd', got {law!r}")

@@ -1,4 +1,4 @@
-"""Feed-forward friction compensation from the reference velocity (issue 14, notes §6).
+"""Feed-forward friction compensation from the reference velocity (docs/theory.md §6).
 
 With ``--friction-compensation F`` (0 <= F <= 1) the generated law adds, per joint,
 
@@ -15,7 +15,7 @@ are unchanged. The same term on the measured qd is a feedback through the steep 
 which encoder noise and every reversal near standstill switch in full. Notes §6 measured naive
 full compensation (Fc tanh on qd_r or on the measured qd) worse than none: 1e-2 rad and
 stick-slip hunting with 10 to 11 break-aways. Hence F: partial (under-)compensation, the option
-the notes leave open, since the plant's friction is never known exactly.
+docs/theory.md §6 leaves open, since the plant's friction is never known exactly.
 
 v_s is the joint's ``stribeck_velocity`` where the robot file gives one, else ``--friction-velocity``,
 else :data:`DEFAULT_VELOCITY`. The NumPy formula here (:meth:`FrictionCompensation.torque`) is the

@@ -1,10 +1,10 @@
 """The design object the syntheses return (gains ``a2``, ``a3``, ``ku`` of the factored law, certificate) and their shared input checks.
 
-Equation numbers are the paper's (``/work/shared/paper``); "notes §k" is ``notes/math.md``.
+Equation numbers are the paper's; "docs/theory.md §k" is the project's theory document.
 Three syntheses make a :class:`Design`: ``closed_form.particular_design`` (paper section 4,
-notes §1), ``general.general_design`` (section 3, the complete algorithm of notes §2; with
+docs/theory.md §1), ``general.general_design`` (section 3, the complete algorithm of docs/theory.md §2; with
 ``search.min_gamma_design`` bisecting on γ) and ``pd.pd_design`` (the Feng-Postlethwaite
-predecessor, notes §7). Every design is certified (``certificate.certify``) and refused with
+predecessor, docs/theory.md §7). Every design is certified (``certificate.certify``) and refused with
 :class:`~hinfgen.util.errors.HinfgenError` naming the failed condition and its value.
 ``synthesis.synthesise`` is the one place that picks among them for a robot and a sample time
 (default weights, γ searches) and adds the sampled-data check (``sampling``).
@@ -50,12 +50,12 @@ class Design:
 
     ``T1 = ρI``, ``T2``, ``T3`` (n×n; ``T3 = 0`` for the PD law) form ``T`` of
     eq. (11); ``Y``, ``S``, ``Z`` are the matrices of eq. (14)/(15) with
-    ``Zp = Z + 2S`` (notes §2; ``S``, ``Z``, ``Zp`` are ``None`` for PD) and
+    ``Zp = Z + 2S`` (docs/theory.md §2; ``S``, ``Z``, ``Zp`` are ``None`` for PD) and
     ``P22`` the storage matrix. ``a2``, ``a3``, ``ku`` are the code-generation
     contract (module docstring). ``a``, ``b``, ``r`` are the particular-case
     scalars (``None`` in the general case). ``rho_rule`` says how ρ was fixed:
-    ``'closed-form'`` (notes §1), ``'exact'`` (the (1,1) block holds as an
-    equality) or ``'inflated'`` (notes §2(c); ``Q_solved`` is then ``Q'``).
+    ``'closed-form'`` (docs/theory.md §1), ``'exact'`` (the (1,1) block holds as an
+    equality) or ``'inflated'`` (docs/theory.md §2(c); ``Q_solved`` is then ``Q'``).
     """
 
     law: str
@@ -196,22 +196,22 @@ def _refuse(cert: Certificate, what: str) -> None:
 def _gamma_vs_R(gamma: float, R: np.ndarray, label: str = "λmax(R)") -> None:
     lam = float(np.linalg.eigvalsh(_sym(R)).max())
     if not gamma**2 > lam:
-        raise HinfgenError(f"γ must satisfy γ² > {label} (paper eq. (4), notes §2): γ = {_fmt(gamma)}, "
+        raise HinfgenError(f"γ must satisfy γ² > {label} (paper eq. (4), docs/theory.md §2): γ = {_fmt(gamma)}, "
                            f"γ² = {_fmt(gamma**2)}, {label} = {_fmt(lam)}, so γ must exceed "
                            f"{_fmt(math.sqrt(lam))}")
 
 
 def _closed_form_rho(w1, wu, gamma):
-    """``ρ = w1/√(1/w_u² − 1/γ²)`` (notes §1), exact before its one rounding (``exact.py``)."""
+    """``ρ = w1/√(1/w_u² − 1/γ²)`` (docs/theory.md §1), exact before its one rounding (``exact.py``)."""
     return exact.rational(w1) / exact.sqrt(1 / exact.rational(wu) ** 2 - 1 / exact.rational(gamma) ** 2)
 
 
 def _particular_gamma(gamma, wu):
     if gamma is None:
-        return exact.to_float(exact.sqrt(2) * exact.rational(wu)), "default √2·w_u: γ·ρ is smallest there, notes §2"
+        return exact.to_float(exact.sqrt(2) * exact.rational(wu)), "default √2·w_u: γ·ρ is smallest there, docs/theory.md §2"
     gamma = _positive_scalar("gamma", gamma)
     if not gamma > wu:
-        raise HinfgenError(f"γ must exceed w_u (γ² > λmax(R) = w_u², notes §1): γ = {_fmt(gamma)}, "
+        raise HinfgenError(f"γ must exceed w_u (γ² > λmax(R) = w_u², docs/theory.md §1): γ = {_fmt(gamma)}, "
                            f"w_u = {_fmt(wu)}")
     return gamma, ""
 

@@ -1,6 +1,6 @@
-"""The general case at a given γ (paper section 3) by the complete algorithm of notes §2: full ``Q``, ``R``, ``C̄``.
+"""The general case at a given γ (paper section 3) by the complete algorithm of docs/theory.md §2: full ``Q``, ``R``, ``C̄``.
 
-The paper's printed algorithm is incomplete (notes §3 errata 9-11): the (1,1) block of eq. (15)
+The paper's printed algorithm is incomplete (docs/theory.md §3 errata 9-11): the (1,1) block of eq. (15)
 fixes ρ, the (3,3) and (2,2) blocks are drift-free quadratic matrix equations solved by completing
 the square, S comes from (1,3), the symmetry of blocks (1,2) and (2,3) fixes the orthogonal
 factors ``U2, U3 ∈ O(n)``, and the root with ``P22 > 0`` and a Hurwitz error filter is selected;
@@ -25,7 +25,7 @@ RHO_MATCH_TOL = 1e-10
 
 
 def _rho_inflated(Q1, A, B1, D1) -> float:
-    """Smallest ρ > 0 with ``Q1'(ρ) = ρ²A + ρB1 + D1 ≥ Q1`` (notes §2(c)).
+    """Smallest ρ > 0 with ``Q1'(ρ) = ρ²A + ρB1 + D1 ≥ Q1`` (docs/theory.md §2(c)).
 
     For each v, ``vᵀ(Q1'(ρ) − Q1)v`` is a quadratic in ρ with positive leading
     and negative constant coefficient (``A > 0``, ``Q1 − C̄1R⁻¹C̄1ᵀ > 0``), so
@@ -59,7 +59,7 @@ def _rho_inflated(Q1, A, B1, D1) -> float:
 
 
 def _block11(Q, R, Cbar, gamma):
-    """``(Q1, A, B1, D1)`` of the (1,1) block, ``Q1'(ρ) = ρ²A + ρB1 + D1`` (notes §2, step 1)."""
+    """``(Q1, A, B1, D1)`` of the (1,1) block, ``Q1'(ρ) = ρ²A + ρB1 + D1`` (docs/theory.md §2, step 1)."""
     n = R.shape[0]
     Ri = np.linalg.inv(R)
     C1 = Cbar[:n]
@@ -67,12 +67,12 @@ def _block11(Q, R, Cbar, gamma):
 
 
 def rho_min(Q, R, Cbar, gamma: float) -> float:
-    """ρ of the inflation rule at γ (the smallest with ``Q1'(ρ) ≥ Q1``, notes §2(c)); needs γ² > λmax(R)."""
+    """ρ of the inflation rule at γ (the smallest with ``Q1'(ρ) ≥ Q1``, docs/theory.md §2(c)); needs γ² > λmax(R)."""
     return _rho_inflated(*_block11(Q, R, Cbar, gamma))
 
 
 class _PidSolver:
-    """Blocks of eq. (15) for fixed ``Q``, ``R``, ``C̄``, γ, ρ (notes §2 steps 1-5)."""
+    """Blocks of eq. (15) for fixed ``Q``, ``R``, ``C̄``, γ, ρ (docs/theory.md §2 steps 1-5)."""
 
     def __init__(self, Q, R, Cbar, gamma, rho):
         n = R.shape[0]
@@ -224,7 +224,7 @@ def _lm_orthogonal(solver: _PidSolver, U2, U3, basis, *, max_iter: int = 100):
 
 
 def _solve_symmetry(solver: _PidSolver, *, starts: int, exhaustive: bool, warm=None, seed: int = 20020721):
-    """Least squares over O(n)×O(n) for skew(Rm12) = skew(Rm23) = 0 (notes §2 step 5).
+    """Least squares over O(n)×O(n) for skew(Rm12) = skew(Rm23) = 0 (docs/theory.md §2 step 5).
 
     Both components of each O(n) are searched: starting points
     ``U = E·expm(K0)`` with ``E ∈ {I, diag(−1, 1, …)}``, ``K0 = 0`` first, then
@@ -293,7 +293,7 @@ def _general_core(Q, R, Cbar, gamma, *, inflate: bool, starts: int, exhaustive: 
         if mismatch > RHO_MATCH_TOL * max(1.0, _amax(Q1)):
             raise HinfgenError(
                 f"the weights admit no ρ at γ = {_fmt(gamma)}: the (1,1) block of eq. (15) requires "
-                f"Q1 = (ρI + C̄1)R⁻¹(ρI + C̄1)ᵀ − (ρ/γ)²I for some ρ > 0 (notes §2, step 1), and the best "
+                f"Q1 = (ρI + C̄1)R⁻¹(ρI + C̄1)ᵀ − (ρ/γ)²I for some ρ > 0 (docs/theory.md §2, step 1), and the best "
                 f"ρ = {_fmt(rho)} (the smallest with Q1'(ρ) ≥ Q1) leaves max|Q1'(ρ) − Q1| = {mismatch:.3g}. "
                 f"Choose Q1 from that formula, or use --inflate (solve with Q1 raised to Q1'(ρ), "
                 f"certifying the HJ inequality) or --min-gamma")
@@ -306,12 +306,12 @@ def _general_core(Q, R, Cbar, gamma, *, inflate: bool, starts: int, exhaustive: 
         if not roots:
             raise HinfgenError(
                 f"design refused at γ = {_fmt(gamma)}: the symmetry conditions on blocks (1,2) and (2,3) "
-                f"of eq. (15) (notes §2, step 5) have no solution with D̃2 ≥ 0 found from "
+                f"of eq. (15) (docs/theory.md §2, step 5) have no solution with D̃2 ≥ 0 found from "
                 f"{stats['solves']} starts over O(n)×O(n)")
         best = max(roots, key=lambda r: min(r["P22_min"], -r["max_re"]))
         raise HinfgenError(
             f"design refused at γ = {_fmt(gamma)}: none of the {len(roots)} roots of eq. (15) found has "
-            f"V > 0 and a Hurwitz error filter (notes §2); the best has λmin(P22) = {best['P22_min']:.6g} "
+            f"V > 0 and a Hurwitz error filter (docs/theory.md §2); the best has λmin(P22) = {best['P22_min']:.6g} "
             f"(required > 0) and max Re(filter pole) = {best['max_re']:.6g} (required < 0)")
     root = admissible[0]
     info = {"roots_found": len(roots), "admissible_roots": len(admissible), "solves": stats["solves"],
@@ -361,13 +361,13 @@ def _general_from_core(Q, R, Cbar, core, root, gamma_search=None) -> Design:
 
 
 def general_design(Q, R, Cbar=None, gamma: float = None, *, inflate: bool = False, starts: int = 3) -> Design:
-    """The complete general algorithm of notes §2 at a given γ.
+    """The complete general algorithm of docs/theory.md §2 at a given γ.
 
     1. (1,1) block: ``Q1 = (ρI + C̄1)R⁻¹(ρI + C̄1)ᵀ − (ρ/γ)²I`` is a constraint
        on the weights that fixes ρ (refused if no ρ > 0 satisfies it, unless
        ``inflate``: then ρ is the smallest with ``Q1'(ρ) ≥ Q1`` and (15) is
        solved for ``Q' = Q + diag(Q1' − Q1, 0, 0)``, which certifies the HJ
-       inequality ``E15(Q) ≤ 0``, notes §2(c)).
+       inequality ``E15(Q) ≤ 0``, docs/theory.md §2(c)).
     2. (3,3): ``T3 = A⁻¹B3ᵀ + A^{-1/2} U3 D̃3^{1/2}`` (completing the square;
        symmetric square roots; no Riccati solver).
     3. (1,3): ``S = −Rm13`` (need not be symmetric).

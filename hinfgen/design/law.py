@@ -37,7 +37,7 @@ def control_torque(design: Design, M, C, G, q, qd, qr, qdr, qddr, ei):
 
 
 def storage_matrix(design: Design, M) -> np.ndarray:
-    """The matrix Σ(q) of ``V = ½ xᵀ Σ x`` (eq. (14), notes §0), x = [ė; e; ∫e].
+    """The matrix Σ(q) of ``V = ½ xᵀ Σ x`` (eq. (14), docs/theory.md §0), x = [ė; e; ∫e].
 
     ``Σ = TᵀMT + diag(0, P22)`` (3n×3n); for the PD law the ∫e rows/columns
     are zero.

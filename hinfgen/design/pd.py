@@ -1,4 +1,4 @@
-"""The Feng-Postlethwaite H∞ PD, the predecessor without the integral term (notes §7), from the 2n-state construction."""
+"""The Feng-Postlethwaite H∞ PD, the predecessor without the integral term (docs/theory.md §7), from the 2n-state construction."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,7 +10,7 @@ from .linalg import _block_diag
 
 
 def pd_design(n: int, w1: float, w2: float, wu: float, gamma: float | None = None) -> Design:
-    """The Feng-Postlethwaite predecessor without integral term (notes §7).
+    """The Feng-Postlethwaite predecessor without integral term (docs/theory.md §7).
 
     2n-state construction: ``x = [ė; e]``, ``T = [ρI, T2]``, ``Π = [[0, Y], [Y, 0]]``,
     ``Q = diag(w1²I, w2²I)``, ``R = wu²I``. ``ρ`` as in the PID case,

@@ -1,18 +1,18 @@
 """A general design refined to 50 digits and rounded once (the same gains on every machine).
 
-The general algorithm (``general.py``, notes §2) finds ρ with LAPACK and the root
+The general algorithm (``general.py``, docs/theory.md §2) finds ρ with LAPACK and the root
 ``(T2, T3)`` of eq. (15) with Levenberg-Marquardt on NumPy: its last digits
 depend on the BLAS kernel. The exact ρ* and the exact root do not, so this
 module computes them to ``exact.DIGITS`` digits (mpmath, ``exact.py``) from the
 floating-point ones and rounds each number once:
 
-* ρ* (notes §2(c)) is the smallest ρ with ``L(ρ) = ρ²A + ρB1 + D1 − Q1 ≥ 0``;
+* ρ* (docs/theory.md §2(c)) is the smallest ρ with ``L(ρ) = ρ²A + ρB1 + D1 − Q1 ≥ 0``;
   it is bracketed around the float ρ and bisected with a Cholesky test
   (robust to repeated eigenvalues), and the design uses the smallest double
   ``≥ ρ*``, so that ``Q1'(ρ) ≥ Q1`` holds exactly;
 * the root solves the 2n² equations of eq. (15) that remain once S, Y and Zp
   are eliminated: ``Rm33 = 0``, ``Rm22 − Rm13 − Rm13ᵀ = 0`` (upper triangles)
-  and ``skew(Rm12) = skew(Rm23) = 0`` (notes §2 steps 2-5). Newton's method
+  and ``skew(Rm12) = skew(Rm23) = 0`` (docs/theory.md §2 steps 2-5). Newton's method
   evaluates them at 50 digits; its Jacobian (central differences of the
   quadratic map in double) only sets the speed of convergence, not the limit;
 * S, Y, Zp and the contract ``a2 = T2/ρ``, ``a3 = T3/ρ``, ``ku = R⁻¹(C̄ᵀ + T)/ρ``
@@ -81,7 +81,7 @@ def _positive_definite(L: np.ndarray) -> bool:
 
 
 class _Problem:
-    """Eq. (15) at 50 digits for fixed Q, R, C̄, γ (notes §2; ``certificate`` module docstring)."""
+    """Eq. (15) at 50 digits for fixed Q, R, C̄, γ (docs/theory.md §2; ``certificate`` module docstring)."""
 
     def __init__(self, Q, R, Cbar, gamma):
         ctx = exact.mp_context()
@@ -124,14 +124,14 @@ class _Problem:
                 break
             hi, step = hi * (1 + step), step * 2
         else:
-            raise HinfgenError("the general design: no ρ with Q1'(ρ) ≥ Q1 near the computed one (notes §2(c))")
+            raise HinfgenError("the general design: no ρ with Q1'(ρ) ≥ Q1 near the computed one (docs/theory.md §2(c))")
         step = ctx.mpf(2) ** -40
         for _ in range(200):
             if not self._pd(lo):
                 break
             lo, step = lo * (1 - min(step, ctx.mpf(0.5))), step * 2
         else:
-            raise HinfgenError("the general design: Q1'(ρ) ≥ Q1 for every ρ tried (notes §2(c))")
+            raise HinfgenError("the general design: Q1'(ρ) ≥ Q1 for every ρ tried (docs/theory.md §2(c))")
         while hi - lo > hi * ctx.mpf(10) ** -(exact.DIGITS - 2):
             mid = (lo + hi) / 2
             lo, hi = (lo, mid) if self._pd(mid) else (mid, hi)
@@ -145,7 +145,7 @@ class _Problem:
         return _positive_definite(self.inflation(rho))
 
     def solved_weights(self, rho, inflated: bool) -> np.ndarray:
-        """Q' = Q with Q1 raised to Q1'(ρ) (notes §2(c)), or Q."""
+        """Q' = Q with Q1 raised to Q1'(ρ) (docs/theory.md §2(c)), or Q."""
         Q = self.Q.copy()
         if inflated:
             n = self.n

@@ -91,7 +91,7 @@ def format_design(design: Design, robot_name: str, sampled=None) -> str:
     sampled-data check ``sampled``, a ``sampling.SampledCheck``, if given)."""
     n = design.n
     law = "PID law (paper sections 3-4)" if design.law == "pid" else \
-        "PD law (Feng-Postlethwaite predecessor, notes §7)"
+        "PD law (Feng-Postlethwaite predecessor, docs/theory.md §7)"
     out = [f"hinfgen gains: {robot_name} (n = {n}), {law}, {design.case} case"]
     w = design.weights
     if design.case == "particular":
@@ -115,10 +115,10 @@ def format_design(design: Design, robot_name: str, sampled=None) -> str:
     out.append(rho_line)
     if design.rho_rule == "inflated":
         dq = design.Q_solved[:n, :n] - design.Q[:n, :n]
-        out.append(f"          ρ by the inflation rule (notes §2(c)): the smallest ρ with Q1'(ρ) ≥ Q1; "
+        out.append(f"          ρ by the inflation rule (docs/theory.md §2(c)): the smallest ρ with Q1'(ρ) ≥ Q1; "
                    f"(15) solved for Q' = Q + diag(Q1' − Q1, 0, 0), max|Q1' − Q1| = {_g(np.max(np.abs(dq)))}")
     elif design.rho_rule == "exact":
-        out.append("          ρ from the (1,1) block of eq. (15), which the weights satisfy exactly (notes §2)")
+        out.append("          ρ from the (1,1) block of eq. (15), which the weights satisfy exactly (docs/theory.md §2)")
     if design.gamma_search and design.gamma_search.get("objective") == "gamma_rho":
         gs = design.gamma_search
         out.append(f"γ search  the γ minimising γ·ρ_min(γ) (the bound from d_τ to z; ρ by the inflation rule): "
@@ -153,8 +153,8 @@ def format_design(design: Design, robot_name: str, sampled=None) -> str:
         out.append(f"          Z  = {_mat(design.Z, indent)}")
         out.append(f"          Z + 2S = {_mat(design.Zp, indent + 4)}")
         out.append("          (P22 = [[Y, S], [Sᵀ, Z + 2S]]; Z = (Z + 2S) − 2S is not symmetric when S is not, "
-                   "notes §2)" if not np.allclose(design.S, design.S.T) else
-                   "          (P22 = [[Y, S], [S, Z + 2S]], notes §0)")
+                   "docs/theory.md §2)" if not np.allclose(design.S, design.S.T) else
+                   "          (P22 = [[Y, S], [S, Z + 2S]], docs/theory.md §0)")
     else:
         out.append(f"storage   Y  = {_mat(design.Y, indent)}")
     out.append("")

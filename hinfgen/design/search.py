@@ -1,13 +1,13 @@
-"""γ searches (notes §2(c)): the smallest certified γ (``--min-gamma``, bisection) and the γ minimising γ·ρ (``--min-gamma-rho``).
+"""γ searches (docs/theory.md §2(c)): the smallest certified γ (``--min-gamma``, bisection) and the γ minimising γ·ρ (``--min-gamma-rho``).
 
-:func:`min_gamma_design` bisects on γ with the inflation rule of notes §2(c).
+:func:`min_gamma_design` bisects on γ with the inflation rule of docs/theory.md §2(c).
 
 The certificate bounds the L2 gain from d to z by γ, but the disturbance of the plant is
 ``d_τ = d / ρ`` (``d = ρ d_τ``, ``u = ρ τ_fb``), so the bound from d_τ to z is γ·ρ. With ρ by the
 inflation rule, ``ρ_min(γ)`` (:func:`hinfgen.design.general.rho_min`, the smallest ρ with ``Q1'(ρ) ≥ Q1``),
 ``φ(γ) = γ·ρ_min(γ)`` grows without bound both as γ → √λmax(R) (where ``--min-gamma`` ends, ρ → ∞)
 and as γ → ∞ (ρ_min tends to a constant). In the particular case
-``φ² = w1² wu² γ⁴ / (γ² − wu²)``, smallest at ``γ = √2·wu`` with ``φ = 2 w1 wu²`` (notes §2).
+``φ² = w1² wu² γ⁴ / (γ² − wu²)``, smallest at ``γ = √2·wu`` with ``φ = 2 w1 wu²`` (docs/theory.md §2).
 
 The search: φ on a geometric grid ``γ_k = √λmax(R)·(1 + 10⁻³·2^(k/2))`` (up to ``gamma_hi``, or until
 φ has risen for three points beyond the best and γ ≥ 2√λmax(R)), then golden-section search on the
@@ -111,12 +111,12 @@ def min_gamma_rho_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | N
 
 def min_gamma_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | None = None, *,
                      starts: int = 3, progress: Callable[[str], None] | None = None) -> Design:
-    """Smallest certified γ by bisection on ``(√λmax(R), γ_hi]`` (notes §2(c)).
+    """Smallest certified γ by bisection on ``(√λmax(R), γ_hi]`` (docs/theory.md §2(c)).
 
     At each γ, ρ is chosen by the inflation rule and eq. (15) is solved for the
     inflated ``Q'``; γ is admissible when a root with ``P22 > 0`` and a Hurwitz
     filter exists and the certificate passes. Bisection assumes admissibility
-    is closed upward (notes §2(a) shows it for fixed T; in general it is
+    is closed upward (docs/theory.md §2(a) shows it for fixed T; in general it is
     [NOT verified]). ``tol`` is absolute on γ; the returned design is at the
     upper end of the final bracket, with ``gamma_search`` recording the
     bracket, the tolerance and the evaluations. Without ``gamma_hi`` the upper

@@ -15,7 +15,7 @@ terms; closed-form gains that do not depend on γ)::
     gamma: 0.6     # optional; must exceed wu (default √2·wu, where γ·ρ is smallest)
     law: pid       # optional: pid (default) or pd (no integral term; omit w3)
 
-General case (full weights, the complete algorithm of notes §2)::
+General case (full weights, the complete algorithm of docs/theory.md §2)::
 
     Q:             # 3n × 3n, symmetric, rows of numbers, blocks ordered (ė, e, ∫e)
       - [0.25, 0.0, ...]
@@ -36,7 +36,7 @@ at a fixed γ the (1,1) block of eq. (15) is a constraint on the weights,
 ``Q1 = (ρI + C̄1)R⁻¹(ρI + C̄1)ᵀ − (ρ/γ)²I`` for some ρ > 0 (``C̄1`` the first
 n rows of ``Cbar``); weights that do not satisfy it are refused unless
 ``--inflate`` (or ``--min-gamma``) is given, which raises Q1 to the smallest
-such matrix above it and certifies the HJ inequality instead (notes §2(c)).
+such matrix above it and certifies the HJ inequality instead (docs/theory.md §2(c)).
 """
 from __future__ import annotations
 
@@ -199,7 +199,7 @@ def parse_weights(text: str, filename: str, n: int,
             else:
                 values[key] = _positive(doc, key, data[key], problems)
         if law == "pd" and "w3" in data:
-            problems.append(doc.problem("w3", "the PD law (notes §7) has no integral error to weight; "
+            problems.append(doc.problem("w3", "the PD law (docs/theory.md §7) has no integral error to weight; "
                                               "remove w3 or use law: pid"))
         if gamma is not None and values.get("wu") is not None and not gamma > values["wu"]:
             problems.append(doc.problem("gamma", f"must exceed wu = {values['wu']:.6g} (γ² > λmax(R) = wu²), "

@@ -2,7 +2,7 @@
 
 Both formats know one viscous coefficient and one symmetric dry-friction level
 per joint (MJCF ``damping``/``frictionloss``, URDF ``<dynamics damping friction>``).
-``model.Friction`` is richer (notes §6): asymmetric Coulomb ``(Tc+, Tc-)``,
+``model.Friction`` is richer (docs/theory.md §6): asymmetric Coulomb ``(Tc+, Tc-)``,
 static friction above it (stiction), a Stribeck velocity and an actuator dead
 zone. The writers take the viscous coefficient as it is and the *mean* Coulomb
 magnitude ``(Tc+ - Tc-)/2`` as the dry-friction level, and say so in a note for

@@ -1,6 +1,6 @@
-"""The H∞ property in continuous time (notes §5): the dissipation inequality with the storage V of eq. (14), integral and pointwise.
+"""The H∞ property in continuous time (docs/theory.md §5): the dissipation inequality with the storage V of eq. (14), integral and pointwise.
 
-:func:`run_continuous` is the test set-up of notes §5: the generated C law ``<p>_control_law``
+:func:`run_continuous` is the test set-up of docs/theory.md §5: the generated C law ``<p>_control_law``
 evaluated at every RK4 stage (continuous time, no hold), the integral state and the quadratures
 inside the RK4; :func:`dissipation` checks ``∫|z|² ≤ γ² ∫|d|² + 2V(x0) − 2V(x(T))`` with the storage
 ``V = ½ xᵀ Σ(q) x`` of eq. (14), :func:`dissipation_rate` the same pointwise.
@@ -26,7 +26,7 @@ from .scenario import PAPER_TRANSITION, Scenario, joint_vector
 
 @dataclasses.dataclass(eq=False)
 class ContinuousRun:
-    """A continuous-time run (law at every RK4 stage) with the quadratures of notes §5.
+    """A continuous-time run (law at every RK4 stage) with the quadratures of docs/theory.md §5.
 
     ``Jxx = ∫ x xᵀ dt`` (3n×3n, x = [ė; e; ∫e]) and ``Jd = ∫ |d_τ|² dt`` are
     integrated inside the RK4; with them ``∫|z|²`` and ``∫|d|²`` follow for any
@@ -53,7 +53,7 @@ class ContinuousRun:
 
 
 def worst_case_disturbance(design, gamma: float | None = None) -> Callable:
-    """``d = γ⁻² T x`` (notes §0), i.e. ``d_τ = d/ρ``: the disturbance that makes the inequality tight."""
+    """``d = γ⁻² T x`` (docs/theory.md §0), i.e. ``d_τ = d/ρ``: the disturbance that makes the inequality tight."""
     d = design if gamma is None else _at_gamma(design, gamma)
     T = np.hstack([d.T1, d.T2, d.T3])
     g2, rho = d.gamma**2, d.rho
@@ -137,7 +137,7 @@ def run_continuous(robot: Robot, design, controller, *, duration: float, h: floa
 
 
 def _z_matrix(d) -> np.ndarray:
-    """``|z|² = xᵀ Z x`` for ``u = u* = −R⁻¹(C̄ᵀ + T)x = −ρ Ku x`` (notes §5).
+    """``|z|² = xᵀ Z x`` for ``u = u* = −R⁻¹(C̄ᵀ + T)x = −ρ Ku x`` (docs/theory.md §5).
 
     ``z = W[x; u]`` with ``WᵀW = [[Q, C̄], [C̄ᵀ, R]]``, so ``|z|² = xᵀQx + 2xᵀC̄u + uᵀRu``
     and ``Z = Q + C̄K + KᵀC̄ᵀ + KᵀRK`` with ``K = −ρ Ku``.
@@ -157,7 +157,7 @@ def _storage(d, robot: Robot, q, x) -> float:
 
 
 def dissipation(design, run: ContinuousRun, robot: Robot, gamma: float | None = None) -> dict:
-    """The integral check of notes §5 at ``γ`` (default: the design's).
+    """The integral check of docs/theory.md §5 at ``γ`` (default: the design's).
 
     ``∫|z|² ≤ γ² ∫|d|² + 2V(x0) − 2V(x(T))`` with ``d = ρ d_τ``, ``u = −ρ Ku x``
     and ``V = ½ xᵀ Σ(q) x`` (eq. 14, ``storage_matrix``). The law must
@@ -177,7 +177,7 @@ def dissipation(design, run: ContinuousRun, robot: Robot, gamma: float | None = 
 
 
 def dissipation_rate(design, robot: Robot, q, qd, qdd, qr, qdr, qddr, ei, d_tau) -> tuple[float, float]:
-    """Pointwise check of notes §5: ``D = dV/dt + ½|z|² − ½γ²|d|²`` and the identity ``−½γ²|d − γ⁻²Tx|²``.
+    """Pointwise check of docs/theory.md §5: ``D = dV/dt + ½|z|² − ½γ²|d|²`` and the identity ``−½γ²|d − γ⁻²Tx|²``.
 
     ``dV/dt = xᵀΣẋ + ½xᵀΣ̇x`` from the simulated plant acceleration (``ẋ = [q̈ −
     q̈_r; ė; e]``, ``Σ̇ = TᵀṀT`` with ``Ṁ`` from ``reference``), not from the

@@ -1,4 +1,4 @@
-"""The plant's joint friction and actuator dead zone (notes §6; the paper's section 5).
+"""The plant's joint friction and actuator dead zone (docs/theory.md §6; the paper's section 5).
 
 Friction is never part of the controller's M, C, G: the paper neglects it in the
 design and treats it as part of the disturbance d_tau of eq. (6) ("friction terms in
@@ -165,7 +165,7 @@ def friction_model(robot: Robot, kind: str, scale: float = 1.0, v_stick: float =
 
     The presets are ``scale`` times 2 % (``Fc``), 3 % (``Fs``) and 1 % per rad/s
     (``Fv``) of each joint's torque limit (planar2: ``Fc = (1.2, 0.6)`` N m,
-    close to the notes' §6 ``(0.8, 0.4)``). All of it is assumed: no friction
+    close to docs/theory.md §6's ``(0.8, 0.4)``). All of it is assumed: no friction
     was identified for the RM-10.
     """
     if kind in (None, "none"):

@@ -1,4 +1,4 @@
-"""Figures of one run and what the theory predicts: errors, torques, saturation, faults; eq. (6)'s ``d_τ`` at rest and the steady state (notes §4, §7)."""
+"""Figures of one run and what the theory predicts: errors, torques, saturation, faults; eq. (6)'s ``d_τ`` at rest and the steady state (docs/theory.md §4, §7)."""
 from __future__ import annotations
 
 import numpy as np
@@ -57,7 +57,7 @@ def gravity_disturbance(nominal: Robot, plant: Robot, q) -> np.ndarray:
 
 
 def predicted_steady_state(design, d_tau) -> np.ndarray | None:
-    """Steady-state error under a constant ``d_τ`` (notes §4, §7).
+    """Steady-state error under a constant ``d_τ`` (docs/theory.md §4, §7).
 
     H∞ PD (``a3 = 0``): at rest ``τ = G − Ku_P e`` so ``e_ss = Ku_P⁻¹ d_τ =
     w_u² (w1/w2) d_τ``; laws with integral action (H∞ PID, computed torque with

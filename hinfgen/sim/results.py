@@ -218,7 +218,7 @@ def summary_markdown(sim: Simulation) -> str:
     out += section5_lines(sim)
     pred = sim.predictions()
     if pred is not None:
-        out += ["## Steady state under the gravity disturbance (notes §7)", "",
+        out += ["## Steady state under the gravity disturbance (docs/theory.md §7)", "",
                 f"d_τ = G_nominal − G_plant at the final posture: {np.round(pred['d_tau'], 6).tolist()} N m.", "",
                 "| law | predicted e_ss (rad) | simulated e(end) (rad) |", "|---|---|---|"]
         for law, e in pred["e_ss"].items():

@@ -3,7 +3,7 @@
 :class:`Scenario`: the reference (the paper's quintic move at ``PAPER_TRANSITION``, or any
 ``q0 -> qf``), an end-effector payload and a link-mass mismatch in the plant only (the controller
 keeps the nominal model, eq. 6's ``d_τ``), joint friction and actuator dead zones
-(``friction.Friction``: viscous, asymmetric Coulomb, Karnopp stiction or Stribeck, notes §6),
+(``friction.Friction``: viscous, asymmetric Coulomb, Karnopp stiction or Stribeck, docs/theory.md §6),
 Gaussian measurement noise (seeded), encoder quantisation, a one-sample computation delay and an
 extra joint torque ``d_τ(t)``; :func:`plant_robot` is the robot the plant integrates.
 """

@@ -1,6 +1,6 @@
 """The C toolchains a generated controller is built with: the host, sanitizers, the PowerPC 750.
 
-Toolchains (``/work/shared/notes/targets.md``): ``apt-get install gcc-powerpc-linux-gnu
+Toolchains: ``apt-get install gcc-powerpc-linux-gnu
 libc6-dev-powerpc-cross qemu-user`` gives ``powerpc-linux-gnu-gcc`` and ``qemu-ppc``. The 750 build
 (the DS1103's processor family) is C89, pedantic, warnings as errors, ``-mcpu=750``, linked
 ``-static`` so that it runs under ``qemu-ppc`` without a PowerPC sysroot. :func:`compile_source`

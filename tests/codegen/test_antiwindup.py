@@ -1,4 +1,4 @@
-"""Conditional integration from the true sign of the integral column (issue 14, notes §6).
+"""Conditional integration from the true sign of the integral column (docs/theory.md §6).
 
 The step holds a saturated joint's integral when integrating would push its torque further into the
 limit. Integrating moves tau_i by g_i DT e_i with g_i = dtau_i/dei_i; in the particular case
@@ -37,7 +37,7 @@ def test_integral_gain_is_the_diagonal_of_minus_ki(rm10):
     robot, design, ctrl = rm10
     M, C, _ = stepref.model_terms(robot, Q, QD)
     assert C[0, 0] < -design.r  # -24.1 < -6.25: the case the old rule gets wrong
-    expected = -design.b * (np.diag(C) + design.r)  # particular case, notes §4
+    expected = -design.b * (np.diag(C) + design.r)  # particular case, docs/theory.md §4
     np.testing.assert_allclose(stepref.integral_gain(design, M, C), expected, rtol=1e-14)
     np.testing.assert_allclose(ctrl.integral_gain(Q, QD), expected, rtol=1e-12)
     assert ctrl.integral_gain(Q, QD)[0] > 0 and np.all(ctrl.integral_gain(Q, 0 * QD) < 0)

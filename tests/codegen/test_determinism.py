@@ -1,4 +1,4 @@
-"""Same inputs, same bytes: the committed controllers do not depend on BLAS, SIMD or hash seeds (issue 12).
+"""Same inputs, same bytes: the committed controllers do not depend on BLAS, SIMD or hash seeds.
 
 ``make regenerate``'s commands are run in subprocesses whose numerical libraries
 are deliberately disturbed, and every file must equal the committed

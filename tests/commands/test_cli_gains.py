@@ -13,7 +13,7 @@ GAMMA = 0.6
 
 
 def general_weights(n=2, rho=0.3, gamma=GAMMA):
-    """Full weights with cross terms whose Q1 lies on the (1,1) constraint at γ (notes §2 step 1)."""
+    """Full weights with cross terms whose Q1 lies on the (1,1) constraint at γ (docs/theory.md §2 step 1)."""
     R = np.diag([0.16, 0.25, 0.2, 0.18, 0.22, 0.3][:n])
     A = np.linalg.inv(R) - np.eye(n) / gamma**2
     rng = np.random.default_rng(42)

@@ -1,4 +1,4 @@
-"""Feed-forward friction compensation from the reference velocity (hinfgen.design.compensation, issue 14).
+"""Feed-forward friction compensation from the reference velocity (hinfgen.design.compensation).
 
 tau_c = F (B qd_r + Tc(sat(qd_r / v_s))) is added to the law by the C (lawgraph's branch-free
 graph) and by the reference (NumPy), which must agree; F = 0 or a robot without friction changes
@@ -136,7 +136,7 @@ links:
 def test_compensation_removes_its_share_of_the_steady_integral(tmp_path, fraction):
     """Physics: a joint with viscous B and Coulomb Tc+ moving at a constant reference speed w > v_s
     (gravity along the axis, so G = 0 and C = 0): M sdot + r s = d_tau with d_tau = -(1 - F)(B w + Tc+)
-    at steady state, so e -> 0 and the integral settles at ei = d_tau / (r b) (notes §4), the friction
+    at steady state, so e -> 0 and the integral settles at ei = d_tau / (r b) (docs/theory.md §4), the friction
     share not compensated. The generated step against an exact plant M qdd = tau - B qd - Tc+."""
     from hinfgen.robot.robotfile import parse_robot
 

@@ -1,6 +1,6 @@
-"""Gain synthesis (hinfgen.design.gains): closed form, the general algorithm of notes §2, certificates.
+"""Gain synthesis (hinfgen.design.gains): closed form, the general algorithm of docs/theory.md §2, certificates.
 
-Numbers checked against notes/math.md §1, §2 and §7.
+Numbers checked against docs/theory.md §1, §2 and §7.
 """
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ def random_spd(rng, n, low=0.2):
 def exact_weights(rng, n, gamma, rho, cross=0.3, cbar=0.05):
     """Random full weights with cross terms that satisfy the (1,1) constraint exactly.
 
-    Q1 := (ρI + C1)R⁻¹(ρI + C1)ᵀ − (ρ/γ)²I (notes §2 step 1); the rest of WᵀW
+    Q1 := (ρI + C1)R⁻¹(ρI + C1)ᵀ − (ρ/γ)²I (docs/theory.md §2 step 1); the rest of WᵀW
     is built through its Schur complement so that Q − C̄R⁻¹C̄ᵀ > 0.
     """
     R = random_spd(rng, n, 0.5)
@@ -91,7 +91,7 @@ def random_state(rng, n):
     return M, C, G, q, qd, qr, qdr, qddr, ei
 
 
-# --------------------------------------------------------------------------- particular case (notes §1)
+# --------------------------------------------------------------------------- particular case (docs/theory.md §1)
 
 def test_table2_closed_form_numbers():
     d = particular_design(6, W1, W2, W3, WU)
@@ -107,7 +107,7 @@ def test_table2_closed_form_numbers():
     poles = np.array(d.certificate.filter_poles)
     np.testing.assert_allclose(poles.real, -2.0, atol=1e-12)
     np.testing.assert_allclose(np.abs(poles.imag), math.sqrt(2), atol=1e-12)
-    # default γ = √2·wu, where γ·ρ = 2 w1 wu² = 0.16 is smallest (notes §2)
+    # default γ = √2·wu, where γ·ρ = 2 w1 wu² = 0.16 is smallest (docs/theory.md §2)
     assert d.gamma == pytest.approx(math.sqrt(2) * WU)
     assert d.gamma_rho == pytest.approx(2 * W1 * WU**2) == pytest.approx(0.16)
     np.testing.assert_array_equal(d.a2, 4 * I)
@@ -170,7 +170,7 @@ def test_general_algorithm_is_gamma_independent_for_particular_weights():
             np.testing.assert_allclose(getattr(d, name), getattr(designs[0], name), rtol=1e-10, atol=1e-10)
 
 
-# --------------------------------------------------------------------------- general case (notes §2)
+# --------------------------------------------------------------------------- general case (docs/theory.md §2)
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(1, 3), seed=st.integers(0, 2**31 - 1), gamma=st.floats(0.3, 3.0),
@@ -201,7 +201,7 @@ def test_general_random_exact_weights_certified(n, seed, gamma, rho):
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(1, 3), seed=st.integers(0, 2**31 - 1), factor=st.floats(1.05, 3.0))
 def test_general_random_wtw_inflated_certified(n, seed, factor):
-    """Random W, WᵀW partitioned; ρ by the inflation rule: HJ inequality E15(Q) ≤ 0 (notes §2(c))."""
+    """Random W, WᵀW partitioned; ρ by the inflation rule: HJ inequality E15(Q) ≤ 0 (docs/theory.md §2(c))."""
     rng = np.random.default_rng(seed)
     Q, R, Cbar = random_wtw(rng, n)
     gamma = factor * math.sqrt(np.linalg.eigvalsh(R).max())
@@ -226,7 +226,7 @@ def test_general_random_wtw_inflated_certified(n, seed, factor):
 
 
 def test_dissipation_identity():
-    """notes §0: dV/dt + ½|z|² − γ²/2|d|² = −γ²/2 |d − γ⁻²Tx|² when (15) holds, u = u*."""
+    """docs/theory.md §0: dV/dt + ½|z|² − γ²/2|d|² = −γ²/2 |d − γ⁻²Tx|² when (15) holds, u = u*."""
     rng = np.random.default_rng(3)
     n, gamma = 2, 0.9
     Q, R, Cbar = exact_weights(rng, n, gamma, 1.5)
@@ -245,7 +245,7 @@ def test_dissipation_identity():
 
 
 def test_printed_algorithm_is_incomplete_with_cross_terms():
-    """Principal roots (U2 = U3 = I) leave skew(Rm12), skew(Rm23) ≠ 0 (notes §2, example (iii))."""
+    """Principal roots (U2 = U3 = I) leave skew(Rm12), skew(Rm23) ≠ 0 (docs/theory.md §2, example (iii))."""
     rng = np.random.default_rng(11)
     n, gamma = 2, 0.8
     Q, R, Cbar = exact_weights(rng, n, gamma, 1.0, cross=0.8, cbar=0.1)
@@ -283,7 +283,7 @@ def test_designs_are_reproducible():
     np.testing.assert_array_equal(d1.a2, d2.a2)
 
 
-# --------------------------------------------------------------------------- smallest γ (notes §2(c))
+# --------------------------------------------------------------------------- smallest γ (docs/theory.md §2(c))
 
 def test_min_gamma_bisection():
     rng = np.random.default_rng(0)
@@ -348,7 +348,7 @@ def test_min_gamma_reports_progress():
     assert messages and all(m.startswith("min-gamma: step") for m in messages)
 
 
-# --------------------------------------------------------------------------- PD predecessor (notes §7)
+# --------------------------------------------------------------------------- PD predecessor (docs/theory.md §7)
 
 def test_pd_design():
     d = pd_design(2, W1, W2, WU)
@@ -535,7 +535,7 @@ def test_general_refusal_gamma_too_small():
 
 
 def test_general_refusal_no_rho():
-    """Fixed Q1, R not on the constraint line at this γ: no ρ (notes §2 step 1)."""
+    """Fixed Q1, R not on the constraint line at this γ: no ρ (docs/theory.md §2 step 1)."""
     Q, R, Cbar = _good()
     with pytest.raises(HinfgenError, match=r"the weights admit no ρ at γ = 0.9.*max\|Q1'\(ρ\) − Q1\|"):
         general_design(Q, R, Cbar, 0.9)
@@ -595,11 +595,11 @@ def test_steady_state_equilibrium_and_local_stability_table2(law):
     qr, dtau = np.array([0.3, -0.2]), np.array([1.0, -0.5])
     if law == "pd":
         d = pd_design(2, W1, W2, WU)
-        e_ss, ei_ss = WU**2 * (W1 / W2) * dtau, np.zeros(2)  # notes §7
+        e_ss, ei_ss = WU**2 * (W1 / W2) * dtau, np.zeros(2)  # docs/theory.md §7
         assert e_ss == pytest.approx(dtau / (d.a * d.r))
     else:
         d = particular_design(2, W1, W2, W3, WU)
-        e_ss, ei_ss = np.zeros(2), dtau / (d.r * d.b)  # notes §4
+        e_ss, ei_ss = np.zeros(2), dtau / (d.r * d.b)  # docs/theory.md §4
     rhs = _closed_loop(robot, d, qr, dtau)
     y = np.concatenate([qr + e_ss, np.zeros(2), ei_ss])
     f = rhs(0.0, y)
@@ -615,7 +615,7 @@ def test_steady_state_equilibrium_and_local_stability_table2(law):
 
 
 def test_pd_steady_state_error_and_pid_zero_error_simulated():
-    """Constant d_τ on the 2-link arm: PD e_ss = wu² (w1/w2) d_τ (notes §7); PID e_ss = 0."""
+    """Constant d_τ on the 2-link arm: PD e_ss = wu² (w1/w2) d_τ (docs/theory.md §7); PID e_ss = 0."""
     # faster error filters than Table 2 (PD pole -4.24, PID double pole -3) keep the simulation short
     w1, w2, w3, wu = 1.0, 3 * math.sqrt(2), 9.0, 0.5
     dtau = np.array([0.4, -0.2])

@@ -1,4 +1,4 @@
-"""The γ minimising γ·ρ (hinfgen.design.search, ``hinfgen gains --min-gamma-rho``, notes §2(c)).
+"""The γ minimising γ·ρ (hinfgen.design.search, ``hinfgen gains --min-gamma-rho``, docs/theory.md §2(c)).
 
 Particular case: γ·ρ = w1 wu γ² / √(γ² − wu²) is smallest at γ = √2·wu, where it is 2 w1 wu².
 General case: against a brute-force grid of fully certified designs (ρ by the inflation rule).

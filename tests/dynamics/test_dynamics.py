@@ -97,7 +97,7 @@ def test_structural_properties(name):
 
 
 def test_planar2_textbook_closed_form():
-    """The 2-link arm of notes §5, by hand: m = (2, 1), l = (0.5, 0.4), lc = l/2, I = m l^2/12."""
+    """The 2-link arm of docs/theory.md §5, by hand: m = (2, 1), l = (0.5, 0.4), lc = l/2, I = m l^2/12."""
     dyn = derive(load_robot("planar2"), "casadi")
     m1, m2, l1, l2, g = 2.0, 1.0, 0.5, 0.4, 9.81
     lc1, lc2, i1, i2 = l1 / 2, l2 / 2, m1 * l1 ** 2 / 12, m2 * l2 ** 2 / 12

@@ -222,7 +222,7 @@ def test_asymmetric_coulomb_is_exact_on_mujoco_while_the_joint_slides(one_joint)
 def test_asymmetric_coulomb_at_rest_holds_in_its_asymmetric_band(one_joint):
     """From rest, MuJoCo holds the joint while -|Tc-| <= u <= Tc+ (-3 <= u <= 2) and lets it slide outside:
     +2.5 N m slides, -2.5 N m is held (it creeps: a soft constraint). The Karnopp plant holds both up to
-    Fs = 4: the static level MuJoCo does not model, which the notes say."""
+    Fs = 4: the static level MuJoCo does not model, which docs/mujoco.md says."""
     robot, friction = one_joint
     slide = {u: push(robot, friction, u) for u in (1.8, 2.2, -2.7, -3.3, 2.5, -2.5)}
     for u in (1.8, -2.7, -2.5):  # held: creeps up to 2.8e-3 rad in 0.2 s (measured)

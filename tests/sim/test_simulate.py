@@ -1,7 +1,7 @@
-"""Closed-loop simulation (hinfgen.sim.simulate): plant, friction, the H∞ property (notes §5), PD/PID steady state
-(notes §7), the computed-torque baseline, the SIL loop's options and the written results.
+"""Closed-loop simulation (hinfgen.sim.simulate): plant, friction, the H∞ property (docs/theory.md §5), PD/PID steady state
+(docs/theory.md §7), the computed-torque baseline, the SIL loop's options and the written results.
 
-Fast tests use the planar 2-link arm of notes §5 and short horizons; the RM-10 experiments are marked slow.
+Fast tests use the planar 2-link arm of docs/theory.md §5 and short horizons; the RM-10 experiments are marked slow.
 """
 from __future__ import annotations
 
@@ -127,7 +127,7 @@ def test_plant_robot_payload_and_mismatch():
         Scenario(mismatch=-1.0)
 
 
-# =========================================================================== Karnopp friction (notes §6)
+# =========================================================================== Karnopp friction (docs/theory.md §6)
 
 def test_karnopp_sticks_below_static_and_breaks_away_above():
     plant = CasadiPlant(PLANAR)
@@ -168,7 +168,7 @@ def test_friction_model_defaults():
         Friction(coulomb=(1.0, 1.0), static=(0.5, 1.0), viscous=(0, 0))
 
 
-# =========================================================================== the H∞ property (notes §5)
+# =========================================================================== the H∞ property (docs/theory.md §5)
 
 GAMMAS = (0.42, math.sqrt(2) * 0.4, 1.0, 3.0)  # all > wu = 0.4; the law is the same for every one
 SHORT = dict(duration=3.0, transition=2.0, h=1e-3)
@@ -184,7 +184,7 @@ def runs_x0(pid_design, pid_controller):
 
 @pytest.mark.parametrize("gamma", GAMMAS)
 def test_dissipation_inequality_with_initial_storage(runs_x0, pid_design, gamma):
-    """∫|z|² ≤ γ²∫|d|² + 2V(x0) − 2V(x(T)) for several γ, exact model, d = ρ d_τ, u = −ρ r s (notes §5)."""
+    """∫|z|² ≤ γ²∫|d|² + 2V(x0) − 2V(x(T)) for several γ, exact model, d = ρ d_τ, u = −ρ r s (docs/theory.md §5)."""
     result = dissipation(pid_design, runs_x0["x0"], PLANAR, gamma)
     assert result["V0"] > 1e-4  # the initial storage is really in the balance
     assert result["margin"] >= -1e-9 * result["rhs"], result
@@ -193,7 +193,7 @@ def test_dissipation_inequality_with_initial_storage(runs_x0, pid_design, gamma)
 
 
 def test_l2_gain_ratio_below_gamma(runs_x0, pid_design):
-    """x(0) = 0: √(∫|z|²/∫|d|²) < γ for every γ; and the L2 gain d_τ → s ≤ 1/r = wu² (notes §4)."""
+    """x(0) = 0: √(∫|z|²/∫|d|²) < γ for every γ; and the L2 gain d_τ → s ≤ 1/r = wu² (docs/theory.md §4)."""
     run = runs_x0["zero"]
     for gamma in GAMMAS:
         result = dissipation(pid_design, run, PLANAR, gamma)
@@ -205,7 +205,7 @@ def test_l2_gain_ratio_below_gamma(runs_x0, pid_design):
 
 
 def test_worst_case_disturbance_makes_the_balance_tight(pid_controller):
-    """d = γ⁻² T x turns the inequality into an equality (notes §0): both sides agree to 1e-5 relative."""
+    """d = γ⁻² T x turns the inequality into an equality (docs/theory.md §0): both sides agree to 1e-5 relative."""
     design = particular_design(2, 0.5, 1.0, 3.0, 0.4, gamma=0.5)
     run = run_continuous(PLANAR, design, pid_controller, disturbance=worst_case_disturbance(design),
                              initial_error=(0.05, -0.05), **SHORT)
@@ -227,7 +227,7 @@ def test_pointwise_dissipation_identity(runs_x0, pid_design):
     assert worst < 1e-6
 
 
-# =========================================================================== steady state (notes §7)
+# =========================================================================== steady state (docs/theory.md §7)
 
 def test_payload_steady_state_pid_vs_pd_prediction():
     """Constant payload: the PID's error → 0; the PD's → e_ss = wu² (w1/w2) d_τ (d_τ from the reference at qf)."""

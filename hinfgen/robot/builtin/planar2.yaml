@@ -2,7 +2,7 @@ name: planar2
 description: >-
   Two-link planar arm moving in a vertical plane (joint axes horizontal, gravity along -y of
   the base frame). Uniform slender links with the centre of mass at mid-link and I = m l^2 / 12.
-source: notes/math.md section 5 test arm (m = 2, 1 kg; l = 0.5, 0.4 m)
+source: docs/theory.md §5 test arm (m = 2, 1 kg; l = 0.5, 0.4 m)
 convention: standard_dh
 gravity: [0.0, -9.81, 0.0]
 links:
