@@ -1,4 +1,5 @@
 """``python -m hinfgen.bench`` (``make bench``): the benchmark of ``benchmark.py``."""
+
 import sys
 
 from .benchmark import main

@@ -24,6 +24,7 @@ a = 4, b = 6, r = 6.25) and double precision:
   and the derivation (CasADi, SymPy), render, compile and ``hinfgen generate``
   times are measured alongside.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -46,10 +47,31 @@ from .. import __version__
 from ..robot.model import Robot
 from ..robot.robotfile import load_robot
 from ..util.errors import HinfgenError
-from .config import (BenchError, CFLAGS, Config, DEFAULT_ROBOTS, PPC, ROOT, TOLERANCE, _run, _say,
-    _timed, _timed_cpu, _version)
-from .harness import (PIN_DEFINES, find_pinocchio, harness_sources, input_text, object_sizes, parse_check,
-    parse_output, pinocchio_harness, random_states)
+from .config import (
+    CFLAGS,
+    DEFAULT_ROBOTS,
+    PPC,
+    ROOT,
+    TOLERANCE,
+    BenchError,
+    Config,
+    _run,
+    _say,
+    _timed,
+    _timed_cpu,
+    _version,
+)
+from .harness import (
+    PIN_DEFINES,
+    find_pinocchio,
+    harness_sources,
+    input_text,
+    object_sizes,
+    parse_check,
+    parse_output,
+    pinocchio_harness,
+    random_states,
+)
 from .report import goals, markdown, write
 
 
@@ -132,8 +154,10 @@ def verify(robot: Robot, design, states: np.ndarray, check: dict, with_pinocchio
                 record("pin_rnea2_route_vs_hinfgen", _relative(check["tau_pin_rnea2"][k], ours))
     bad = {k: v for k, v in worst.items() if not v <= TOLERANCE}
     if bad:
-        raise BenchError(f"{robot.name}: results disagree beyond {TOLERANCE:g} (relative to max(1, |x|)): "
-                         + ", ".join(f"{k} = {v:.3g}" for k, v in sorted(bad.items())))
+        raise BenchError(
+            f"{robot.name}: results disagree beyond {TOLERANCE:g} (relative to max(1, |x|)): "
+            + ", ".join(f"{k} = {v:.3g}" for k, v in sorted(bad.items()))
+        )
     return worst
 
 
@@ -176,21 +200,27 @@ def _preexec(cpu: int | None):
             os.sched_setaffinity(0, {cpu})
         except OSError:
             pass
+
     return pin
 
 
 def bench_robot(spec: str, config: Config, work: Path, harness: Path | None, sources: dict[str, str]) -> dict:
     from ..codegen import render as codegen
-    from ..dynamics import symbolic as dynamics
     from ..codegen.spec import ControllerSpec
+    from ..dynamics import symbolic as dynamics
 
     robot = _load(spec, config)
     n, p = robot.ndof, robot.name
     _say(config, f"[{p}] {n} joints: deriving, rendering, compiling...")
     design = table2_design(n)
     cspec = ControllerSpec(robot, design)
-    result: dict = {"robot": p, "source": portable(spec) if Path(spec).is_file() else spec, "ndof": n, "model_reduction": robot.model_reduction,
-                    "masses": list(robot.masses)}
+    result: dict = {
+        "robot": p,
+        "source": portable(spec) if Path(spec).is_file() else spec,
+        "ndof": n,
+        "model_reduction": robot.model_reduction,
+        "masses": list(robot.masses),
+    }
 
     derive_s, _ = _median_time(lambda: dynamics.derive(robot, "casadi"), config.repeats)
     render_s, rendered = _median_time(lambda: codegen.render(cspec), config.repeats)
@@ -199,8 +229,9 @@ def bench_robot(spec: str, config: Config, work: Path, harness: Path | None, sou
 
     cc = os.environ.get("CC", "cc")
     obj = work / f"{p}_hinf.o"
-    compile_s, compile_cpu = _timed_cpu([cc, *CFLAGS, "-c", str(gen / f"{p}_hinf.c"), "-o", str(obj)],
-                                        what=f"compiling {p}_hinf.c")
+    compile_s, compile_cpu = _timed_cpu(
+        [cc, *CFLAGS, "-c", str(gen / f"{p}_hinf.c"), "-o", str(obj)], what=f"compiling {p}_hinf.c"
+    )
     sizes = {"x86_64": object_sizes(obj, p, "nm", "size")}
     ppc_s = None
     if shutil.which(PPC[0]):
@@ -214,12 +245,19 @@ def bench_robot(spec: str, config: Config, work: Path, harness: Path | None, sou
     generate_runs, startup_runs = [], []
     for _ in range(max(1, config.repeats) if config.generate_cli else 0):
         out = work / f"generate-{p}"
-        generate_runs.append(_timed_cpu([sys.executable, "-m", "hinfgen", "generate", *_robot_args(spec, config),
-                                         "--out", str(out)], what="hinfgen generate"))
+        generate_runs.append(
+            _timed_cpu(
+                [sys.executable, "-m", "hinfgen", "generate", *_robot_args(spec, config), "--out", str(out)],
+                what="hinfgen generate",
+            )
+        )
         startup_runs.append(_timed_cpu([sys.executable, "-m", "hinfgen", "--version"], what="hinfgen --version"))
     result["seconds"] = {
-        "casadi_derive": derive_s, "render": render_s, "gcc_O2_compile": compile_s,
-        "gcc_O2_compile_cpu": compile_cpu, "ppc750_O2_compile": ppc_s,
+        "casadi_derive": derive_s,
+        "render": render_s,
+        "gcc_O2_compile": compile_s,
+        "gcc_O2_compile_cpu": compile_cpu,
+        "ppc750_O2_compile": ppc_s,
         "hinfgen_generate_cli": _median_or_none(w for w, _ in generate_runs),
         "hinfgen_generate_cli_cpu": _median_or_none(c for _, c in generate_runs),
         "hinfgen_generate_cli_runs": [w for w, _ in generate_runs],
@@ -248,8 +286,11 @@ def bench_robot(spec: str, config: Config, work: Path, harness: Path | None, sou
     else:
         _run([cc, "-o", str(exe), *objects, "-lm"], what="linking the C harness")
     _say(config, f"[{p}] timing ({config.batches} batches x {config.states} states per function)...")
-    run = _run([str(exe), str(build / "input.txt"), str(build / "check.txt")], what=f"the {p} benchmark",
-               preexec_fn=_preexec(config.cpu))
+    run = _run(
+        [str(exe), str(build / "input.txt"), str(build / "check.txt")],
+        what=f"the {p} benchmark",
+        preexec_fn=_preexec(config.cpu),
+    )
     parsed = parse_output(run.stdout)
     check = parse_check((build / "check.txt").read_text())
     result["check"] = verify(robot, design, states, check, with_pinocchio=harness is not None)
@@ -266,8 +307,7 @@ def bench_robot(spec: str, config: Config, work: Path, harness: Path | None, sou
 
 
 def sympy_derive_seconds(spec: str, config: Config) -> float | str:
-    command = [sys.executable, "-c", SYMPY_SCRIPT, spec, config.reduction or "", config.base or "",
-               config.tip or ""]
+    command = [sys.executable, "-c", SYMPY_SCRIPT, spec, config.reduction or "", config.base or "", config.tip or ""]
     try:
         result = _run(command, what="sympy derivation", timeout=config.sympy_timeout)
     except subprocess.TimeoutExpired:
@@ -284,10 +324,16 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(),
-            "python": platform.python_version(), "cc": _version(os.environ.get("CC", "cc")),
-            "cxx": _version(os.environ.get("CXX", "c++")), "ppc": _version(PPC[0]),
-            "load_average_start": list(os.getloadavg()) if hasattr(os, "getloadavg") else None}
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cc": _version(os.environ.get("CC", "cc")),
+        "cxx": _version(os.environ.get("CXX", "c++")),
+        "ppc": _version(PPC[0]),
+        "load_average_start": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
 
 
 def run(config: Config) -> dict:
@@ -300,21 +346,37 @@ def run(config: Config) -> dict:
         _say(config, f"Pinocchio baselines: {why}")
     if config.cpu is None and hasattr(os, "sched_getaffinity"):
         config = dataclasses.replace(config, cpu=max(os.sched_getaffinity(0)))
-    results = {"hinfgen_version": __version__, "date": datetime.datetime.now().isoformat(timespec="seconds"),
-               "machine": machine(), "cflags": " ".join(CFLAGS), "ppc": " ".join(PPC),
-               "design": "Table 2: particular_design(n, w1=0.5, w2=1, w3=3, wu=0.4): a = 4, b = 6, r = 6.25",
-               "method": {"states": config.states, "batches": config.batches, "rounds": config.rounds,
-                          "warmup": config.warmup, "check_states": config.check_states, "seed": config.seed,
-                          "cpu": config.cpu, "tolerance": TOLERANCE},
-               "pinocchio": None, "robots": []}
+    results = {
+        "hinfgen_version": __version__,
+        "date": datetime.datetime.now().isoformat(timespec="seconds"),
+        "machine": machine(),
+        "cflags": " ".join(CFLAGS),
+        "ppc": " ".join(PPC),
+        "design": "Table 2: particular_design(n, w1=0.5, w2=1, w3=3, wu=0.4): a = 4, b = 6, r = 6.25",
+        "method": {
+            "states": config.states,
+            "batches": config.batches,
+            "rounds": config.rounds,
+            "warmup": config.warmup,
+            "check_states": config.check_states,
+            "seed": config.seed,
+            "cpu": config.cpu,
+            "tolerance": TOLERANCE,
+        },
+        "pinocchio": None,
+        "robots": [],
+    }
     harness = None
     if pin is not None:
         harness, seconds = pinocchio_harness(pin, sources, config)
-        results["pinocchio"] = {"version": pin.version, "include": [portable(p) for p in pin.include],
-                                "eigen": portable(pin.eigen),
-                                "cxxflags": " ".join(["-O2", "-std=c++17", *PIN_DEFINES]),
-                                "build": "header-only, into one executable with the generated C",
-                                "harness_compile_seconds": seconds}
+        results["pinocchio"] = {
+            "version": pin.version,
+            "include": [portable(p) for p in pin.include],
+            "eigen": portable(pin.eigen),
+            "cxxflags": " ".join(["-O2", "-std=c++17", *PIN_DEFINES]),
+            "build": "header-only, into one executable with the generated C",
+            "harness_compile_seconds": seconds,
+        }
     else:
         results["pinocchio_skipped"] = why
     work = Path(tempfile.mkdtemp(prefix="hinfgen-bench-"))
@@ -340,24 +402,43 @@ def add_options(parser: argparse.ArgumentParser) -> None:
     """Options shared by ``python -m hinfgen.bench`` and ``hinfgen bench``."""
     parser.add_argument("--skip-pinocchio", action="store_true", help="time our C only (no C++ baseline)")
     parser.add_argument("--states", type=int, default=Config.states, help="stored random states (default 64)")
-    parser.add_argument("--batches", type=int, default=Config.batches,
-                        help="timed batches per function (default 2000)")
+    parser.add_argument("--batches", type=int, default=Config.batches, help="timed batches per function (default 2000)")
     parser.add_argument("--rounds", type=int, default=Config.rounds, help="interleaved rounds (default 20)")
-    parser.add_argument("--repeats", type=int, default=Config.repeats,
-                        help="runs of derive/render/`hinfgen generate` (median; default 3)")
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=Config.repeats,
+        help="runs of derive/render/`hinfgen generate` (median; default 3)",
+    )
     parser.add_argument("--seed", type=int, default=Config.seed, help="seed of the random states")
     parser.add_argument("--cpu", type=int, default=None, help="CPU to pin the timed process to (default: the last)")
-    parser.add_argument("--sympy-timeout", type=float, default=Config.sympy_timeout,
-                        help="stop a SymPy derivation after this many seconds (default 300)")
-    parser.add_argument("--skip-generate", action="store_true",
-                        help="do not time the `hinfgen generate` command (each run starts a fresh Python)")
+    parser.add_argument(
+        "--sympy-timeout",
+        type=float,
+        default=Config.sympy_timeout,
+        help="stop a SymPy derivation after this many seconds (default 300)",
+    )
+    parser.add_argument(
+        "--skip-generate",
+        action="store_true",
+        help="do not time the `hinfgen generate` command (each run starts a fresh Python)",
+    )
     parser.add_argument("--json", action="store_true", help="print the JSON results instead of the table")
 
 
 def config_from_args(args: argparse.Namespace, **overrides) -> Config:
-    values = dict(pinocchio=False if args.skip_pinocchio else None, states=args.states, batches=args.batches,
-                  rounds=args.rounds, repeats=args.repeats, seed=args.seed, cpu=args.cpu,
-                  sympy_timeout=args.sympy_timeout, generate_cli=not args.skip_generate, verbose=not args.json)
+    values = dict(
+        pinocchio=False if args.skip_pinocchio else None,
+        states=args.states,
+        batches=args.batches,
+        rounds=args.rounds,
+        repeats=args.repeats,
+        seed=args.seed,
+        cpu=args.cpu,
+        sympy_timeout=args.sympy_timeout,
+        generate_cli=not args.skip_generate,
+        verbose=not args.json,
+    )
     values.update(overrides)
     if values["states"] < 1 or values["batches"] < 1 or values["rounds"] < 1:
         raise BenchError("--states, --batches and --rounds must be at least 1")
@@ -366,10 +447,16 @@ def config_from_args(args: argparse.Namespace, **overrides) -> Config:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hinfgen.bench", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--robots", nargs="+", default=list(DEFAULT_ROBOTS), metavar="ROBOT",
-                        help="built-in names or robot files (default: puma560 rm10 bench/robots/kuka7.yaml)")
-    parser.add_argument("--out", type=Path, default=ROOT / "bench",
-                        help="directory for results.md and results.json (default bench/)")
+    parser.add_argument(
+        "--robots",
+        nargs="+",
+        default=list(DEFAULT_ROBOTS),
+        metavar="ROBOT",
+        help="built-in names or robot files (default: puma560 rm10 bench/robots/kuka7.yaml)",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=ROOT / "bench", help="directory for results.md and results.json (default bench/)"
+    )
     parser.add_argument("--skip-sympy", action="store_true", help="do not time the SymPy derivation")
     add_options(parser)
     args = parser.parse_args(argv)

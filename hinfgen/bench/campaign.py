@@ -14,6 +14,7 @@ perturbation file:
   ``1 − Σ task time / (wall time × workers)`` (scheduling, transfers, idle tail); the cluster's start
   is timed on its own.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -74,8 +75,12 @@ def bench(runs: int, campaign_runs: int, workers: int) -> dict:
     batch = max(1, campaign_runs // (4 * workers))
     try:
         w0 = time.perf_counter()
-        run_batches(client, experiment, store.batch_indices(campaign_runs, batch),
-                    lambda number, rows, seconds: compute.__setitem__(0, compute[0] + seconds))
+        run_batches(
+            client,
+            experiment,
+            store.batch_indices(campaign_runs, batch),
+            lambda number, rows, seconds: compute.__setitem__(0, compute[0] + seconds),
+        )
         campaign_wall = time.perf_counter() - w0
     finally:
         cluster = client.cluster
@@ -83,33 +88,52 @@ def bench(runs: int, campaign_runs: int, workers: int) -> dict:
         cluster.close()
     engine_cpu = sum(cpu) / runs
     return {
-        "robot": "rm10", "simulated_time": experiment.duration, "dt": experiment.dt, "runs_timed": runs,
-        "engine_cpu_per_run": engine_cpu, "engine_wall_per_run": sum(wall) / runs,
-        "engine_runs_per_s_per_core": 1 / engine_cpu, "engine_real_time_factor": experiment.duration / engine_cpu,
-        "simulate_cpu_per_run": simulate_cpu, "simulate_wall_per_run": simulate_wall,
-        "simulate_runs_per_s_per_core": 1 / simulate_cpu, "speedup": simulate_cpu / engine_cpu,
-        "campaign_runs": campaign_runs, "campaign_batch": batch, "workers": workers, "cluster_start": startup,
-        "campaign_wall": campaign_wall, "campaign_task_time": compute[0],
+        "robot": "rm10",
+        "simulated_time": experiment.duration,
+        "dt": experiment.dt,
+        "runs_timed": runs,
+        "engine_cpu_per_run": engine_cpu,
+        "engine_wall_per_run": sum(wall) / runs,
+        "engine_runs_per_s_per_core": 1 / engine_cpu,
+        "engine_real_time_factor": experiment.duration / engine_cpu,
+        "simulate_cpu_per_run": simulate_cpu,
+        "simulate_wall_per_run": simulate_wall,
+        "simulate_runs_per_s_per_core": 1 / simulate_cpu,
+        "speedup": simulate_cpu / engine_cpu,
+        "campaign_runs": campaign_runs,
+        "campaign_batch": batch,
+        "workers": workers,
+        "cluster_start": startup,
+        "campaign_wall": campaign_wall,
+        "campaign_task_time": compute[0],
         "dask_share": max(0.0, 1 - compute[0] / (campaign_wall * workers)),
         "load_average": os.getloadavg()[0],
     }
 
 
 def table(r: dict) -> str:
-    return "\n".join([
-        "# Campaign engine", "",
-        f"The paper run ({r['simulated_time']:g} s at dt = {r['dt']:g} s, RM-10, friction, RK4 sub-steps) on perturbed "
-        f"robots; load average {r['load_average']:.1f} while measuring (the machine is shared: CPU seconds are the "
-        "fairer figure).", "",
-        "| | CPU s per run | wall s per run | runs/s per core | × real time |", "|---|---:|---:|---:|---:|",
-        f"| campaign engine (one compiled loop per run) | {r['engine_cpu_per_run']:.4f} | {r['engine_wall_per_run']:.4f} | "
-        f"{r['engine_runs_per_s_per_core']:.2f} | {r['engine_real_time_factor']:.0f} |",
-        f"| `hinfgen simulate`'s loop (run_law) | {r['simulate_cpu_per_run']:.2f} | {r['simulate_wall_per_run']:.2f} | "
-        f"{r['simulate_runs_per_s_per_core']:.3f} | {r['simulated_time'] / r['simulate_cpu_per_run']:.1f} |", "",
-        f"Speed-up {r['speedup']:.0f}×. A campaign of {r['campaign_runs']} runs on {r['workers']} local Dask workers "
-        f"(batches of {r['campaign_batch']}): {r['campaign_wall']:.1f} s wall, {r['campaign_task_time']:.1f} s inside "
-        f"the tasks, **Dask's share {r['dask_share'] * 100:.0f} %** of the workers' time; starting the cluster took "
-        f"{r['cluster_start']:.1f} s more.", ""])
+    return "\n".join(
+        [
+            "# Campaign engine",
+            "",
+            f"The paper run ({r['simulated_time']:g} s at dt = {r['dt']:g} s, RM-10, friction, RK4 sub-steps) on perturbed "
+            f"robots; load average {r['load_average']:.1f} while measuring (the machine is shared: CPU seconds are the "
+            "fairer figure).",
+            "",
+            "| | CPU s per run | wall s per run | runs/s per core | × real time |",
+            "|---|---:|---:|---:|---:|",
+            f"| campaign engine (one compiled loop per run) | {r['engine_cpu_per_run']:.4f} | {r['engine_wall_per_run']:.4f} | "
+            f"{r['engine_runs_per_s_per_core']:.2f} | {r['engine_real_time_factor']:.0f} |",
+            f"| `hinfgen simulate`'s loop (run_law) | {r['simulate_cpu_per_run']:.2f} | {r['simulate_wall_per_run']:.2f} | "
+            f"{r['simulate_runs_per_s_per_core']:.3f} | {r['simulated_time'] / r['simulate_cpu_per_run']:.1f} |",
+            "",
+            f"Speed-up {r['speedup']:.0f}×. A campaign of {r['campaign_runs']} runs on {r['workers']} local Dask workers "
+            f"(batches of {r['campaign_batch']}): {r['campaign_wall']:.1f} s wall, {r['campaign_task_time']:.1f} s inside "
+            f"the tasks, **Dask's share {r['dask_share'] * 100:.0f} %** of the workers' time; starting the cluster took "
+            f"{r['cluster_start']:.1f} s more.",
+            "",
+        ]
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

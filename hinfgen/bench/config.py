@@ -1,4 +1,5 @@
 """What a benchmark run is given (``Config``: robots, rounds, output) and how it runs its tools: timed subprocesses, versions, errors."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -8,7 +9,6 @@ import time
 from pathlib import Path
 
 from ..util.errors import HinfgenError
-
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -1,4 +1,5 @@
 """The C/C++ harness of the benchmark: its sources, the Pinocchio build, the stored random states it reads and the tables it prints."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -17,9 +18,13 @@ from ..targets.footprint import NOT_CALLED_BY_STEP
 from ..util.cache import cached
 from .config import Config, _run, _say, _timed, _version
 
-
-PIN_DEFINES = ("-DNDEBUG", "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
-               "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12")
+PIN_DEFINES = (
+    "-DNDEBUG",
+    "-DBOOST_MPL_LIMIT_LIST_SIZE=30",
+    "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+    "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+    "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
+)
 
 
 HARNESS = ("hb.h", "hb_io.c", "glue.c.in", "c_main.c", "pin_main.cpp")
@@ -41,7 +46,7 @@ class Pinocchio:
 def find_pinocchio() -> tuple[Pinocchio | None, str]:
     """Pinocchio's C++ headers (the `pin` wheel ships them under cmeel.prefix) and Eigen's."""
     try:
-        import pinocchio  # noqa: F401  (only to find the wheel)
+        import pinocchio
     except ImportError as err:
         return None, f"Pinocchio is not installed ({err}); pip install -e '.[bench]'"
     prefix = None
@@ -87,8 +92,12 @@ def pinocchio_harness(pin: Pinocchio, sources: dict[str, str], config: Config) -
             for name in ("pin_main.cpp", "hb.h"):
                 (work / name).write_text(sources[name])
             _say(config, f"compiling the Pinocchio harness ({cxx} {' '.join(flags[:2])}; once, then cached)...")
-            seconds.append(_timed([cxx, *flags, "-I", str(work), "-c", str(work / "pin_main.cpp"), "-o",
-                                   str(out / "pin_main.o")], what="compiling the Pinocchio harness"))
+            seconds.append(
+                _timed(
+                    [cxx, *flags, "-I", str(work), "-c", str(work / "pin_main.cpp"), "-o", str(out / "pin_main.o")],
+                    what="compiling the Pinocchio harness",
+                )
+            )
 
     target = cached("bench-pinocchio", key, build) / "pin_main.o"
     return target, (seconds[0] if seconds else None)
@@ -130,21 +139,36 @@ def input_text(robot: Robot, design, states: np.ndarray, config: Config) -> str:
     if getattr(design, "case", None) == "particular" and design.law == "pid":
         a, b, r = float(design.a), float(design.b), float(design.r)
         eye, zero = np.eye(n), np.zeros((n, n))
-        expected = (np.hstack([a * eye, b * eye, zero]), np.hstack([eye, a * eye, b * eye]),
-                    r * np.hstack([eye, a * eye, b * eye]))
+        expected = (
+            np.hstack([a * eye, b * eye, zero]),
+            np.hstack([eye, a * eye, b * eye]),
+            r * np.hstack([eye, a * eye, b * eye]),
+        )
         if all(np.array_equal(x, y) for x, y in zip((ka, kv, ku), expected)):
             scalar = 1
     lines = ["hinfbench 1", f"ndof {n}", f"gravity {_numbers(robot.gravity)}"]
     for joint in robot.joints:
         kind = 0 if joint.kind == "revolute" else 1
-        lines.append(f"joint {kind} {_numbers(joint.origin[:3, :3])} {_numbers(joint.origin[:3, 3])} "
-                     f"{_numbers(joint.axis)} {_numbers([joint.mass])} {_numbers(joint.com)} "
-                     f"{_numbers(joint.inertia)} {_numbers([joint.armature])}")
-    lines += [f"scalar {scalar} {a!r} {b!r} {r!r}", f"ka {_numbers(ka)}", f"kv {_numbers(kv)}", f"ku {_numbers(ku)}",
-              f"nstates {len(states)}"]
+        lines.append(
+            f"joint {kind} {_numbers(joint.origin[:3, :3])} {_numbers(joint.origin[:3, 3])} "
+            f"{_numbers(joint.axis)} {_numbers([joint.mass])} {_numbers(joint.com)} "
+            f"{_numbers(joint.inertia)} {_numbers([joint.armature])}"
+        )
+    lines += [
+        f"scalar {scalar} {a!r} {b!r} {r!r}",
+        f"ka {_numbers(ka)}",
+        f"kv {_numbers(kv)}",
+        f"ku {_numbers(ku)}",
+        f"nstates {len(states)}",
+    ]
     lines += [_numbers(row) for row in states]
-    lines += [f"batches {config.batches}", f"rounds {config.rounds}", f"warmup {config.warmup}",
-              f"ncheck {min(config.check_states, len(states))}", "end"]
+    lines += [
+        f"batches {config.batches}",
+        f"rounds {config.rounds}",
+        f"warmup {config.warmup}",
+        f"ncheck {min(config.check_states, len(states))}",
+        "end",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -165,8 +189,14 @@ def parse_output(text: str) -> dict:
             continue
         if parts[0] == "time":
             median, p10, p90, mean, low = (float(v) for v in parts[2:7])
-            times[parts[1]] = {"median_ns": median, "p10_ns": p10, "p90_ns": p90, "mean_ns": mean, "min_ns": low,
-                               "samples": int(parts[7])}
+            times[parts[1]] = {
+                "median_ns": median,
+                "p10_ns": p10,
+                "p90_ns": p90,
+                "mean_ns": mean,
+                "min_ns": low,
+                "samples": int(parts[7]),
+            }
         elif parts[0] == "check":
             checks[parts[1]] = float(parts[2])
         elif len(parts) == 2:

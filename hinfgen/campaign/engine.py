@@ -8,6 +8,7 @@ once. A worker that dies loses nothing: the scheduler runs its batches again els
 that raises is retried), and since run k depends on (seed, k) alone a batch run twice gives the
 same rows.
 """
+
 from __future__ import annotations
 
 import os
@@ -37,13 +38,15 @@ def client_for(scheduler: str | None, workers: int | None):
         except (OSError, TimeoutError) as err:
             raise HinfgenError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err})") from None
     count = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=50)  # CRITICAL: no worker heartbeat noise at shutdown
+    cluster = LocalCluster(
+        n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50
+    )  # CRITICAL: no worker heartbeat noise at shutdown
     return Client(cluster)
 
 
-def run_batches(client, experiment: Experiment, batches: dict[int, list[int]],
-                on_batch: Callable[[int, list[dict], float], None]) -> None:
+def run_batches(
+    client, experiment: Experiment, batches: dict[int, list[int]], on_batch: Callable[[int, list[dict], float], None]
+) -> None:
     """Run every batch (number -> run indices) on ``client``; ``on_batch(number, rows, compute_seconds)``
     in the order they finish."""
     from dask.distributed import as_completed
@@ -53,8 +56,14 @@ def run_batches(client, experiment: Experiment, batches: dict[int, list[int]],
     shared = client.scatter(experiment, broadcast=True, hash=False)
     futures, numbers = [], {}
     for number, indices in sorted(batches.items()):
-        future = client.submit(timed_batch, shared, indices, retries=2, pure=False,
-                               key=f"campaign-batch-{number}-{os.getpid()}-{time.monotonic_ns()}")
+        future = client.submit(
+            timed_batch,
+            shared,
+            indices,
+            retries=2,
+            pure=False,
+            key=f"campaign-batch-{number}-{os.getpid()}-{time.monotonic_ns()}",
+        )
         futures.append(future)
         numbers[future.key] = number
     for future in as_completed(futures):

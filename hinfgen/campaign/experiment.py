@@ -10,6 +10,7 @@ designed on the robot as given (``--reduction``; the command defaults to the pap
 model), dt = 1 ms, 10 s, the paper's reference (``motion: paper``), the plant the full model with the
 robot file's friction and dead zones. Only the plant and the measurements are perturbed.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -58,17 +59,17 @@ def verdict(max_error: float, final_error: float, stopped: bool, perturbation: P
 class Experiment:
     """Everything the runs of one campaign share; picklable (the loop compiles where it runs)."""
 
-    robot: Robot            # the controller's model (nominal)
-    nominal_plant: Robot    # its full model: what each run perturbs
+    robot: Robot  # the controller's model (nominal)
+    nominal_plant: Robot  # its full model: what each run perturbs
     perturbation: Perturbation
     loop: FastLoop
-    reference: np.ndarray   # (steps + 1, 3n) q_r, q̇_r, q̈_r at every sample
+    reference: np.ndarray  # (steps + 1, 3n) q_r, q̇_r, q̈_r at every sample
     dt: float
     duration: float
     q0: np.ndarray
     qf: np.ndarray
     transition: float
-    friction: bool          # the robot file gives friction: the plant feels it (scaled per run)
+    friction: bool  # the robot file gives friction: the plant feels it (scaled per run)
     torque_limits: np.ndarray | None
     precision: str
     digest: str
@@ -79,10 +80,19 @@ class Experiment:
 
     def scenario(self, d: Draw, plant: Robot) -> Scenario:
         """The ``loop.run_law`` scenario of run ``d`` (what ``hinfgen simulate`` replays)."""
-        return Scenario(duration=self.duration, dt=self.dt, q0=tuple(self.q0), qf=tuple(self.qf),
-                        transition=self.transition, friction=self.plant_friction(plant),
-                        noise=self.perturbation.encoder_noise, seed=d.noise_seed, measurement_delay=d.delay,
-                        precision=self.precision, paper=True)
+        return Scenario(
+            duration=self.duration,
+            dt=self.dt,
+            q0=tuple(self.q0),
+            qf=tuple(self.qf),
+            transition=self.transition,
+            friction=self.plant_friction(plant),
+            noise=self.perturbation.encoder_noise,
+            seed=d.noise_seed,
+            measurement_delay=d.delay,
+            precision=self.precision,
+            paper=True,
+        )
 
     def plant_friction(self, plant: Robot) -> Friction | None:
         return from_robot(plant) if self.friction else None
@@ -97,14 +107,22 @@ def substeps(plant: Robot, friction: Friction | None, dt: float) -> int:
     return k
 
 
-def prepare(robot: Robot, perturbation: Perturbation, *, dt: float = 1e-3, duration: float = PAPER_TIME,
-            precision: str = "double") -> Experiment:
+def prepare(
+    robot: Robot,
+    perturbation: Perturbation,
+    *,
+    dt: float = 1e-3,
+    duration: float = PAPER_TIME,
+    precision: str = "double",
+) -> Experiment:
     """Generate and compile the nominal controller and the loop; sample the reference once."""
     if perturbation.motion != "paper":
         from ..util.errors import HinfgenError
 
-        raise HinfgenError(f"{perturbation.source}: motion: only 'paper' is supported by the campaign engine so far, "
-                           f"got {perturbation.motion!r}")
+        raise HinfgenError(
+            f"{perturbation.source}: motion: only 'paper' is supported by the campaign engine so far, "
+            f"got {perturbation.motion!r}"
+        )
     n = robot.ndof
     design = make_design("pid", n)
     rendered = codegen.render(ControllerSpec(robot=robot, design=design, dt=dt, precision=precision))
@@ -113,14 +131,26 @@ def prepare(robot: Robot, perturbation: Perturbation, *, dt: float = 1e-3, durat
     scenario = Scenario(duration=duration, dt=dt)
     q0, qf = scenario.reference_postures(n)
     traj = controller.trajectory(q0.astype(controller.dtype), qf.astype(controller.dtype), PAPER_TRANSITION)
-    samples = np.array([np.concatenate([np.asarray(v, dtype=float) for v in traj(k * dt)])
-                        for k in range(scenario.steps + 1)])
+    samples = np.array(
+        [np.concatenate([np.asarray(v, dtype=float) for v in traj(k * dt)]) for k in range(scenario.steps + 1)]
+    )
     plant = reference.full_model(robot)
-    return Experiment(robot=robot, nominal_plant=plant, perturbation=perturbation,
-                      loop=FastLoop(rendered.files, rendered.prefix, plant), reference=samples, dt=dt,
-                      duration=duration, q0=q0, qf=qf, transition=PAPER_TRANSITION,
-                      friction=not all(j.friction.is_zero for j in robot.joints),
-                      torque_limits=robot.torque_limits, precision=precision, digest=rendered.digest)
+    return Experiment(
+        robot=robot,
+        nominal_plant=plant,
+        perturbation=perturbation,
+        loop=FastLoop(rendered.files, rendered.prefix, plant),
+        reference=samples,
+        dt=dt,
+        duration=duration,
+        q0=q0,
+        qf=qf,
+        transition=PAPER_TRANSITION,
+        friction=not all(j.friction.is_zero for j in robot.joints),
+        torque_limits=robot.torque_limits,
+        precision=precision,
+        digest=rendered.digest,
+    )
 
 
 def simulate_draw(experiment: Experiment, d: Draw) -> tuple[Robot, FastRun]:
@@ -128,9 +158,16 @@ def simulate_draw(experiment: Experiment, d: Draw) -> tuple[Robot, FastRun]:
     plant = perturbed_robot(experiment.nominal_plant, d)
     friction = experiment.plant_friction(plant)
     rows, n = experiment.steps + 1, plant.ndof
-    run = experiment.loop.run(plant, friction, experiment.reference, dt=experiment.dt,
-                              substeps=substeps(plant, friction, experiment.dt), q0=experiment.q0,
-                              noise=encoder_noise(experiment.perturbation, d, rows, n), delay=d.delay)
+    run = experiment.loop.run(
+        plant,
+        friction,
+        experiment.reference,
+        dt=experiment.dt,
+        substeps=substeps(plant, friction, experiment.dt),
+        q0=experiment.q0,
+        noise=encoder_noise(experiment.perturbation, d, rows, n),
+        delay=d.delay,
+    )
     return plant, run
 
 
@@ -138,7 +175,7 @@ def figures(experiment: Experiment, run: FastRun) -> dict:
     """The row of one run: max |e|, final |e| (rad, largest joint), max |τ|/limit, saturation time (s),
     the time the loop stopped (or None)."""
     rows = run.q.shape[0]
-    e = run.q - experiment.reference[:rows, :experiment.robot.ndof]
+    e = run.q - experiment.reference[:rows, : experiment.robot.ndof]
     limits = experiment.torque_limits
     out = {"max_error": float(np.max(np.abs(e))), "final_error": float(np.max(np.abs(e[-1])))}
     if limits is None:
@@ -157,8 +194,9 @@ def run_one(experiment: Experiment, k: int) -> dict:
     d = draw(experiment.perturbation, experiment.robot.ndof, k)
     _, run = simulate_draw(experiment, d)
     row = {"index": k, **d.columns(), **figures(experiment, run)}
-    row["diverged"], row["passed"] = verdict(row["max_error"], row["final_error"], run.diverged,
-                                             experiment.perturbation)
+    row["diverged"], row["passed"] = verdict(
+        row["max_error"], row["final_error"], run.diverged, experiment.perturbation
+    )
     return row
 
 

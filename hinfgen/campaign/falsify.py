@@ -20,6 +20,7 @@ a time, which would leave the cluster idle. A random search with the same budget
 :func:`hinf_norm_of_linearisation` is the frequency sweep of the closed loop linearised at the
 posture, the number the falsifier must approach when the disturbance is small.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -49,10 +50,10 @@ class Falsifier:
     loop: FastLoop
     Z: np.ndarray
     bound: float
-    q_start: np.ndarray     # the reference: a quintic from q_start to q_end in traj_time (a hold when equal)
+    q_start: np.ndarray  # the reference: a quintic from q_start to q_end in traj_time (a hold when equal)
     q_end: np.ndarray
     traj_time: float
-    reference: np.ndarray   # its samples (q_r, q̇_r, q̈_r) every dt, from the generated trajectory
+    reference: np.ndarray  # its samples (q_r, q̇_r, q̈_r) every dt, from the generated trajectory
     amplitude: np.ndarray
     horizon: float
     tail: float
@@ -75,10 +76,17 @@ class Falsifier:
     def ratio_continuous(self, theta) -> float:
         per_piece = int(round(self.horizon / self.pieces / self.h))
         steps = int(round((self.horizon + self.tail) / self.h))
-        z2, d2, diverged = self.loop.run_continuous(self.plant, self.Z, self.disturbance(theta),
-                                                    steps_per_piece=per_piece, h=self.h, steps=steps,
-                                                    q_start=self.q_start, q_end=self.q_end,
-                                                    traj_time=self.traj_time)
+        z2, d2, diverged = self.loop.run_continuous(
+            self.plant,
+            self.Z,
+            self.disturbance(theta),
+            steps_per_piece=per_piece,
+            h=self.h,
+            steps=steps,
+            q_start=self.q_start,
+            q_end=self.q_end,
+            traj_time=self.traj_time,
+        )
         return math.inf if diverged else math.sqrt(z2 / d2) if d2 > 0 else 0.0
 
     def ratio_sampled(self, theta, substeps: int = 4) -> float:
@@ -89,14 +97,15 @@ class Falsifier:
         steps = self.reference.shape[0] - 1
         pieces = self.disturbance(theta)
         per_sample = np.zeros((steps, n))
-        per_sample[:per_piece * self.pieces] = np.repeat(pieces, per_piece, axis=0)
+        per_sample[: per_piece * self.pieces] = np.repeat(pieces, per_piece, axis=0)
         external = np.repeat(per_sample[:, None, :], substeps, axis=1)
-        run = self.loop.run(self.plant, None, self.reference, dt=dt, substeps=substeps, q0=self.q_start,
-                            external=external)
+        run = self.loop.run(
+            self.plant, None, self.reference, dt=dt, substeps=substeps, q0=self.q_start, external=external
+        )
         if run.diverged:
             return math.inf
         d2 = self.piecewise(theta).l2_squared(steps * dt)
-        return sampled_ratio(dt, run.q - self.reference[:, :n], run.qd - self.reference[:, n:2 * n], self.Z, d2)
+        return sampled_ratio(dt, run.q - self.reference[:, :n], run.qd - self.reference[:, n : 2 * n], self.Z, d2)
 
     def piecewise(self, theta) -> PiecewiseDisturbance:
         """The disturbance as ``l2gain.PiecewiseDisturbance`` (what the CSV holds)."""
@@ -116,9 +125,19 @@ class Falsifier:
         return "\n".join(lines) + "\n"
 
 
-def prepare(robot: Robot, *, plant: Robot | None = None, posture=None, amplitude: float = 0.1, horizon: float = 4.0,
-            tail: float = 2.0, pieces: int = 8, h: float = 2.5e-4, dt: float = 1e-3,
-            precision: str = "double") -> Falsifier:
+def prepare(
+    robot: Robot,
+    *,
+    plant: Robot | None = None,
+    posture=None,
+    amplitude: float = 0.1,
+    horizon: float = 4.0,
+    tail: float = 2.0,
+    pieces: int = 8,
+    h: float = 2.5e-4,
+    dt: float = 1e-3,
+    precision: str = "double",
+) -> Falsifier:
     """The Table 2 H∞ PID of ``robot`` (its own model reduction) against ``plant`` (default: the full model
     of ``robot`` itself, where the bound must hold). The reference is the paper's (the quintic from 0 to
     the paper's final posture in 4.3 s, as ``hinfgen simulate``), or a hold at ``posture``;
@@ -137,7 +156,9 @@ def prepare(robot: Robot, *, plant: Robot | None = None, posture=None, amplitude
     piece = horizon / pieces
     for step, name in ((h, "the fine step"), (dt, "dt")):
         if abs(piece / step - round(piece / step)) > 1e-9 or abs(tail / step - round(tail / step)) > 1e-9:
-            raise HinfgenError(f"horizon / pieces ({piece:g} s) and the tail must be whole multiples of {name} ({step:g} s)")
+            raise HinfgenError(
+                f"horizon / pieces ({piece:g} s) and the tail must be whole multiples of {name} ({step:g} s)"
+            )
     rendered = codegen.render(ControllerSpec(robot=robot, design=design, dt=dt, precision=precision))
     with tempfile.TemporaryDirectory(prefix="hinfgen-falsify-") as tmp:
         controller = load_controller(codegen.write(rendered, Path(tmp) / robot.name))
@@ -152,11 +173,24 @@ def prepare(robot: Robot, *, plant: Robot | None = None, posture=None, amplitude
     samples = np.array([np.concatenate([np.asarray(v, dtype=float) for v in traj(k * dt)]) for k in range(steps + 1)])
     full = reference.full_model(robot)
     limits = robot.torque_limits if robot.torque_limits is not None else np.full(n, 50.0)
-    return Falsifier(robot=robot, plant=reference.full_model(plant) if plant is not None else full, design=design,
-                     loop=FastLoop(rendered.files, rendered.prefix, full), Z=_z_matrix(design),
-                     bound=float(design.gamma * design.rho), q_start=q_start, q_end=q_end, traj_time=traj_time,
-                     reference=samples, amplitude=amplitude * np.asarray(limits), horizon=horizon, tail=tail,
-                     pieces=pieces, h=h, dt=dt)
+    return Falsifier(
+        robot=robot,
+        plant=reference.full_model(plant) if plant is not None else full,
+        design=design,
+        loop=FastLoop(rendered.files, rendered.prefix, full),
+        Z=_z_matrix(design),
+        bound=float(design.gamma * design.rho),
+        q_start=q_start,
+        q_end=q_end,
+        traj_time=traj_time,
+        reference=samples,
+        amplitude=amplitude * np.asarray(limits),
+        horizon=horizon,
+        tail=tail,
+        pieces=pieces,
+        h=h,
+        dt=dt,
+    )
 
 
 def _evaluate(falsifier: Falsifier, thetas, mode: str) -> list[float]:
@@ -187,8 +221,13 @@ def cma_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progress=
     D = evaluate.falsifier.dimension
     rng = np.random.default_rng(seed)
     x0 = rng.uniform(-1.0, 1.0, D)
-    options = {"bounds": [-1.0, 1.0], "seed": seed + 1, "verbose": -9, "maxfevals": budget,
-               "popsize": max(4, min(4 + int(3 * math.log(D)), budget // 8))}  # at least 8 generations
+    options = {
+        "bounds": [-1.0, 1.0],
+        "seed": seed + 1,
+        "verbose": -9,
+        "maxfevals": budget,
+        "popsize": max(4, min(4 + int(3 * math.log(D)), budget // 8)),
+    }  # at least 8 generations
     es = cma.CMAEvolutionStrategy(x0, 0.6, options)
     best, best_theta, used = -math.inf, x0, 0
     while used < budget:
@@ -238,12 +277,14 @@ def hinf_norm_of_linearisation(falsifier: Falsifier, frequencies=None) -> tuple[
     zero = np.zeros(n)
 
     def xdot(x):
-        ed, e, ei = x[:n], x[n:2 * n], x[2 * n:]
+        ed, e, ei = x[:n], x[n : 2 * n], x[2 * n :]
         q, qd = q0 + e, ed
-        tau = controller.control_law(*(np.ascontiguousarray(v, dtype=controller.dtype) for v in
-                                       (q, qd, q0, zero, zero, ei))).astype(float)
+        tau = controller.control_law(
+            *(np.ascontiguousarray(v, dtype=controller.dtype) for v in (q, qd, q0, zero, zero, ei))
+        ).astype(float)
         qdd = reference.forward_dynamics(f.plant, q, qd, tau)
         return np.concatenate([qdd, ed, e])
+
     step = 1e-6
     A = np.column_stack([(xdot(step * unit) - xdot(-step * unit)) / (2 * step) for unit in np.eye(3 * n)])
     B = np.vstack([np.linalg.inv(reference.mass_matrix(f.plant, q0, full=True)), np.zeros((2 * n, n))])
@@ -252,6 +293,7 @@ def hinf_norm_of_linearisation(falsifier: Falsifier, frequencies=None) -> tuple[
 
     def gain(w):
         return float(np.linalg.svd(L @ np.linalg.solve(1j * w * np.eye(3 * n) - A, B), compute_uv=False)[0])
+
     grid = np.concatenate([[0.0], np.logspace(-4, 4, 801)]) if frequencies is None else np.asarray(frequencies)
     gains = np.array([gain(w) for w in grid])
     i = int(np.argmax(gains))

@@ -7,6 +7,7 @@ the compiled loop), ``sensitivity.png`` (max |e| against the parameters failing 
 most) and ``worst/``: the worst run's plant as a robot file and its motion, which ``hinfgen
 simulate`` replays (the command is in summary.md and ``worst/replay.txt``).
 """
+
 from __future__ import annotations
 
 import io
@@ -19,13 +20,17 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..sim.perturb import draw
 from ..util.outdir import write_file
 from .experiment import Experiment, simulate_draw
-from ..sim.perturb import draw
 
 FIGURES = ("max_error", "final_error", "max_torque_ratio", "saturation_time")
-FIGURE_TITLES = {"max_error": "max |e| (rad)", "final_error": "|e| at the end (rad)",
-                 "max_torque_ratio": "max |τ| / limit", "saturation_time": "saturation time (s)"}
+FIGURE_TITLES = {
+    "max_error": "max |e| (rad)",
+    "final_error": "|e| at the end (rad)",
+    "max_torque_ratio": "max |τ| / limit",
+    "saturation_time": "saturation time (s)",
+}
 PERCENTILES = (5, 50, 95, 99)
 NOT_PARAMETERS = ("index", "noise_seed", *FIGURES, "stopped_at", "worst_joint", "diverged", "passed")
 
@@ -47,8 +52,11 @@ def table(rows: list[dict]) -> dict[str, np.ndarray]:
 
 def severity(columns: dict) -> np.ndarray:
     """Sort key of the worst runs: diverged first, then failed, then the largest max |e|."""
-    return (columns["diverged"].astype(float) * 1e6 + (~columns["passed"].astype(bool)).astype(float) * 1e3
-            + np.nan_to_num(columns["max_error"], nan=1e3))
+    return (
+        columns["diverged"].astype(float) * 1e6
+        + (~columns["passed"].astype(bool)).astype(float) * 1e3
+        + np.nan_to_num(columns["max_error"], nan=1e3)
+    )
 
 
 def correlations(columns: dict) -> dict[str, float]:
@@ -69,15 +77,27 @@ def summary(columns: dict, wall_time: float, compute_time: float, workers: int, 
     for key in FIGURES:
         values = columns[key].astype(float)
         values = values[np.isfinite(values)]
-        percentiles[key] = ({f"p{p}": float(np.percentile(values, p)) for p in PERCENTILES}
-                            | {"max": float(np.max(values))} if len(values) else {})
+        percentiles[key] = (
+            {f"p{p}": float(np.percentile(values, p)) for p in PERCENTILES} | {"max": float(np.max(values))}
+            if len(values)
+            else {}
+        )
     worst = int(columns["index"][int(np.argmax(severity(columns)))])
-    return {"runs": runs, "passed": passed, "pass_rate": passed / runs if runs else 0.0,
-            "pass_rate_ci": list(wilson(passed, runs)), "diverged": int(np.count_nonzero(columns["diverged"])),
-            "wall_time": wall_time, "compute_time": compute_time, "workers": workers,
-            "dask_share": max(0.0, 1 - compute_time / (wall_time * workers)) if wall_time > 0 and workers else None,
-            "percentiles": percentiles, "failure_correlation": correlations(columns), "worst_run": worst,
-            "campaign": record}
+    return {
+        "runs": runs,
+        "passed": passed,
+        "pass_rate": passed / runs if runs else 0.0,
+        "pass_rate_ci": list(wilson(passed, runs)),
+        "diverged": int(np.count_nonzero(columns["diverged"])),
+        "wall_time": wall_time,
+        "compute_time": compute_time,
+        "workers": workers,
+        "dask_share": max(0.0, 1 - compute_time / (wall_time * workers)) if wall_time > 0 and workers else None,
+        "percentiles": percentiles,
+        "failure_correlation": correlations(columns),
+        "worst_run": worst,
+        "campaign": record,
+    }
 
 
 def _atomic_bytes(path: Path, data: bytes) -> None:
@@ -110,32 +130,52 @@ def read_parquet(path: Path) -> dict[str, np.ndarray]:
 def _markdown(s: dict, replay: str) -> str:
     c = s["campaign"]
     lo, hi = s["pass_rate_ci"]
-    lines = [f"# Robustness campaign: {c['robot']}", "",
-             f"{s['runs']} runs of the paper's experiment ({c['duration']:g} s at dt = {c['dt']:g} s), the "
-             f"H∞ PID of Table 2 on the {c['reduction']} model, perturbations of `{c['perturbation_file']}` "
-             f"(seed {c['perturbation']['seed']}).", "",
-             f"- **pass rate {s['pass_rate'] * 100:.1f} %** ({s['passed']} of {s['runs']}; Wilson 95 % interval "
-             f"{lo * 100:.1f}–{hi * 100:.1f} %); diverged: {s['diverged']}",
-             f"- pass criteria: {c['perturbation']['pass']} (a tracking error above π/2 rad, or the loop's stop at "
-             f"|q|, |q̇| ≥ 1e4, counts as diverged)",
-             f"- wall time {s['wall_time']:.1f} s on {s['workers']} workers"
-             + (f"; Dask's share {s['dask_share'] * 100:.0f} %" if s["dask_share"] is not None else ""), "",
-             "## Distribution", "", "| figure | " + " | ".join(f"p{p}" for p in PERCENTILES) + " | max |",
-             "|---|" + "---:|" * (len(PERCENTILES) + 1)]
+    lines = [
+        f"# Robustness campaign: {c['robot']}",
+        "",
+        f"{s['runs']} runs of the paper's experiment ({c['duration']:g} s at dt = {c['dt']:g} s), the "
+        f"H∞ PID of Table 2 on the {c['reduction']} model, perturbations of `{c['perturbation_file']}` "
+        f"(seed {c['perturbation']['seed']}).",
+        "",
+        f"- **pass rate {s['pass_rate'] * 100:.1f} %** ({s['passed']} of {s['runs']}; Wilson 95 % interval "
+        f"{lo * 100:.1f}–{hi * 100:.1f} %); diverged: {s['diverged']}",
+        f"- pass criteria: {c['perturbation']['pass']} (a tracking error above π/2 rad, or the loop's stop at "
+        f"|q|, |q̇| ≥ 1e4, counts as diverged)",
+        f"- wall time {s['wall_time']:.1f} s on {s['workers']} workers"
+        + (f"; Dask's share {s['dask_share'] * 100:.0f} %" if s["dask_share"] is not None else ""),
+        "",
+        "## Distribution",
+        "",
+        "| figure | " + " | ".join(f"p{p}" for p in PERCENTILES) + " | max |",
+        "|---|" + "---:|" * (len(PERCENTILES) + 1),
+    ]
     for key, values in s["percentiles"].items():
         if values:
             title = FIGURE_TITLES[key].replace("|", "\\|")
-            lines.append(f"| {title} | " + " | ".join(f"{values[f'p{p}']:.4g}" for p in PERCENTILES)
-                         + f" | {values['max']:.4g} |")
+            lines.append(
+                f"| {title} | "
+                + " | ".join(f"{values[f'p{p}']:.4g}" for p in PERCENTILES)
+                + f" | {values['max']:.4g} |"
+            )
     lines += ["", "## What failing correlates with", ""]
     if s["failure_correlation"]:
         lines += ["| parameter | correlation with failing |", "|---|---:|"]
         lines += [f"| {k} | {v:+.3f} |" for k, v in list(s["failure_correlation"].items())[:10]]
     else:
         lines.append("(every run passed, or every run failed: no correlation to show)")
-    lines += ["", f"## The worst run: {s['worst_run']}", "", "Replay it (the plant as a robot file, the same "
-              "noise seed and delay):", "", "```", replay, "```", "",
-              "Plots: histograms.png, worst_runs.png, sensitivity.png.", ""]
+    lines += [
+        "",
+        f"## The worst run: {s['worst_run']}",
+        "",
+        "Replay it (the plant as a robot file, the same noise seed and delay):",
+        "",
+        "```",
+        replay,
+        "```",
+        "",
+        "Plots: histograms.png, worst_runs.png, sensitivity.png.",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -162,7 +202,7 @@ def _plots(out: Path, experiment: Experiment, columns: dict, correlation: dict) 
         k = int(columns["index"][i])
         _, run = simulate_draw(experiment, draw(experiment.perturbation, experiment.robot.ndof, k))
         rows = run.q.shape[0]
-        e = np.max(np.abs(run.q - experiment.reference[:rows, :experiment.robot.ndof]), axis=1)
+        e = np.max(np.abs(run.q - experiment.reference[:rows, : experiment.robot.ndof]), axis=1)
         ax.plot(np.arange(rows) * experiment.dt, e, label=f"run {k}")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("max over joints |e| (rad)")
@@ -202,8 +242,13 @@ def worst_robot_yaml(source_text: str, source_name: str, plant) -> str:
         link["inertia"] = [[float(v) for v in row] for row in (inertia + inertia.T) / 2]
         f = joint.friction
         friction = dict(link.get("friction") or {})
-        friction.update({"viscous": float(f.viscous), "coulomb": [float(f.coulomb[0]), float(f.coulomb[1])],
-                         "dead_zone": float(f.dead_zone)})
+        friction.update(
+            {
+                "viscous": float(f.viscous),
+                "coulomb": [float(f.coulomb[0]), float(f.coulomb[1])],
+                "dead_zone": float(f.dead_zone),
+            }
+        )
         if f.static is not None:
             friction["static"] = float(f.static)
         link["friction"] = friction
@@ -213,17 +258,22 @@ def worst_robot_yaml(source_text: str, source_name: str, plant) -> str:
 
 def motion_yaml(experiment: Experiment) -> str:
     """The campaign's motion in the motion-file format (waypoints; rest to rest, quintic)."""
-    waypoints = [{"time": 0.0, "q": [float(v) for v in experiment.q0]},
-                 {"time": float(experiment.transition), "q": [float(v) for v in experiment.qf]}]
-    return yaml.safe_dump({"waypoints": waypoints, "duration": float(experiment.duration)}, sort_keys=False,
-                          default_flow_style=None)
+    waypoints = [
+        {"time": 0.0, "q": [float(v) for v in experiment.q0]},
+        {"time": float(experiment.transition), "q": [float(v) for v in experiment.qf]},
+    ]
+    return yaml.safe_dump(
+        {"waypoints": waypoints, "duration": float(experiment.duration)}, sort_keys=False, default_flow_style=None
+    )
 
 
 def replay_command(record: dict, row: dict, noise: float, out: Path) -> str:
     """The ``hinfgen simulate`` command that replays ``row``'s run (its plant in ``out/worst/robot.yaml``)."""
     reduction = f" --reduction {record['reduction']}"
-    parts = [f"hinfgen simulate {record['robot']}{reduction} --paper --plant-robot {out / 'worst' / 'robot.yaml'}",
-             f"--time {record['duration']:g} --dt {record['dt']:g}"]
+    parts = [
+        f"hinfgen simulate {record['robot']}{reduction} --paper --plant-robot {out / 'worst' / 'robot.yaml'}",
+        f"--time {record['duration']:g} --dt {record['dt']:g}",
+    ]
     if noise > 0:
         parts.append(f"--noise {noise!r} --seed {int(row['noise_seed'])}")
     if int(row["delay"]):
@@ -231,9 +281,19 @@ def replay_command(record: dict, row: dict, noise: float, out: Path) -> str:
     return " ".join(parts)
 
 
-def write_results(out: Path, experiment: Experiment, rows: list[dict], record: dict, *, wall_time: float,
-                  compute_time: float, workers: int, source_text: str, source_name: str,
-                  plots: bool = True) -> dict:
+def write_results(
+    out: Path,
+    experiment: Experiment,
+    rows: list[dict],
+    record: dict,
+    *,
+    wall_time: float,
+    compute_time: float,
+    workers: int,
+    source_text: str,
+    source_name: str,
+    plots: bool = True,
+) -> dict:
     columns = table(rows)
     s = summary(columns, wall_time, compute_time, workers, record)
     worst = next(r for r in rows if r["index"] == s["worst_run"])

@@ -11,6 +11,7 @@ stopped by Ctrl-C or a kill leaves every finished batch and no partial one; :fun
 the batches without a file, which ``--resume`` runs and nothing else. Batch k holds runs
 ``[k·B, min((k+1)·B, N))`` for the batch size B fixed when the campaign started.
 """
+
 from __future__ import annotations
 
 import json

@@ -6,6 +6,7 @@ the generated sources and the flags, so a second load is instant. The
 wrapper passes NumPy buffers to C without copying them and checks shapes and
 dtypes first.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -84,9 +85,13 @@ def _build(directory: Path, p: str, n: int, real: str, flags: tuple[str, ...], m
         work = Path(scratch)
         ffi = cffi.FFI()
         ffi.cdef(_cdef(p, n, real))
-        ffi.set_source(module, f'#include "{p}_hinf.h"\n#include "{p}_traj.h"\n',
-                       include_dirs=[str(directory)], extra_objects=compile_objects(directory, p, flags, work),
-                       libraries=["m"])
+        ffi.set_source(
+            module,
+            f'#include "{p}_hinf.h"\n#include "{p}_traj.h"\n',
+            include_dirs=[str(directory)],
+            extra_objects=compile_objects(directory, p, flags, work),
+            libraries=["m"],
+        )
         library = Path(ffi.compile(tmpdir=str(work), verbose=False))
         shutil.copy2(library, out / library.name)
 
@@ -132,20 +137,35 @@ class Controller:
         self.ffi, self.lib, self.prefix, self.ndof, self.real = ffi, lib, prefix, ndof, real
         self.dtype = np.dtype(np.float64 if real == "double" else np.float32)
         self._state = ffi.new(f"{prefix}_state *")
-        self._fn = {name: getattr(lib, f"{prefix}_{name}") for name in (
-            "init", "step", "control_law", "integral_gain", "mass_matrix", "coriolis_matrix", "gravity",
-            "traj_init", "traj_init_paper", "traj_eval")}
+        self._fn = {
+            name: getattr(lib, f"{prefix}_{name}")
+            for name in (
+                "init",
+                "step",
+                "control_law",
+                "integral_gain",
+                "mass_matrix",
+                "coriolis_matrix",
+                "gravity",
+                "traj_init",
+                "traj_init_paper",
+                "traj_eval",
+            )
+        }
         self.reset()
 
     # -- buffers -----------------------------------------------------------------------
     def _in(self, name: str, array, size: int | None = None):
         size = self.ndof if size is None else size
         if not isinstance(array, np.ndarray):
-            raise TypeError(f"{name}: expected a numpy array of dtype {self.dtype} and shape ({size},), "
-                            f"got {type(array).__name__}")
+            raise TypeError(
+                f"{name}: expected a numpy array of dtype {self.dtype} and shape ({size},), got {type(array).__name__}"
+            )
         if array.dtype != self.dtype or array.shape != (size,) or not array.flags.c_contiguous:
-            raise TypeError(f"{name}: expected a C-contiguous numpy array of dtype {self.dtype} and shape "
-                            f"({size},), got dtype {array.dtype} and shape {array.shape}")
+            raise TypeError(
+                f"{name}: expected a C-contiguous numpy array of dtype {self.dtype} and shape "
+                f"({size},), got dtype {array.dtype} and shape {array.shape}"
+            )
         return self.ffi.from_buffer(f"{self.real}[]", array)
 
     def _out(self, size: int):
@@ -171,8 +191,15 @@ class Controller:
     # -- the controller ----------------------------------------------------------------
     def control_law(self, q, qd, qr, qdr, qddr, ei) -> np.ndarray:
         out, buf = self._out(self.ndof)
-        self._fn["control_law"](self._in("q", q), self._in("qd", qd), self._in("qr", qr),
-                                self._in("qdr", qdr), self._in("qddr", qddr), self._in("ei", ei), buf)
+        self._fn["control_law"](
+            self._in("q", q),
+            self._in("qd", qd),
+            self._in("qr", qr),
+            self._in("qdr", qdr),
+            self._in("qddr", qddr),
+            self._in("ei", ei),
+            buf,
+        )
         return out
 
     def integral_gain(self, q, qd) -> np.ndarray:
@@ -186,8 +213,15 @@ class Controller:
 
     def step(self, q, qd, qr, qdr, qddr) -> tuple[int, np.ndarray]:
         out, buf = self._out(self.ndof)
-        code = self._fn["step"](self._state, self._in("q", q), self._in("qd", qd), self._in("qr", qr),
-                                self._in("qdr", qdr), self._in("qddr", qddr), buf)
+        code = self._fn["step"](
+            self._state,
+            self._in("q", q),
+            self._in("qd", qd),
+            self._in("qr", qr),
+            self._in("qdr", qdr),
+            self._in("qddr", qddr),
+            buf,
+        )
         return int(code), out
 
     @property

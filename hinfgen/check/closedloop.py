@@ -8,6 +8,7 @@ generated Makefile and runs it under ``qemu-system-arm -icount shift=0,sleep=off
 instruction per nanosecond of virtual time, so SysTick and the run are deterministic);
 :func:`compare_runs` gives what float changes against double in the closed loop.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -58,8 +59,14 @@ def parse_output(text: str) -> ExampleRun:
             verdict = end.group(1)
     if header is None or verdict is None or not rows:
         raise HinfgenError(f"the Cortex-M example printed no summary:\n{text[-2000:]}")
-    return ExampleRun(header.group(2), header.group(3), int(header.group(4)), tuple(r[0] for r in rows),
-                      tuple(r[1] for r in rows), verdict)
+    return ExampleRun(
+        header.group(2),
+        header.group(3),
+        int(header.group(4)),
+        tuple(r[0] for r in rows),
+        tuple(r[1] for r in rows),
+        verdict,
+    )
 
 
 def build_example(directory, core: cortexm.Core) -> Path:
@@ -82,8 +89,9 @@ def run_example(directory, core: cortexm.Core, timeout: float = 600.0) -> Exampl
         raise HinfgenError(f"{core.name}: the example did not finish in {timeout:g} s") from err
     run = parse_output(result.stdout)
     if (result.returncode == 0) != run.passed:
-        raise HinfgenError(f"{core.name}: exit status {result.returncode} with verdict {run.verdict!r}:\n"
-                           f"{result.stderr[-2000:]}")
+        raise HinfgenError(
+            f"{core.name}: exit status {result.returncode} with verdict {run.verdict!r}:\n{result.stderr[-2000:]}"
+        )
     return run
 
 
@@ -93,8 +101,16 @@ def compare_runs(got: ExampleRun, ref: ExampleRun) -> dict:
         raise HinfgenError("the two closed-loop runs do not belong to the same robot and duration")
     diff = [abs(a - b) for a, b in zip(got.e_max, ref.e_max)]
     final = [abs(a - b) for a, b in zip(got.e_final, ref.e_final)]
-    return {"build": f"{got.precision} {got.core}", "against": f"{ref.precision} {ref.core}",
-            "periods": got.periods, "e_max": list(got.e_max), "e_max_against": list(ref.e_max),
-            "e_max_difference": diff, "largest_e_max_difference": max(diff), "largest_e_final_difference": max(final),
-            "largest_e_max": max(ref.e_max), "passed": got.passed and ref.passed,
-            "verdicts": [got.verdict, ref.verdict]}
+    return {
+        "build": f"{got.precision} {got.core}",
+        "against": f"{ref.precision} {ref.core}",
+        "periods": got.periods,
+        "e_max": list(got.e_max),
+        "e_max_against": list(ref.e_max),
+        "e_max_difference": diff,
+        "largest_e_max_difference": max(diff),
+        "largest_e_final_difference": max(final),
+        "largest_e_max": max(ref.e_max),
+        "passed": got.passed and ref.passed,
+        "verdicts": [got.verdict, ref.verdict],
+    }

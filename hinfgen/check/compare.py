@@ -1,4 +1,5 @@
 """The comparison of ``hinfgen verify``: relative error per sample, the tolerances, the report rows and table."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -8,7 +9,6 @@ import numpy as np
 
 from ..targets import elf
 from .outputs import Outputs
-
 
 #: Largest accepted relative error against the reference, per precision of the build (module
 #: docstring): a few times the worst measured, so that a lost digit fails.
@@ -60,14 +60,19 @@ class Row:
         return bool(self.worst <= self.tolerance)
 
     def to_dict(self) -> dict:
-        return {"against": self.against, "build": self.build, "passed": self.passed, "quantity": self.quantity,
-                "samples": self.samples, "tolerance": self.tolerance,
-                "worst": self.worst if math.isfinite(self.worst) else str(self.worst),
-                "worst_sample": self.worst_sample}
+        return {
+            "against": self.against,
+            "build": self.build,
+            "passed": self.passed,
+            "quantity": self.quantity,
+            "samples": self.samples,
+            "tolerance": self.tolerance,
+            "worst": self.worst if math.isfinite(self.worst) else str(self.worst),
+            "worst_sample": self.worst_sample,
+        }
 
 
-QUANTITIES = (("M", "M"), ("C", "C"), ("G", "G"), ("control_law", "law"), ("step tau", "tau"),
-              ("step ei", "ei"))
+QUANTITIES = (("M", "M"), ("C", "C"), ("G", "G"), ("control_law", "law"), ("step tau", "tau"), ("step ei", "ei"))
 
 
 def compare(got: Outputs, ref: Outputs, *, build: str, against: str, tolerance: float) -> list[Row]:
@@ -83,8 +88,17 @@ def compare(got: Outputs, ref: Outputs, *, build: str, against: str, tolerance: 
     if got.code.shape[0]:
         mismatch = (got.code != ref.code) | (got.saturated != ref.saturated)
         first = np.flatnonzero(mismatch)
-        rows.append(Row("step code", build, against, int(got.code.shape[0]), float(mismatch.sum()),
-                        int(first[0]) if first.size else None, 0.0))
+        rows.append(
+            Row(
+                "step code",
+                build,
+                against,
+                int(got.code.shape[0]),
+                float(mismatch.sum()),
+                int(first[0]) if first.size else None,
+                0.0,
+            )
+        )
     return rows
 
 
@@ -117,8 +131,11 @@ class Report:
 
     def worst(self, quantity: str, build: str | None = None, against: str = "reference") -> float:
         """Largest error of ``quantity`` over the rows of ``build`` (all builds if None)."""
-        values = [r.worst for r in self.rows if r.quantity == quantity and r.against == against
-                  and (build is None or r.build == build)]
+        values = [
+            r.worst
+            for r in self.rows
+            if r.quantity == quantity and r.against == against and (build is None or r.build == build)
+        ]
         if not values:
             raise KeyError((quantity, build, against))
         return max(values)
@@ -149,9 +166,12 @@ class Report:
 
     def table(self) -> str:
         """The human-readable report."""
-        out = [f"hinfgen verify {self.robot}: {self.ndof} joints, {self.model_reduction} model, law {self.law}; "
-               f"{self.states} states, {self.steps} steps, seed {self.seed}, dt {self.dt:g} s",
-               f"relative error = {NORM}", ""]
+        out = [
+            f"hinfgen verify {self.robot}: {self.ndof} joints, {self.model_reduction} model, law {self.law}; "
+            f"{self.states} states, {self.steps} steps, seed {self.seed}, dt {self.dt:g} s",
+            f"relative error = {NORM}",
+            "",
+        ]
         header = ("quantity", "build", "against", "samples", "worst", "tolerance", "result")
         table = [header]
         for r in self.rows:
@@ -164,44 +184,72 @@ class Report:
         widths = [max(len(row[i]) for row in table) for i in range(len(header))]
         right = {3, 4, 5}
         for row in table:
-            out.append("  ".join(c.rjust(w) if i in right else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths)))
-                       .rstrip())
+            out.append(
+                "  ".join(
+                    c.rjust(w) if i in right else c.ljust(w) for i, (c, w) in enumerate(zip(row, widths))
+                ).rstrip()
+            )
         s = self.sequence
         if s.get("steps"):
-            fault = "no fault" if s["first_fault"] is None else \
-                f"fault {s['first_fault_code']} latched at step {s['first_fault']} ({s['fault_steps']} steps)"
-            out += ["", f"step sequence (reference): {s['saturated_steps']} of {s['steps']} steps saturated, "
-                        f"{s.get('held_joint_steps', 0)} joint-steps with the integral held, {fault}"]
+            fault = (
+                "no fault"
+                if s["first_fault"] is None
+                else f"fault {s['first_fault_code']} latched at step {s['first_fault']} ({s['fault_steps']} steps)"
+            )
+            out += [
+                "",
+                f"step sequence (reference): {s['saturated_steps']} of {s['steps']} steps saturated, "
+                f"{s.get('held_joint_steps', 0)} joint-steps with the integral held, {fault}",
+            ]
         if self.sizes:
             names = list(self.sizes)
             flags = " ".join(f for f in next(iter(self.sizes.values())).flags if f != "-mcpu=750")
-            out += ["", f"object code of {self.robot}_hinf.c, bytes ({flags}{'; -mcpu=750 for ppc750' if any('ppc' in k for k in names) else ''}):"]
+            out += [
+                "",
+                f"object code of {self.robot}_hinf.c, bytes ({flags}{'; -mcpu=750 for ppc750' if any('ppc' in k for k in names) else ''}):",
+            ]
             p = self.robot
-            items = [(f"{p}_step", lambda z: z.function(f"{p}_step")),
-                     (f"{p}_control_law", lambda z: z.function(f"{p}_control_law")),
-                     ("all functions (.text)", lambda z: z.text), ("constants (.rodata)", lambda z: z.rodata),
-                     ("variables (.data, .bss)", lambda z: z.data + z.bss),
-                     ("other (unwind tables, .got2)", lambda z: z.other)]
+            items = [
+                (f"{p}_step", lambda z: z.function(f"{p}_step")),
+                (f"{p}_control_law", lambda z: z.function(f"{p}_control_law")),
+                ("all functions (.text)", lambda z: z.text),
+                ("constants (.rodata)", lambda z: z.rodata),
+                ("variables (.data, .bss)", lambda z: z.data + z.bss),
+                ("other (unwind tables, .got2)", lambda z: z.other),
+            ]
             width = max(len(k) for k, _ in items)
             out.append("  " + " " * width + "".join(f"{k:>16}" for k in names))
             for label, get in items:
                 out.append("  " + label.ljust(width) + "".join(f"{get(self.sizes[k]):>16}" for k in names))
         for name, count in sorted(self.patched_words.items()):
-            out.append(f"{name}: {count} ISA 3.0 mffs word(s) of the static libm patched to plain mffs for "
-                       f"qemu-ppc (none in the controller or driver objects)")
+            out.append(
+                f"{name}: {count} ISA 3.0 mffs word(s) of the static libm patched to plain mffs for "
+                f"qemu-ppc (none in the controller or driver objects)"
+            )
         if self.closed_loop is not None:
             c = self.closed_loop
-            out += ["", f"closed loop (the paper's experiment, {c['periods']} SysTick periods under QEMU): "
-                        f"{c['build']} against {c['against']} ({', '.join(c['verdicts'])})",
-                    "  " + "joint".ljust(16) + "".join(f"{i + 1:>12}" for i in range(len(c["e_max"]))),
-                    "  " + f"max|e| {c['build'].split()[0]}".ljust(16) + "".join(f"{v:12.4e}" for v in c["e_max"]),
-                    "  " + f"max|e| {c['against'].split()[0]}".ljust(16)
-                    + "".join(f"{v:12.4e}" for v in c["e_max_against"]),
-                    "  " + "|difference|".ljust(16) + "".join(f"{v:12.2e}" for v in c["e_max_difference"]),
-                    f"  largest difference of max|e| {c['largest_e_max_difference']:.3g} (of max|e| up to "
-                    f"{c['largest_e_max']:.3g}), of the final e {c['largest_e_final_difference']:.3g}"]
+            out += [
+                "",
+                f"closed loop (the paper's experiment, {c['periods']} SysTick periods under QEMU): "
+                f"{c['build']} against {c['against']} ({', '.join(c['verdicts'])})",
+                "  " + "joint".ljust(16) + "".join(f"{i + 1:>12}" for i in range(len(c["e_max"]))),
+                "  " + f"max|e| {c['build'].split()[0]}".ljust(16) + "".join(f"{v:12.4e}" for v in c["e_max"]),
+                "  "
+                + f"max|e| {c['against'].split()[0]}".ljust(16)
+                + "".join(f"{v:12.4e}" for v in c["e_max_against"]),
+                "  " + "|difference|".ljust(16) + "".join(f"{v:12.2e}" for v in c["e_max_difference"]),
+                f"  largest difference of max|e| {c['largest_e_max_difference']:.3g} (of max|e| up to "
+                f"{c['largest_e_max']:.3g}), of the final e {c['largest_e_final_difference']:.3g}",
+            ]
         failures = self.failures()
-        out += ["", f"{len(self.rows) - len(failures)} of {len(self.rows)} checks passed"
-                    + (f"; FAILED: {', '.join(f'{r.quantity} ({r.build} vs {r.against})' for r in failures)}"
-                       if failures else "") + f" ({self.seconds:.1f} s)"]
+        out += [
+            "",
+            f"{len(self.rows) - len(failures)} of {len(self.rows)} checks passed"
+            + (
+                f"; FAILED: {', '.join(f'{r.quantity} ({r.build} vs {r.against})' for r in failures)}"
+                if failures
+                else ""
+            )
+            + f" ({self.seconds:.1f} s)",
+        ]
         return "\n".join(out) + "\n"

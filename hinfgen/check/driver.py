@@ -4,6 +4,7 @@ The host build may run under AddressSanitizer and UndefinedBehaviorSanitizer; th
 runs under ``qemu-ppc`` after its objects are checked for, and its linked binary cleared of, the
 ISA 3.0 ``mffs`` forms the 750 does not have (``targets.elf``).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -15,9 +16,8 @@ import subprocess
 from pathlib import Path
 
 from ..targets import cortexm
-from ..targets.toolchain import EM_PPC
 from ..targets.elf import ElfFile, ObjectSizes, find_isa3_mffs, object_sizes, patch_isa3_mffs
-from ..targets.toolchain import HOST, Toolchain, compile_source, require
+from ..targets.toolchain import EM_PPC, HOST, Toolchain, compile_source, require
 from ..util.errors import HinfgenError
 from .binding import read_prefix
 
@@ -26,8 +26,9 @@ def driver_source() -> Path:
     """The test-vector driver ``hinfgen/check/vectors.c``."""
     path = importlib.resources.files("hinfgen.check") / "vectors.c"
     if not path.is_file():
-        raise HinfgenError(f"{path}: the vector driver is missing from the installation "
-                           "(package data of hinfgen.check)")
+        raise HinfgenError(
+            f"{path}: the vector driver is missing from the installation (package data of hinfgen.check)"
+        )
     return Path(str(path))
 
 
@@ -63,12 +64,14 @@ def build_driver(directory, work, toolchain: Toolchain = HOST) -> DriverBuild:
     bare_metal = toolchain.machine == cortexm.EM_ARM
     controller = compile_object(directory, work, toolchain)
     defines = (f"HP={p}", f"HPU={p.upper()}") + ((f'HINFGEN_VECTORS_FILE="{VECTORS_FILE}"',) if bare_metal else ())
-    driver = compile_source(toolchain, driver_source(), work / f"vectors.{toolchain.name}.o", [directory],
-                      defines=defines)
+    driver = compile_source(
+        toolchain, driver_source(), work / f"vectors.{toolchain.name}.o", [directory], defines=defines
+    )
     extra: list[str] = []
     if bare_metal:  # the generated start-up and memory map of the Cortex-M example
-        startup = compile_source(toolchain, directory / cortexm.startup_file(p), work / f"startup.{toolchain.name}.o",
-                                 [directory])
+        startup = compile_source(
+            toolchain, directory / cortexm.startup_file(p), work / f"startup.{toolchain.name}.o", [directory]
+        )
         extra = [str(startup), "-T", str(directory / cortexm.linker_script(p))]
     if toolchain.machine is not None:
         for obj in (controller, driver):
@@ -80,11 +83,22 @@ def build_driver(directory, work, toolchain: Toolchain = HOST) -> DriverBuild:
         for obj in (controller, driver):
             found = find_isa3_mffs(obj)
             if found:
-                raise HinfgenError(f"{obj}: contains {len(found)} ISA 3.0 mffs instruction(s) (first "
-                                   f"0x{found[0][2]:08x} in {found[0][0]}), which a PowerPC 750 does not have")
+                raise HinfgenError(
+                    f"{obj}: contains {len(found)} ISA 3.0 mffs instruction(s) (first "
+                    f"0x{found[0][2]:08x} in {found[0][0]}), which a PowerPC 750 does not have"
+                )
     exe = work / f"vectors-{p}.{toolchain.name}"
-    command = [toolchain.cc, *toolchain.flags, *toolchain.link_flags, *extra, str(driver), str(controller), "-lm",
-               "-o", str(exe)]
+    command = [
+        toolchain.cc,
+        *toolchain.flags,
+        *toolchain.link_flags,
+        *extra,
+        str(driver),
+        str(controller),
+        "-lm",
+        "-o",
+        str(exe),
+    ]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         raise HinfgenError(f"{toolchain.name}: linking failed:\n{' '.join(command)}\n{result.stderr[:4000]}")
@@ -111,8 +125,9 @@ def run_driver(build: DriverBuild, vectors: str, timeout: float = 600.0) -> str:
         (build.executable.parent / VECTORS_FILE).write_text(vectors)
         run = {"stdin": subprocess.DEVNULL, "cwd": build.executable.parent}
     try:
-        result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env,
-                                preexec_fn=_no_core_dumps, **run)
+        result = subprocess.run(
+            command, capture_output=True, text=True, timeout=timeout, env=env, preexec_fn=_no_core_dumps, **run
+        )
     except subprocess.TimeoutExpired as err:
         raise HinfgenError(f"{build.toolchain.name}: {' '.join(command)} timed out after {timeout:g} s") from err
     if result.returncode != 0 or result.stderr.strip():

@@ -1,4 +1,5 @@
 """What each side computes on the test vectors: the NumPy reference, the cffi build, the vector driver (its stdin/stdout protocol)."""
+
 from __future__ import annotations
 
 import concurrent.futures
@@ -9,12 +10,11 @@ from typing import Callable
 
 import numpy as np
 
-from . import driver, stepref
 from ..robot.model import Robot
 from ..util.errors import HinfgenError
+from . import driver, stepref
 from .binding import Controller
 from .testvectors import Vectors
-
 
 Progress = Callable[[str], None]
 
@@ -65,7 +65,7 @@ def _model_terms(robot: Robot, q: np.ndarray, qd: np.ndarray, jobs: int, progres
     """M, C, G of the reference at each row of (q, qd), in ``jobs`` processes."""
     total = q.shape[0]
     size = max(8, min(100, math.ceil(total / (4 * max(jobs, 1)))))
-    chunks = [(robot, q[i:i + size], qd[i:i + size]) for i in range(0, total, size)]
+    chunks = [(robot, q[i : i + size], qd[i : i + size]) for i in range(0, total, size)]
     results, done = [], 0
     if jobs > 1 and len(chunks) > 1:
         try:
@@ -88,18 +88,34 @@ def _model_terms(robot: Robot, q: np.ndarray, qd: np.ndarray, jobs: int, progres
     return tuple(np.concatenate(parts) for parts in zip(*results))
 
 
-def reference_outputs(robot: Robot, design, vectors: Vectors, *, jobs: int = 1,
-                      progress: Progress = _quiet, compensation=None) -> Outputs:
+def reference_outputs(
+    robot: Robot, design, vectors: Vectors, *, jobs: int = 1, progress: Progress = _quiet, compensation=None
+) -> Outputs:
     """The reference on ``vectors``: :mod:`hinfgen.dynamics.reference`, ``control_torque`` and
     :class:`~hinfgen.check.stepref.StepReference`, in double; the dynamics in ``jobs`` processes."""
     st, sq = vectors.states, vectors.steps
     n, ns, nk = robot.ndof, len(st), len(sq)
     usable = np.all(np.isfinite(sq.q), axis=1) & np.all(np.isfinite(sq.qd), axis=1)
-    M, C, G = _model_terms(robot, np.concatenate([st.q, sq.q[usable]]), np.concatenate([st.qd, sq.qd[usable]]),
-                           jobs, progress)
-    law = np.array([stepref.reference_law(robot, design, st.q[k], st.qd[k], st.qr[k], st.qdr[k], st.qddr[k],
-                                          st.ei[k], (M[k], C[k], G[k]), compensation)
-                    for k in range(ns)]).reshape(ns, n)
+    M, C, G = _model_terms(
+        robot, np.concatenate([st.q, sq.q[usable]]), np.concatenate([st.qd, sq.qd[usable]]), jobs, progress
+    )
+    law = np.array(
+        [
+            stepref.reference_law(
+                robot,
+                design,
+                st.q[k],
+                st.qd[k],
+                st.qr[k],
+                st.qdr[k],
+                st.qddr[k],
+                st.ei[k],
+                (M[k], C[k], G[k]),
+                compensation,
+            )
+            for k in range(ns)
+        ]
+    ).reshape(ns, n)
     rows = np.full(nk, -1)
     rows[usable] = ns + np.arange(int(usable.sum()))
     ref = stepref.StepReference(robot, design, vectors.dt, compensation=compensation)
@@ -120,7 +136,10 @@ def controller_outputs(ctrl: Controller, vectors: Vectors) -> Outputs:
     n, ns, nk = ctrl.ndof, len(st), len(sq)
     if vectors.ndof != n:
         raise HinfgenError(f"the vectors have {vectors.ndof} joints, the controller {n}")
-    cast = (lambda a: np.ascontiguousarray(a, dtype=ctrl.dtype))
+
+    def cast(a):
+        return np.ascontiguousarray(a, dtype=ctrl.dtype)
+
     M, C, G, law = np.zeros((ns, n, n)), np.zeros((ns, n, n)), np.zeros((ns, n)), np.zeros((ns, n))
     for k in range(ns):
         q, qd, qr, qdr, qddr, ei = (cast(v[k]) for v in (st.q, st.qd, st.qr, st.qdr, st.qddr, st.ei))
@@ -167,11 +186,18 @@ def decode_results(text: str, n: int, states: int, steps: int) -> Outputs:
         return [float(x) for x in fields[1:]]
 
     nn = n * n
-    S = np.array([record(line, "S", 2 * nn + 2 * n) for line in lines[1:1 + states]]).reshape(states, 2 * nn + 2 * n)
-    T = np.array([record(line, "T", 2 + 2 * n) for line in lines[1 + states:]]).reshape(steps, 2 + 2 * n)
-    return Outputs(M=S[:, :nn].reshape(states, n, n), C=S[:, nn:2 * nn].reshape(states, n, n),
-                   G=S[:, 2 * nn:2 * nn + n], law=S[:, 2 * nn + n:], code=T[:, 0].astype(int),
-                   saturated=T[:, 1].astype(int), tau=T[:, 2:2 + n], ei=T[:, 2 + n:])
+    S = np.array([record(line, "S", 2 * nn + 2 * n) for line in lines[1 : 1 + states]]).reshape(states, 2 * nn + 2 * n)
+    T = np.array([record(line, "T", 2 + 2 * n) for line in lines[1 + states :]]).reshape(steps, 2 + 2 * n)
+    return Outputs(
+        M=S[:, :nn].reshape(states, n, n),
+        C=S[:, nn : 2 * nn].reshape(states, n, n),
+        G=S[:, 2 * nn : 2 * nn + n],
+        law=S[:, 2 * nn + n :],
+        code=T[:, 0].astype(int),
+        saturated=T[:, 1].astype(int),
+        tau=T[:, 2 : 2 + n],
+        ei=T[:, 2 + n :],
+    )
 
 
 def driver_outputs(build: driver.DriverBuild, vectors: Vectors, timeout: float = 1800.0) -> Outputs:

@@ -24,16 +24,25 @@ and classifies a non-finite result by its inputs instead, which gives the same c
    ``g_i dt e_i``, so it would push the joint further into saturation: conditional integration);
    ``q_safe = q``. Return ``FAULT_NONE``.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import reference
 from ..design.law import control_torque, gain_matrices
+from ..dynamics import reference
 from ..robot.model import Robot
 
-__all__ = ["FAULT_NONE", "FAULT_INPUT", "FAULT_RESULT", "model_terms", "reference_law", "integral_gain",
-           "saturate", "StepReference"]
+__all__ = [
+    "FAULT_NONE",
+    "FAULT_INPUT",
+    "FAULT_RESULT",
+    "model_terms",
+    "reference_law",
+    "integral_gain",
+    "saturate",
+    "StepReference",
+]
 
 FAULT_NONE = 0
 FAULT_INPUT = 1
@@ -61,7 +70,7 @@ def integral_gain(design, M, C) -> np.ndarray:
     if getattr(design, "a3", None) is not None:
         return -np.diag(gain_matrices(design, M, C)[2])
     n = M.shape[0]
-    ka, kv, ku = (np.asarray(k, dtype=float)[:, 2 * n:] for k in (design.ka, design.kv, design.ku))
+    ka, kv, ku = (np.asarray(k, dtype=float)[:, 2 * n :] for k in (design.ka, design.kv, design.ku))
     return -np.diag(M @ ka + C @ kv + ku)
 
 

@@ -1,4 +1,5 @@
 """Reproducible random test vectors of ``hinfgen verify``: independent states, and a step sequence that saturates and faults."""
+
 from __future__ import annotations
 
 import dataclasses

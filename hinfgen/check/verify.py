@@ -23,6 +23,7 @@ for the PowerPC 750 with the vector driver (:mod:`hinfgen.check.driver`), run un
 compared with the reference and with the same driver built for the host with the same flags
 (:data:`PPC_HOST_TOLERANCE`).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -30,14 +31,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import closedloop, driver
 from ..codegen import render as codegen
 from ..codegen.spec import ControllerSpec
 from ..robot.model import Robot
 from ..targets import cortexm, elf, toolchain
 from ..util.errors import HinfgenError
+from . import closedloop, driver
 from .binding import DEFAULT_FLAGS, load_controller
-from .compare import PPC_HOST_TOLERANCE, Report, Row, TOLERANCE, compare
+from .compare import PPC_HOST_TOLERANCE, TOLERANCE, Report, Row, compare
 from .outputs import Outputs, Progress, _quiet, controller_outputs, driver_outputs, reference_outputs
 from .testvectors import Vectors, make_vectors
 
@@ -48,19 +49,36 @@ TARGETS = ("host", "ppc750", *cortexm.CORES)
 CORTEXM_HOST_TOLERANCE = {"double": 0.0, "float": 0.0}
 
 
-def _generate(robot: Robot, design, dt: float, precision: str, base: Path, compensation=None,
-              target: str = "host") -> Path:
-    spec = ControllerSpec(robot=robot, design=design, dt=dt, precision=precision, target=target,
-                          friction_compensation=compensation)
+def _generate(
+    robot: Robot, design, dt: float, precision: str, base: Path, compensation=None, target: str = "host"
+) -> Path:
+    spec = ControllerSpec(
+        robot=robot, design=design, dt=dt, precision=precision, target=target, friction_compensation=compensation
+    )
     return codegen.write(codegen.render(spec), base / f"{robot.name}_{precision}")
 
 
-def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 1000, precision: str = "double",
-                      target: str = "host", seed: int = 0, dt: float = 1e-3, out=None, jobs: int = 1,
-                      flags: tuple[str, ...] = DEFAULT_FLAGS, sizes: bool = False,
-                      vectors: Vectors | None = None, reference: Outputs | None = None,
-                      progress: Progress = _quiet, compensation=None,
-                      tolerance: float | None = None, closed_loop: bool = True) -> Report:
+def verify_controller(
+    robot: Robot,
+    design,
+    *,
+    states: int = 1000,
+    steps: int = 1000,
+    precision: str = "double",
+    target: str = "host",
+    seed: int = 0,
+    dt: float = 1e-3,
+    out=None,
+    jobs: int = 1,
+    flags: tuple[str, ...] = DEFAULT_FLAGS,
+    sizes: bool = False,
+    vectors: Vectors | None = None,
+    reference: Outputs | None = None,
+    progress: Progress = _quiet,
+    compensation=None,
+    tolerance: float | None = None,
+    closed_loop: bool = True,
+) -> Report:
     """Generate, build and compare (module docstring); never raises on a mismatch, see
     :attr:`Report.passed`.
 
@@ -89,24 +107,36 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
     if target == "ppc750":
         missing = toolchain.missing_tools(toolchain.PPC750)
         if missing:
-            raise HinfgenError(f"--target ppc750 needs {', '.join(missing)} "
-                               f"(apt-get install {' '.join(toolchain.APT_PACKAGES)})")
+            raise HinfgenError(
+                f"--target ppc750 needs {', '.join(missing)} (apt-get install {' '.join(toolchain.APT_PACKAGES)})"
+            )
     if vectors is None:
         vectors = make_vectors(robot, states, steps, seed, dt)
     if vectors.ndof != robot.ndof:
         raise HinfgenError(f"the vectors have {vectors.ndof} joints, the robot {robot.ndof}")
     if reference is None:
         progress(f"reference: {len(vectors.states)} states, {len(vectors.steps)} steps")
-        reference = reference_outputs(robot, design, vectors, jobs=jobs, progress=progress,
-                                      compensation=compensation)
+        reference = reference_outputs(robot, design, vectors, jobs=jobs, progress=progress, compensation=compensation)
     if tolerance is not None and not (0.0 < tolerance < 1.0):
         raise HinfgenError(f"the tolerance must be a relative error in (0, 1), got {tolerance!r}")
     against_reference = dict(TOLERANCE) if tolerance is None else {"double": tolerance, "float": tolerance}
     builds = ["float", "double"] if precision == "float" else ["double"]
     host = toolchain.HOST.name
     rows: list[Row] = []
-    report = Report(robot.name, robot.ndof, robot.model_reduction, design.law, precision, target, vectors.seed,
-                    len(vectors.states), len(vectors.steps), vectors.dt, rows, reference.sequence_summary())
+    report = Report(
+        robot.name,
+        robot.ndof,
+        robot.model_reduction,
+        design.law,
+        precision,
+        target,
+        vectors.seed,
+        len(vectors.states),
+        len(vectors.steps),
+        vectors.dt,
+        rows,
+        reference.sequence_summary(),
+    )
     with tempfile.TemporaryDirectory(prefix=f"hinfgen-verify-{robot.name}-") as tmp:
         tmp = Path(tmp)
         base = Path(out) if out is not None else tmp / "generated"
@@ -115,18 +145,29 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
         for prec in builds:
             progress(f"generating and compiling the {prec} controller")
             on_core = core is not None and prec in core.precisions
-            directory = _generate(robot, design, vectors.dt, prec, base, compensation,
-                                  target=target if on_core else "host")
+            directory = _generate(
+                robot, design, vectors.dt, prec, base, compensation, target=target if on_core else "host"
+            )
             directories[prec] = directory
             if out is not None:
                 report.directories[prec] = str(directory)
             progress(f"running the {prec} controller on the vectors")
             host_out[prec] = controller_outputs(load_controller(directory, flags=flags), vectors)
-            rows += compare(host_out[prec], reference, build=f"{prec} {host}", against="reference",
-                            tolerance=against_reference[prec])
+            rows += compare(
+                host_out[prec],
+                reference,
+                build=f"{prec} {host}",
+                against="reference",
+                tolerance=against_reference[prec],
+            )
         if "float" in host_out:
-            rows += compare(host_out["float"], host_out["double"], build=f"float {host}", against="double build",
-                            tolerance=TOLERANCE["float"])
+            rows += compare(
+                host_out["float"],
+                host_out["double"],
+                build=f"float {host}",
+                against="double build",
+                tolerance=TOLERANCE["float"],
+            )
         if target == "ppc750":
             for prec in builds:
                 directory, work = directories[prec], tmp / f"ppc-{prec}"
@@ -136,24 +177,50 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
                 progress(f"running the {prec} controller under qemu-ppc")
                 ppc = driver_outputs(ppc_build, vectors)
                 native_out = driver_outputs(native, vectors)
-                rows += compare(ppc, reference, build=f"{prec} ppc750", against="reference",
-                                tolerance=against_reference[prec])
-                rows += compare(ppc, native_out, build=f"{prec} ppc750", against=f"{host} build",
-                                tolerance=PPC_HOST_TOLERANCE[prec])
+                rows += compare(
+                    ppc, reference, build=f"{prec} ppc750", against="reference", tolerance=against_reference[prec]
+                )
+                rows += compare(
+                    ppc, native_out, build=f"{prec} ppc750", against=f"{host} build", tolerance=PPC_HOST_TOLERANCE[prec]
+                )
                 report.patched_words[f"{prec} ppc750"] = ppc_build.patched_words
                 report.sizes[f"{prec} {host}"] = native.sizes()
                 report.sizes[f"{prec} ppc750"] = ppc_build.sizes()
         elif core is not None:
-            _run_on_core(core, [prec for prec in builds if prec in core.precisions], directories, vectors,
-                         reference, against_reference, tmp, rows, report, progress)
+            _run_on_core(
+                core,
+                [prec for prec in builds if prec in core.precisions],
+                directories,
+                vectors,
+                reference,
+                against_reference,
+                tmp,
+                rows,
+                report,
+                progress,
+            )
             if precision == "float" and closed_loop:
-                double = directories["double"] if core.double_fpu else _generate(
-                    robot, design, vectors.dt, "double", base / cortexm.CORTEX_M7.name, compensation,
-                    target=cortexm.CORTEX_M7.name)
-                progress(f"closed loop: the paper's experiment in float on the {core.name} and in double on the "
-                         f"{cortexm.CORTEX_M7.name}")
-                report.closed_loop = closedloop.compare_runs(closedloop.run_example(directories["float"], core),
-                                                             closedloop.run_example(double, cortexm.CORTEX_M7))
+                double = (
+                    directories["double"]
+                    if core.double_fpu
+                    else _generate(
+                        robot,
+                        design,
+                        vectors.dt,
+                        "double",
+                        base / cortexm.CORTEX_M7.name,
+                        compensation,
+                        target=cortexm.CORTEX_M7.name,
+                    )
+                )
+                progress(
+                    f"closed loop: the paper's experiment in float on the {core.name} and in double on the "
+                    f"{cortexm.CORTEX_M7.name}"
+                )
+                report.closed_loop = closedloop.compare_runs(
+                    closedloop.run_example(directories["float"], core),
+                    closedloop.run_example(double, cortexm.CORTEX_M7),
+                )
         elif sizes:
             for prec in builds:
                 obj = driver.compile_object(directories[prec], tmp / f"sizes-{prec}", toolchain.HOST)
@@ -161,9 +228,9 @@ def verify_controller(robot: Robot, design, *, states: int = 1000, steps: int = 
     return dataclasses.replace(report, seconds=time.perf_counter() - start)
 
 
-
-def _run_on_core(core, precisions, directories, vectors, reference, against_reference, tmp, rows, report,
-                 progress) -> None:
+def _run_on_core(
+    core, precisions, directories, vectors, reference, against_reference, tmp, rows, report, progress
+) -> None:
     """The vectors on the emulated Cortex-M core: against the reference, and against the same
     driver built for the host in the same C standard with the same flags, which must agree bit
     for bit (:data:`CORTEXM_HOST_TOLERANCE`)."""
@@ -176,8 +243,14 @@ def _run_on_core(core, precisions, directories, vectors, reference, against_refe
         native = driver.build_driver(directory, work, host)
         progress(f"running the {prec} controller under qemu-system-arm -M {core.machine}")
         on_core = driver_outputs(build, vectors)
-        rows += compare(on_core, reference, build=f"{prec} {core.name}", against="reference",
-                        tolerance=against_reference[prec])
-        rows += compare(on_core, driver_outputs(native, vectors), build=f"{prec} {core.name}",
-                        against=f"{host.name} build", tolerance=CORTEXM_HOST_TOLERANCE[prec])
+        rows += compare(
+            on_core, reference, build=f"{prec} {core.name}", against="reference", tolerance=against_reference[prec]
+        )
+        rows += compare(
+            on_core,
+            driver_outputs(native, vectors),
+            build=f"{prec} {core.name}",
+            against=f"{host.name} build",
+            tolerance=CORTEXM_HOST_TOLERANCE[prec],
+        )
         report.sizes[f"{prec} {core.name}"] = build.sizes()

@@ -13,6 +13,7 @@ and cosine of an input entry (a joint angle) are computed together, once, by
 the generated ``<p>_sincos`` (``sincos.py``) where first needed, into
 ``sin_q1``, ``cos_q1``, ...; each such pair counts as one call.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -23,9 +24,20 @@ import numpy as np
 
 BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
 CALLS = {ca.OP_SIN: "SIN", ca.OP_COS: "COS", ca.OP_SQRT: "SQRT", ca.OP_FABS: "FABS"}
-KIND = {ca.OP_ADD: "adds", ca.OP_SUB: "adds", ca.OP_NEG: "adds", ca.OP_MUL: "multiplies",
-        ca.OP_SQ: "multiplies", ca.OP_TWICE: "adds", ca.OP_DIV: "divisions", ca.OP_INV: "divisions",
-        ca.OP_SIN: "calls", ca.OP_COS: "calls", ca.OP_SQRT: "calls", ca.OP_FABS: "calls"}
+KIND = {
+    ca.OP_ADD: "adds",
+    ca.OP_SUB: "adds",
+    ca.OP_NEG: "adds",
+    ca.OP_MUL: "multiplies",
+    ca.OP_SQ: "multiplies",
+    ca.OP_TWICE: "adds",
+    ca.OP_DIV: "divisions",
+    ca.OP_INV: "divisions",
+    ca.OP_SIN: "calls",
+    ca.OP_COS: "calls",
+    ca.OP_SQRT: "calls",
+    ca.OP_FABS: "calls",
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,8 +55,7 @@ class OpCount:
         return OpCount(*(getattr(self, f.name) + getattr(other, f.name) for f in dataclasses.fields(self)))
 
     def __str__(self) -> str:
-        return (f"{self.total} ({self.adds} add/sub, {self.multiplies} mul, "
-                f"{self.divisions} div, {self.calls} calls)")
+        return f"{self.total} ({self.adds} add/sub, {self.multiplies} mul, {self.divisions} div, {self.calls} calls)"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,14 +151,22 @@ def _schedule(nodes: list[_Node], outputs: list[tuple]) -> list[int]:
                 order.append(i)
                 continue
             stack.append((i, True))
-            kids = sorted((a for a in nodes[i].args if isinstance(a, int) and not done[a]),
-                          key=lambda a: (-users[a], -need[a]))
+            kids = sorted(
+                (a for a in nodes[i].args if isinstance(a, int) and not done[a]), key=lambda a: (-users[a], -need[a])
+            )
             stack.extend((a, False) for a in reversed(kids))
     return order
 
 
-def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
-                   prefix_upper: str, real: str, precision: str = "double", sincos: str = "sincos") -> PrintedBody:
+def print_function(
+    function: ca.Function,
+    inputs: list[str],
+    outputs: list[str],
+    prefix_upper: str,
+    real: str,
+    precision: str = "double",
+    sincos: str = "sincos",
+) -> PrintedBody:
     """C statements computing ``function``; ``inputs``/``outputs`` are the C array names and
     ``sincos`` the name of the generated sine-and-cosine helper."""
     lit = f"{prefix_upper}_LIT"
@@ -217,6 +236,6 @@ def print_function(function: ca.Function, inputs: list[str], outputs: list[str],
         if not isinstance(root, int):
             statements.append(f"{outputs[slot]}[{index}] = {root};")
     names = [f"w{k}" for k in range(count)] + [name for pair in trig.values() for name in pair]
-    declarations = [f"{real} {', '.join(names[start:start + 12])};" for start in range(0, len(names), 12)]
+    declarations = [f"{real} {', '.join(names[start : start + 12])};" for start in range(0, len(names), 12)]
     counts["calls"] += len(trig)
     return PrintedBody(declarations, statements, OpCount(**counts), uses_sincos=bool(trig))

@@ -33,6 +33,7 @@ polarised velocity Kv3 e_i and the acceleration Ka3 e_i per joint.
 The model functions the C also exports (``mass_matrix``, ``coriolis_matrix``, ``gravity``) are
 the graphs of ``dynamics.graphs``.
 """
+
 from __future__ import annotations
 
 from fractions import Fraction
@@ -40,10 +41,10 @@ from fractions import Fraction
 import casadi as ca
 import numpy as np
 
-from ..util import exact
 from ..dynamics import graphs, inertia
 from ..dynamics import kinematics as kin
 from ..robot.model import Robot
+from ..util import exact
 
 
 def _const_matvec(matrix: np.ndarray, vector: list) -> list:
@@ -54,8 +55,11 @@ def _factors_through(ku: np.ndarray, gain: np.ndarray, kv: np.ndarray) -> bool:
     """Whether ``ku`` equals ``gain @ kv`` to 1e-15 relative, entry by entry; the product is
     exact (``exact.py``), so the choice of graph never depends on BLAS."""
     product = exact.matmul(exact.matrix(gain), exact.matrix(kv))
-    return all(abs(exact.rational(k) - p) <= Fraction(1, 10 ** 15) * abs(p)
-               for k_row, p_row in zip(ku, product) for k, p in zip(k_row, p_row))
+    return all(
+        abs(exact.rational(k) - p) <= Fraction(1, 10**15) * abs(p)
+        for k_row, p_row in zip(ku, product)
+        for k, p in zip(k_row, p_row)
+    )
 
 
 def _friction_compensation(compensation, qdr: list) -> list:
@@ -63,8 +67,9 @@ def _friction_compensation(compensation, qdr: list) -> list:
     with u = |x + 1| - |x - 1| (twice x clamped to [-1, 1]) sat = u (3/4 - u^2/16), and
     Tc(s) = (Tc+ - Tc-)/2 s + (Tc+ + Tc-)/2 |s|."""
     out = []
-    for w, viscous, (plus, minus), velocity in zip(qdr, compensation.viscous, compensation.coulomb,
-                                                    compensation.velocity):
+    for w, viscous, (plus, minus), velocity in zip(
+        qdr, compensation.viscous, compensation.coulomb, compensation.velocity
+    ):
         f = compensation.fraction
         term = kin.mul(f * viscous, w)
         if plus or minus:
@@ -77,8 +82,9 @@ def _friction_compensation(compensation, qdr: list) -> list:
     return out
 
 
-def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.ndarray,
-                         compensation=None) -> ca.Function:
+def control_law_function(
+    robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.ndarray, compensation=None
+) -> ca.Function:
     """(q, qd, qr, qdr, qddr, ei) -> tau, the affine law above, plus the feed-forward friction
     compensation of the reference velocity when ``compensation`` is given (``compensation.py``)."""
     n = robot.ndof
@@ -99,12 +105,14 @@ def control_law_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.nd
         feedback = _const_matvec(ku, x)
     if robot.model_reduction == "full":
         poses = kin.link_poses(robot, q, ca.cos, ca.sin)
-        model_part = graphs.christoffel_product(robot, poses, inertia.base_parameters(robot), qd, v, a_ref,
-                                                gravity=True)
+        model_part = graphs.christoffel_product(
+            robot, poses, inertia.base_parameters(robot), qd, v, a_ref, gravity=True
+        )
     else:
         mass, coriolis, grav = graphs.diagonal_model(robot, symbols[0], symbols[1])
-        model_part = [kin.add(kin.add(kin.mul(m, a), kin.mul(c, w)), g)
-                      for m, c, a, w, g in zip(mass, coriolis, a_ref, v, grav)]
+        model_part = [
+            kin.add(kin.add(kin.mul(m, a), kin.mul(c, w)), g) for m, c, a, w, g in zip(mass, coriolis, a_ref, v, grav)
+        ]
     tau = [kin.sub(m, f) for m, f in zip(model_part, feedback)]
     if compensation is not None:
         tau = [kin.add(t, c) for t, c in zip(tau, _friction_compensation(compensation, qdr))]
@@ -119,17 +127,21 @@ def integral_gain_function(robot: Robot, ka: np.ndarray, kv: np.ndarray, ku: np.
     """(q, qd) -> g, g_i = d tau_i / d ei_i of the affine law (module docstring)."""
     n = robot.ndof
     q_sym, qd_sym = graphs.symbols(n, "q", "qd")
-    ka3, kv3, ku3 = (np.asarray(m, float)[:, 2 * n:] for m in (ka, kv, ku))
+    ka3, kv3, ku3 = (np.asarray(m, float)[:, 2 * n :] for m in (ka, kv, ku))
     if robot.model_reduction != "full" or (_is_diagonal(ka3) and _is_diagonal(kv3)):
         mass, coriolis, _ = graphs.diagonal_model(robot, q_sym, qd_sym)
-        products = [kin.add(kin.mul(float(ka3[i, i]), mass[i]), kin.mul(float(kv3[i, i]), coriolis[i]))
-                    for i in range(n)]
+        products = [
+            kin.add(kin.mul(float(ka3[i, i]), mass[i]), kin.mul(float(kv3[i, i]), coriolis[i])) for i in range(n)
+        ]
     else:
         q, qd = graphs.elements(q_sym), graphs.elements(qd_sym)
         poses = kin.link_poses(robot, q, ca.cos, ca.sin)
         links = inertia.base_parameters(robot)
-        products = [graphs.christoffel_product(robot, poses, links, qd, [float(v) for v in kv3[:, i]],
-                                         [float(v) for v in ka3[:, i]], gravity=False)[i] for i in range(n)]
+        products = [
+            graphs.christoffel_product(
+                robot, poses, links, qd, [float(v) for v in kv3[:, i]], [float(v) for v in ka3[:, i]], gravity=False
+            )[i]
+            for i in range(n)
+        ]
     gain = [kin.sub(-float(ku3[i, i]), p) for i, p in enumerate(products)]
     return graphs.casadi_function("integral_gain", [q_sym, qd_sym], graphs.column(gain))
-

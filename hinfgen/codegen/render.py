@@ -6,6 +6,7 @@ everything). The file list is explicit data, not a directory walk. Output is
 written to a temporary directory beside the destination and moved into place
 only when complete; a destination that hinfgen did not create is never touched.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -20,16 +21,15 @@ import casadi as ca
 import jinja2
 
 from .. import __version__
-from ..util import exact
-from ..targets import budget, cortexm, ds1103, footprint
-from . import lawgraph, sincos
 from ..design.law import law_matrices
 from ..dynamics.graphs import coriolis_matrix_function, gravity_function, mass_matrix_function
-from ..util.cache import cache_root
-from .cprinter import OpCount, PrintedBody, literal, print_function
 from ..robot import motion
+from ..targets import budget, cortexm, ds1103, footprint
+from ..util import exact, outdir
+from ..util.cache import cache_root
 from ..util.errors import HinfgenError, shown
-from ..util import outdir
+from . import lawgraph, sincos
+from .cprinter import OpCount, PrintedBody, literal, print_function
 from .spec import ControllerSpec
 
 MANIFEST = ".hinfgen-manifest"
@@ -103,8 +103,9 @@ class Rendered:
 
 
 def _body(printed: PrintedBody, params: tuple[str, ...]) -> FunctionBody:
-    return FunctionBody(params, tuple(printed.declarations), tuple(printed.statements), printed.ops,
-                        printed.uses_sincos)
+    return FunctionBody(
+        params, tuple(printed.declarations), tuple(printed.statements), printed.ops, printed.uses_sincos
+    )
 
 
 def build_graphs(spec: ControllerSpec) -> dict[str, tuple[ca.Function, tuple[str, ...], tuple[str, ...]]]:
@@ -113,8 +114,11 @@ def build_graphs(spec: ControllerSpec) -> dict[str, tuple[ca.Function, tuple[str
     law_params = ("q", "qd", "qr", "qdr", "qddr", "ei")
     matrices = law_matrices(spec.design)
     return {
-        "control_law": (lawgraph.control_law_function(robot, *matrices, spec.friction_compensation), law_params,
-                        ("tau",)),
+        "control_law": (
+            lawgraph.control_law_function(robot, *matrices, spec.friction_compensation),
+            law_params,
+            ("tau",),
+        ),
         "integral_gain": (lawgraph.integral_gain_function(robot, *matrices), ("q", "qd"), ("gain",)),
         "mass_matrix": (mass_matrix_function(robot), ("q",), ("M",)),
         "coriolis_matrix": (coriolis_matrix_function(robot), ("q", "qd"), ("C",)),
@@ -126,9 +130,12 @@ def build_functions(spec: ControllerSpec, graphs=None) -> dict[str, FunctionBody
     """The exported functions printed as C."""
     graphs = graphs or build_graphs(spec)
     upper, real = spec.prefix.upper(), f"{spec.prefix}_real"
-    return {name: _body(print_function(fn, list(ins), list(outs), upper, real, spec.precision,
-                                      sincos=f"{spec.prefix}_sincos"), ins)
-            for name, (fn, ins, outs) in graphs.items()}
+    return {
+        name: _body(
+            print_function(fn, list(ins), list(outs), upper, real, spec.precision, sincos=f"{spec.prefix}_sincos"), ins
+        )
+        for name, (fn, ins, outs) in graphs.items()
+    }
 
 
 def inputs_reach_outputs(law: ca.Function) -> bool:
@@ -173,10 +180,13 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
         for field in ("encoder_lines", "gear_ratio", "torque_full_scale"):
             value = getattr(joint.drive, field)
             if not (math.isfinite(value) and value > 0):
-                raise HinfgenError(f"joint {i + 1} ({joint.name}): drive {field} must be a positive number, "
-                                   f"got {shown(value)}")
-    lines_per_unit = [exact.to_float(exact.rational(j.drive.encoder_lines) * exact.rational(j.drive.gear_ratio)
-                                     / (2 * exact.pi())) for j in robot.joints]
+                raise HinfgenError(
+                    f"joint {i + 1} ({joint.name}): drive {field} must be a positive number, got {shown(value)}"
+                )
+    lines_per_unit = [
+        exact.to_float(exact.rational(j.drive.encoder_lines) * exact.rational(j.drive.gear_ratio) / (2 * exact.pi()))
+        for j in robot.joints
+    ]
     if spec.target == "ds1103":
         ds1103.check(robot, lines_per_unit)
     big = 1e30  # 'no limit' in the C tables
@@ -187,17 +197,28 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
         span = ds1103.counter_span(i + 1, lines)
         q_min, q_max = limits.position if limits.position is not None else (-big, big)
         tau_ref = limits.torque if limits.torque is not None else drive.torque_full_scale
-        joints.append({
-            "index": i, "name": joint.name, "kind": joint.kind, "unit": unit, "channel": i + 1,
-            "encoder_lines": f"{drive.encoder_lines:g}", "gear_ratio": f"{drive.gear_ratio:g}",
-            "lines_per_unit": literal(lines, ""), "lines_per_unit_text": f"{lines:.6g}",
-            "counts_per_unit": literal(4 * lines, lit), "counter_span": f"{span:.4g}",
-            "full_scale": literal(drive.torque_full_scale, lit), "full_scale_text": f"{drive.torque_full_scale:g}",
-            "q_min": literal(q_min, lit), "q_max": literal(q_max, lit),
-            "qd_max": literal(limits.velocity if limits.velocity is not None else big, lit),
-            "e_max": literal(0.25 if joint.kind == "revolute" else 0.05, lit),
-            "tau_ref": literal(tau_ref, lit),
-        })
+        joints.append(
+            {
+                "index": i,
+                "name": joint.name,
+                "kind": joint.kind,
+                "unit": unit,
+                "channel": i + 1,
+                "encoder_lines": f"{drive.encoder_lines:g}",
+                "gear_ratio": f"{drive.gear_ratio:g}",
+                "lines_per_unit": literal(lines, ""),
+                "lines_per_unit_text": f"{lines:.6g}",
+                "counts_per_unit": literal(4 * lines, lit),
+                "counter_span": f"{span:.4g}",
+                "full_scale": literal(drive.torque_full_scale, lit),
+                "full_scale_text": f"{drive.torque_full_scale:g}",
+                "q_min": literal(q_min, lit),
+                "q_max": literal(q_max, lit),
+                "qd_max": literal(limits.velocity if limits.velocity is not None else big, lit),
+                "e_max": literal(0.25 if joint.kind == "revolute" else 0.05, lit),
+                "tau_ref": literal(tau_ref, lit),
+            }
+        )
     alpha = exact.to_float(1 - exact.exp(-2 * exact.pi() * exact.rational(VEL_CUTOFF_PER_RATE)))
     ka, kv, ku = (m.reshape(-1).tolist() for m in law_matrices(spec.design))
     return {
@@ -205,16 +226,23 @@ def _realtime_context(spec: ControllerSpec, lit: str) -> dict:
         "names_c": ", ".join(_c_string(j["name"]) for j in joints),
         "units_c": ", ".join(_c_string(j["unit"]) for j in joints),
         "dt_text": f"{dt:g}",
-        "vel_alpha": literal(alpha, lit), "vel_alpha_text": f"{alpha:.4g}",
+        "vel_alpha": literal(alpha, lit),
+        "vel_alpha_text": f"{alpha:.4g}",
         "vel_cutoff_text": f"{VEL_CUTOFF_PER_RATE / dt:.4g}",
         "turnaround_max": literal(float(f"{0.9 * dt:.12g}"), lit),
         "watchdog": literal(float(f"{5 * dt:.12g}"), lit),
-        "gains": {name: [literal(v, lit, spec.precision) for v in values]
-                  for name, values in (("ka", ka), ("kv", kv), ("ku", ku))},
-        "sil": {"e_max": literal(SIL_E_MAX, ""), "e_max_text": f"{SIL_E_MAX:g}",
-                "e_final": literal(SIL_E_FINAL, ""), "e_final_text": f"{SIL_E_FINAL:g}",
-                "saturation": literal(SIL_SATURATION_FRACTION, ""),
-                "saturation_text": f"{100 * SIL_SATURATION_FRACTION:g}"},
+        "gains": {
+            name: [literal(v, lit, spec.precision) for v in values]
+            for name, values in (("ka", ka), ("kv", kv), ("ku", ku))
+        },
+        "sil": {
+            "e_max": literal(SIL_E_MAX, ""),
+            "e_max_text": f"{SIL_E_MAX:g}",
+            "e_final": literal(SIL_E_FINAL, ""),
+            "e_final_text": f"{SIL_E_FINAL:g}",
+            "saturation": literal(SIL_SATURATION_FRACTION, ""),
+            "saturation_text": f"{100 * SIL_SATURATION_FRACTION:g}",
+        },
     }
 
 
@@ -242,7 +270,8 @@ def _motion_context(spec: ControllerSpec, lit: str) -> dict | None:
         "points": len(m.times),
         "time": [literal(t, lit) for t in m.times],
         "q": [[literal(v, lit) for v in q] for q in m.points],
-        "duration": literal(duration, lit), "duration_text": f"{duration:g}",
+        "duration": literal(duration, lit),
+        "duration_text": f"{duration:g}",
         "end_text": f"{m.end_time:g}",
     }
 
@@ -251,11 +280,13 @@ def _compensation_context(compensation) -> dict | None:
     """The header's table of the feed-forward friction compensation (``compensation.py``)."""
     if compensation is None:
         return None
-    return {"fraction": f"{compensation.fraction:g}",
-            "joints": [{"index": i + 1, "viscous": f"{b:g}", "plus": f"{c[0]:g}", "minus": f"{c[1]:g}",
-                        "velocity": f"{v:g}"}
-                       for i, (b, c, v) in enumerate(zip(compensation.viscous, compensation.coulomb,
-                                                          compensation.velocity))]}
+    return {
+        "fraction": f"{compensation.fraction:g}",
+        "joints": [
+            {"index": i + 1, "viscous": f"{b:g}", "plus": f"{c[0]:g}", "minus": f"{c[1]:g}", "velocity": f"{v:g}"}
+            for i, (b, c, v) in enumerate(zip(compensation.viscous, compensation.coulomb, compensation.velocity))
+        ],
+    }
 
 
 def _excite_context(reference, lit: str, precision: str) -> dict | None:
@@ -270,8 +301,10 @@ def _excite_context(reference, lit: str, precision: str) -> dict | None:
     period = exact.to_float(2 * exact.pi() / exact.rational(reference.omega_f))
     return {
         "harmonics": harmonics,
-        "omega": text(reference.omega_f), "omega_text": f"{reference.omega_f:.6g}",
-        "period": text(period), "period_text": f"{period:.6g}",
+        "omega": text(reference.omega_f),
+        "omega_text": f"{reference.omega_f:.6g}",
+        "period": text(period),
+        "period_text": f"{period:.6g}",
         "q0": [text(v) for v in reference.q0],
         "a": [[text(v) for v in row] for row in reference.a],
         "b": [[text(v) for v in row] for row in reference.b],
@@ -347,8 +380,11 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "inputs_reach_outputs": inputs_reach_outputs(graphs["control_law"][0]),
         "has_torque_limits": limits is not None,
         "torque_limits": [literal(v, lit) for v in limits] if limits is not None else [],
-        "paper": {"qf": [literal(v, lit) for v in paper_qf], "zero": [literal(0.0, lit)] * n,
-                  "T_literal": literal(PAPER_T, lit)},
+        "paper": {
+            "qf": [literal(v, lit) for v in paper_qf],
+            "zero": [literal(0.0, lit)] * n,
+            "T_literal": literal(PAPER_T, lit),
+        },
         "target": spec.target,
         "rt": _realtime_context(spec, lit),
         "excite": _excite_context(spec.reference, lit, spec.precision),
@@ -363,9 +399,11 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
     env = _environment()
 
     def render_files() -> dict[str, str]:
-        return {output.format(p=p): env.get_template(template).render(context)
-                for template, output, targets in FILES + (EXCITE_FILES if spec.reference is not None else ())
-                if spec.target in targets}
+        return {
+            output.format(p=p): env.get_template(template).render(context)
+            for template, output, targets in FILES + (EXCITE_FILES if spec.reference is not None else ())
+            if spec.target in targets
+        }
 
     files = render_files()
     if spec.target == "ds1103":  # the size is a comment: the measured code is the final code
@@ -383,10 +421,15 @@ def _environment() -> jinja2.Environment:
     root = importlib.resources.files("hinfgen.templates")
     compiled = cache_root() / "jinja"  # compiled templates: parsing them costs more than rendering
     compiled.mkdir(parents=True, exist_ok=True)
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(root)), undefined=jinja2.StrictUndefined,
-                              bytecode_cache=jinja2.FileSystemBytecodeCache(str(compiled)),
-                              autoescape=False, keep_trailing_newline=True, trim_blocks=True,
-                              lstrip_blocks=True)
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(root)),
+        undefined=jinja2.StrictUndefined,
+        bytecode_cache=jinja2.FileSystemBytecodeCache(str(compiled)),
+        autoescape=False,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
 
 
 def with_file(rendered: Rendered, name: str, text: str) -> Rendered:
@@ -409,6 +452,7 @@ def check_destination(out: Path) -> None:
 
 def write(rendered: Rendered, out: Path) -> Path:
     """Write the files to ``out`` atomically; refuse a directory hinfgen did not create."""
+
     def fill(staging: Path) -> None:
         for name, text in sorted(rendered.files.items()):
             (staging / name).write_text(text)

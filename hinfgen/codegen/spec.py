@@ -1,4 +1,5 @@
 """The frozen description of one controller to generate: robot, design, sample time, precision."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -55,9 +56,12 @@ class ControllerSpec:
             data["friction_compensation"] = self.friction_compensation.to_dict()
         if self.reference is not None:  # absent, not null: without --reference every hash stays
             ref = self.reference
-            data["reference"] = {"omega_f": float(ref.omega_f), "q0": [float(v) for v in ref.q0],
-                                 "a": [[float(v) for v in row] for row in ref.a],
-                                 "b": [[float(v) for v in row] for row in ref.b]}
+            data["reference"] = {
+                "omega_f": float(ref.omega_f),
+                "q0": [float(v) for v in ref.q0],
+                "a": [[float(v) for v in row] for row in ref.a],
+                "b": [[float(v) for v in row] for row in ref.b],
+            }
         if self.motion is not None:  # absent, not null: the paper's motion keeps every hash
             data["motion"] = self.motion.to_dict()
         return data

@@ -1,4 +1,5 @@
 """``hinfgen bench``: time the generated controller for one robot (and Pinocchio, when installed)."""
+
 from __future__ import annotations
 
 import argparse
@@ -7,8 +8,8 @@ import sys
 
 from ..bench import benchmark
 from ..bench import cortexm as cortexm_bench
-from ..targets.cortexm import CORES, check_precision
 from ..bench.report import markdown
+from ..targets.cortexm import CORES, check_precision
 from . import common
 
 EPILOG = """\
@@ -27,20 +28,31 @@ examples:
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("bench", help="benchmark the generated controller against Pinocchio",
-                                   description=__doc__, epilog=EPILOG,
-                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = subparsers.add_parser(
+        "bench",
+        help="benchmark the generated controller against Pinocchio",
+        description=__doc__,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     common.add_robot_argument(parser)
-    parser.add_argument("--with-sympy", action="store_true",
-                        help="also time the SymPy derivation (slow: about 30 s for 6 joints)")
-    parser.add_argument("--out", default=None, metavar="DIR",
-                        help="also write results.md and results.json into DIR")
-    parser.add_argument("--target", choices=["host", *CORES], default="host",
-                        help="cortex-m7 or cortex-m4f: instructions per step under QEMU, a cycle estimate, the "
-                             "stack bound and the sizes on that core, instead of the host timing")
-    parser.add_argument("--precision", choices=["double", "float"], default=None,
-                        help="with --target: the controller's precision (default double on the M7, float on "
-                             "the M4F)")
+    parser.add_argument(
+        "--with-sympy", action="store_true", help="also time the SymPy derivation (slow: about 30 s for 6 joints)"
+    )
+    parser.add_argument("--out", default=None, metavar="DIR", help="also write results.md and results.json into DIR")
+    parser.add_argument(
+        "--target",
+        choices=["host", *CORES],
+        default="host",
+        help="cortex-m7 or cortex-m4f: instructions per step under QEMU, a cycle estimate, the "
+        "stack bound and the sizes on that core, instead of the host timing",
+    )
+    parser.add_argument(
+        "--precision",
+        choices=["double", "float"],
+        default=None,
+        help="with --target: the controller's precision (default double on the M7, float on the M4F)",
+    )
     benchmark.add_options(parser)
     parser.set_defaults(func=run)
 
@@ -56,8 +68,15 @@ def run(args: argparse.Namespace) -> int:
         else:
             sys.stdout.write("\n".join(cortexm_bench.rows([result])) + "\n")
         return 0
-    config = benchmark.config_from_args(args, robots=(args.robot,), out=args.out, sympy=args.with_sympy,
-                                    reduction=args.reduction, base=args.base, tip=args.tip)
+    config = benchmark.config_from_args(
+        args,
+        robots=(args.robot,),
+        out=args.out,
+        sympy=args.with_sympy,
+        reduction=args.reduction,
+        base=args.base,
+        tip=args.tip,
+    )
     results = benchmark.run(config)
     if args.json:
         sys.stdout.write(json.dumps(results, indent=2, sort_keys=True) + "\n")

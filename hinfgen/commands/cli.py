@@ -24,7 +24,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "excite": ("excite", "optimised excitation trajectory for identification"),
     "identify": ("identify", "identify the dynamic parameters from measured motion"),
     "campaign": ("campaign", "robustness campaign: the controller against perturbed robots (Dask)"),
-    "falsify": ("falsify", "search d_tau(t) for the largest ||z||/||d_tau|| against the bound gamma*rho (CMA-ES, Dask)"),
+    "falsify": (
+        "falsify",
+        "search d_tau(t) for the largest ||z||/||d_tau|| against the bound gamma*rho (CMA-ES, Dask)",
+    ),
 }
 
 

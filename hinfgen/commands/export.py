@@ -1,4 +1,5 @@
 """``hinfgen export``: the robot model as MJCF (MuJoCo) or URDF (ROS, Pinocchio, Drake, ...)."""
+
 from __future__ import annotations
 
 import argparse
@@ -18,9 +19,13 @@ examples:
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("export", help="write the robot model as MJCF or URDF",
-                                   description=__doc__, epilog=EPILOG,
-                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = subparsers.add_parser(
+        "export",
+        help="write the robot model as MJCF or URDF",
+        description=__doc__,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     common.add_robot_argument(parser)
     parser.add_argument("--mjcf", type=Path, metavar="FILE", help="MuJoCo model file to write")
     parser.add_argument("--urdf", type=Path, metavar="FILE", help="URDF file to write")

@@ -1,4 +1,5 @@
 """``hinfgen gains``: synthesise and certify the H-infinity PID (or PD) gains."""
+
 from __future__ import annotations
 
 import argparse
@@ -7,11 +8,10 @@ import sys
 import time
 
 from ..design.gains import Design
-from ..design.synthesis import Synthesis, synthesise
-from ..design.synthesis import design_of_weights
-from ..util.errors import HinfgenError
 from ..design.report import format_design
+from ..design.synthesis import Synthesis, design_of_weights, synthesise
 from ..design.weights import GeneralWeights, ParticularWeights, load_weights, table2
+from ..util.errors import HinfgenError
 from . import common
 
 DESCRIPTION = """\
@@ -42,9 +42,12 @@ examples:
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
-        "gains", help="synthesise the certified nonlinear H-infinity PID gains",
+        "gains",
+        help="synthesise the certified nonlinear H-infinity PID gains",
         description=DESCRIPTION,
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     common.add_robot_argument(parser)
     add_design_arguments(parser)
     add_sampling_arguments(parser)
@@ -55,28 +58,54 @@ def register(subparsers) -> None:
 def add_design_arguments(parser: argparse.ArgumentParser) -> None:
     """The weights, gamma and law options, shared with ``generate``, ``verify`` and ``simulate``."""
     w = parser.add_argument_group("particular-case weights (Q_i = w_i^2 I, R = wu^2 I; defaults: Table 2)")
-    for name, helptext in (("w1", "speed-error weight"), ("w2", "position-error weight"),
-                           ("w3", "integral-error weight (PID only)"), ("wu", "control-effort weight")):
+    for name, helptext in (
+        ("w1", "speed-error weight"),
+        ("w2", "position-error weight"),
+        ("w3", "integral-error weight (PID only)"),
+        ("wu", "control-effort weight"),
+    ):
         w.add_argument(f"--{name}", type=float, default=None, metavar="W", help=helptext)
-    parser.add_argument("--weights", metavar="FILE",
-                        help="weights file (YAML): w1, w2, w3, wu or full Q, R, Cbar (see hinfgen.design.weights)")
+    parser.add_argument(
+        "--weights",
+        metavar="FILE",
+        help="weights file (YAML): w1, w2, w3, wu or full Q, R, Cbar (see hinfgen.design.weights)",
+    )
     g = parser.add_mutually_exclusive_group()
-    g.add_argument("--gamma", type=float, default=None,
-                   help="attenuation level (default: the file's gamma; particular case sqrt(2)*wu)")
-    g.add_argument("--min-gamma", action="store_true",
-                   help="smallest certified gamma by bisection (general algorithm, inflation rule)")
-    g.add_argument("--min-gamma-rho", action="store_true",
-                   help="the gamma minimising gamma*rho, the bound from d_tau to z (golden section, inflation rule)")
-    parser.add_argument("--inflate", action="store_true",
-                        help="general case at a fixed gamma: raise Q1 to the smallest admissible Q1'(rho) "
-                             "and certify the HJ inequality (docs/theory.md §2(c))")
-    parser.add_argument("--tol", type=float, default=1e-4,
-                        help="--min-gamma, --min-gamma-rho: tolerance on gamma (default 1e-4)")
-    parser.add_argument("--gamma-hi", type=float, default=None,
-                        help="--min-gamma, --min-gamma-rho: upper end of the search (default: found by doubling, "
-                             "or where gamma*rho has risen again)")
-    parser.add_argument("--law", choices=["pid", "pd"], default=None,
-                        help="pid (default) or pd, the predecessor without integral term")
+    g.add_argument(
+        "--gamma",
+        type=float,
+        default=None,
+        help="attenuation level (default: the file's gamma; particular case sqrt(2)*wu)",
+    )
+    g.add_argument(
+        "--min-gamma",
+        action="store_true",
+        help="smallest certified gamma by bisection (general algorithm, inflation rule)",
+    )
+    g.add_argument(
+        "--min-gamma-rho",
+        action="store_true",
+        help="the gamma minimising gamma*rho, the bound from d_tau to z (golden section, inflation rule)",
+    )
+    parser.add_argument(
+        "--inflate",
+        action="store_true",
+        help="general case at a fixed gamma: raise Q1 to the smallest admissible Q1'(rho) "
+        "and certify the HJ inequality (docs/theory.md §2(c))",
+    )
+    parser.add_argument(
+        "--tol", type=float, default=1e-4, help="--min-gamma, --min-gamma-rho: tolerance on gamma (default 1e-4)"
+    )
+    parser.add_argument(
+        "--gamma-hi",
+        type=float,
+        default=None,
+        help="--min-gamma, --min-gamma-rho: upper end of the search (default: found by doubling, "
+        "or where gamma*rho has risen again)",
+    )
+    parser.add_argument(
+        "--law", choices=["pid", "pd"], default=None, help="pid (default) or pd, the predecessor without integral term"
+    )
 
 
 def _weights_from_args(args, n: int):
@@ -92,9 +121,14 @@ def _weights_from_args(args, n: int):
     if law == "pd" and "w3" in flags:
         raise HinfgenError("--w3 weights the integral error, which the PD law does not have")
     base = table2(law)
-    return ParticularWeights(flags.get("w1", base.w1), flags.get("w2", base.w2),
-                             flags.get("w3", base.w3) if law == "pid" else None, flags.get("wu", base.wu),
-                             law=law, source="command line" if flags else base.source)
+    return ParticularWeights(
+        flags.get("w1", base.w1),
+        flags.get("w2", base.w2),
+        flags.get("w3", base.w3) if law == "pid" else None,
+        flags.get("wu", base.wu),
+        law=law,
+        source="command line" if flags else base.source,
+    )
 
 
 def _progress_printer():
@@ -103,6 +137,7 @@ def _progress_printer():
     def say(message: str) -> None:
         if time.perf_counter() - start > 1.5:
             print(message, file=sys.stderr, flush=True)
+
     return say
 
 
@@ -113,30 +148,50 @@ def _search(args) -> str | None:
 def add_sampling_arguments(parser: argparse.ArgumentParser, dt: bool = True) -> None:
     """``--dt`` (if asked) and ``--allow-unstable``, shared with ``generate`` and ``simulate``."""
     if dt:
-        parser.add_argument("--dt", type=float, default=1e-3, help="sample time in seconds (default 1e-3): the "
-                            "design is checked for the zero-order-hold loop at it")
-    parser.add_argument("--allow-unstable", action="store_true",
-                        help="go on with weights or a dt that the sampled-data check finds unstable (for a study "
-                             "of the failure; the outputs say so)")
+        parser.add_argument(
+            "--dt",
+            type=float,
+            default=1e-3,
+            help="sample time in seconds (default 1e-3): the design is checked for the zero-order-hold loop at it",
+        )
+    parser.add_argument(
+        "--allow-unstable",
+        action="store_true",
+        help="go on with weights or a dt that the sampled-data check finds unstable (for a study "
+        "of the failure; the outputs say so)",
+    )
 
 
 def synthesis_from_args(args, robot, dt: float) -> Synthesis:
     """The design for ``robot`` at ``dt`` from the command line (``design.synthesis.synthesise``)."""
     weights = _weights_from_args(args, robot.ndof)
     given = args.weights or any(getattr(args, k) is not None for k in ("w1", "w2", "w3", "wu"))
-    return synthesise(robot, dt, weights if given else None, law=args.law, gamma=args.gamma, search=_search(args),
-                      tol=args.tol, gamma_hi=args.gamma_hi, inflate=args.inflate,
-                      allow_unstable=getattr(args, "allow_unstable", False), progress=_progress_printer())
+    return synthesise(
+        robot,
+        dt,
+        weights if given else None,
+        law=args.law,
+        gamma=args.gamma,
+        search=_search(args),
+        tol=args.tol,
+        gamma_hi=args.gamma_hi,
+        inflate=args.inflate,
+        allow_unstable=getattr(args, "allow_unstable", False),
+        progress=_progress_printer(),
+    )
 
 
 def design_from_args(args, n: int) -> Design:
     """The design of the weights options alone, without the sampled-data check (``verify``)."""
     weights = _weights_from_args(args, n)
     if args.inflate and not isinstance(weights, GeneralWeights):
-        raise HinfgenError("--inflate applies to a general weights file (Q, R, Cbar); the particular case "
-                           "satisfies the (1,1) block exactly for every gamma > wu")
-    return design_of_weights(n, weights, args.gamma, _search(args), args.tol, args.gamma_hi, args.inflate,
-                            _progress_printer())
+        raise HinfgenError(
+            "--inflate applies to a general weights file (Q, R, Cbar); the particular case "
+            "satisfies the (1,1) block exactly for every gamma > wu"
+        )
+    return design_of_weights(
+        n, weights, args.gamma, _search(args), args.tol, args.gamma_hi, args.inflate, _progress_printer()
+    )
 
 
 def print_notes(synthesis: Synthesis) -> None:

@@ -1,4 +1,5 @@
 """``hinfgen simulate``: the generated C controller in closed loop with the robot's true dynamics."""
+
 from __future__ import annotations
 
 import argparse
@@ -10,15 +11,15 @@ from pathlib import Path
 from ..design.gains import TABLE2
 from ..design.synthesis import synthesise
 from ..design.weights import ParticularWeights, table2
-from ..robot.robotfile import load_robot
 from ..ident.excitation import read_excitation
-from ..sim.friction import FRICTION_KINDS, friction_model
 from ..ident.measurements import held_torque_at_samples, write_measurement
 from ..robot.motion import Motion, check_motion, paper_motion
+from ..robot.robotfile import load_robot
+from ..sim.experiment import simulate
+from ..sim.friction import FRICTION_KINDS, friction_model
+from ..sim.loop import make_design
 from ..sim.scenario import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario, joint_vector
 from ..util.errors import HinfgenError
-from ..sim.loop import make_design
-from ..sim.experiment import simulate
 from ..util.outdir import check_writable
 from . import common
 
@@ -46,90 +47,190 @@ hinfgen/sim/verdict.py), 2 on bad input.
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
-        "simulate", help="closed-loop simulation of the generated C controller (figures 2-4 of the paper)",
+        "simulate",
+        help="closed-loop simulation of the generated C controller (figures 2-4 of the paper)",
         description=__doc__ + " The controller is generated and compiled (cffi), sampled with a zero-order "
-                              "hold; the plant is integrated with RK4 between samples.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "hold; the plant is integrated with RK4 between samples.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     common.add_robot_argument(parser)
     laws = parser.add_argument_group("laws and weights")
-    laws.add_argument("--law", action="append", choices=LAWS, default=None,
-                      help="pid: this paper's H-inf PID; pd: the Feng-Postlethwaite H-inf PD; ct: computed torque "
-                           "with a constant PID. Repeat to compare (default: pid)")
-    for name, helptext in (("w1", "speed-error weight"), ("w2", "position-error weight"),
-                           ("w3", "integral-error weight"), ("wu", "control-effort weight")):
-        laws.add_argument(f"--{name}", type=float, default=None, metavar="W",
-                          help=f"{helptext} (default: Table 2, {TABLE2[name]:g}, where it is stable sampled at "
-                               f"--dt, else the closest weights that are; ct: Table 2)")
+    laws.add_argument(
+        "--law",
+        action="append",
+        choices=LAWS,
+        default=None,
+        help="pid: this paper's H-inf PID; pd: the Feng-Postlethwaite H-inf PD; ct: computed torque "
+        "with a constant PID. Repeat to compare (default: pid)",
+    )
+    for name, helptext in (
+        ("w1", "speed-error weight"),
+        ("w2", "position-error weight"),
+        ("w3", "integral-error weight"),
+        ("wu", "control-effort weight"),
+    ):
+        laws.add_argument(
+            f"--{name}",
+            type=float,
+            default=None,
+            metavar="W",
+            help=f"{helptext} (default: Table 2, {TABLE2[name]:g}, where it is stable sampled at "
+            f"--dt, else the closest weights that are; ct: Table 2)",
+        )
     laws.add_argument("--gamma", type=float, default=None, help="attenuation level (default sqrt(2) wu)")
-    laws.add_argument("--allow-unstable", action="store_true",
-                      help="go on with weights or a dt that the sampled-data check finds unstable (a study of the "
-                           "failure; the summary says so)")
-    laws.add_argument("--ct-bandwidth", type=float, default=None, metavar="RAD_S",
-                      help="ct: pole of the critically damped triple (default sqrt(w3/w1), the H-inf filter's)")
-    parser.add_argument("--paper", action="store_true",
-                        help="the paper's section 5 as it was run: the controller from the diagonal model "
-                             "(--reduction diagonal), the plant the full model with the robot file's friction and "
-                             "actuator dead zones (--friction robot), Table 2, the paper's reference, 1 ms, "
-                             f"{PAPER_TIME:g} s; summary.md checks the section's three claims")
+    laws.add_argument(
+        "--allow-unstable",
+        action="store_true",
+        help="go on with weights or a dt that the sampled-data check finds unstable (a study of the "
+        "failure; the summary says so)",
+    )
+    laws.add_argument(
+        "--ct-bandwidth",
+        type=float,
+        default=None,
+        metavar="RAD_S",
+        help="ct: pole of the critically damped triple (default sqrt(w3/w1), the H-inf filter's)",
+    )
+    parser.add_argument(
+        "--paper",
+        action="store_true",
+        help="the paper's section 5 as it was run: the controller from the diagonal model "
+        "(--reduction diagonal), the plant the full model with the robot file's friction and "
+        "actuator dead zones (--friction robot), Table 2, the paper's reference, 1 ms, "
+        f"{PAPER_TIME:g} s; summary.md checks the section's three claims",
+    )
     common.add_compensation_arguments(laws)
     run = parser.add_argument_group("experiment")
     run.add_argument("--dt", type=float, default=1e-3, help="controller sample time, s (default 1e-3)")
     run.add_argument("--time", type=float, default=None, help=f"simulated time, s (default 6; --paper {PAPER_TIME:g})")
-    run.add_argument("--transition", type=float, default=PAPER_TRANSITION,
-                     help=f"duration of the quintic reference, s (default {PAPER_TRANSITION:g})")
-    run.add_argument("--qf", type=float, nargs="+", default=None, metavar="Q",
-                     help="final posture, one value per joint (default: the paper's 0.6 -0.3 -0.3 0.6 0.6 0.6)")
-    run.add_argument("--motion", type=Path, default=None, metavar="FILE.yaml",
-                     help="the motion: waypoints {time: s, q: [rad or m]} with a quintic between them, or an "
-                          "excitation file (as --reference); default: the paper's motion where it fits the "
-                          "robot's limits, else one fitted inside them (printed)")
-    run.add_argument("--initial-error", type=float, nargs="+", default=None, metavar="E",
-                     help="plant starts at q0 + E (rad)")
-    run.add_argument("--substeps", type=int, default=None,
-                     help="RK4 sub-steps per sample (default: 0.25 ms sub-steps, more with stiff viscous friction)")
-    run.add_argument("--plant", choices=PLANTS, default="casadi",
-                     help="plant evaluation: compiled CasADi graphs (default), the NumPy reference (slow) or MuJoCo "
-                          "(an independent engine, RK4 at the same sub-step; the robot file's friction at its Coulomb levels, "
-                          "with notes on what it leaves out; pip install 'hinfgen[mujoco]')")
+    run.add_argument(
+        "--transition",
+        type=float,
+        default=PAPER_TRANSITION,
+        help=f"duration of the quintic reference, s (default {PAPER_TRANSITION:g})",
+    )
+    run.add_argument(
+        "--qf",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="Q",
+        help="final posture, one value per joint (default: the paper's 0.6 -0.3 -0.3 0.6 0.6 0.6)",
+    )
+    run.add_argument(
+        "--motion",
+        type=Path,
+        default=None,
+        metavar="FILE.yaml",
+        help="the motion: waypoints {time: s, q: [rad or m]} with a quintic between them, or an "
+        "excitation file (as --reference); default: the paper's motion where it fits the "
+        "robot's limits, else one fitted inside them (printed)",
+    )
+    run.add_argument(
+        "--initial-error", type=float, nargs="+", default=None, metavar="E", help="plant starts at q0 + E (rad)"
+    )
+    run.add_argument(
+        "--substeps",
+        type=int,
+        default=None,
+        help="RK4 sub-steps per sample (default: 0.25 ms sub-steps, more with stiff viscous friction)",
+    )
+    run.add_argument(
+        "--plant",
+        choices=PLANTS,
+        default="casadi",
+        help="plant evaluation: compiled CasADi graphs (default), the NumPy reference (slow) or MuJoCo "
+        "(an independent engine, RK4 at the same sub-step; the robot file's friction at its Coulomb levels, "
+        "with notes on what it leaves out; pip install 'hinfgen[mujoco]')",
+    )
     run.add_argument("--precision", choices=["double", "float"], default="double")
     dist = parser.add_argument_group("disturbances and faults (plant only; the controller keeps the nominal model)")
     dist.add_argument("--payload", type=float, default=0.0, metavar="KG", help="point mass at the tool flange")
-    dist.add_argument("--payload-offset", type=float, nargs=3, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "Z"),
-                      help="payload position in the flange frame, m")
-    dist.add_argument("--mismatch", type=float, default=0.0, metavar="M",
-                      help="plant link masses and inertias x (1 + M)")
-    dist.add_argument("--friction", choices=FRICTION_KINDS, default=None,
-                      help="coulomb: Karnopp Coulomb + viscous friction with stiction (2%%/3%%/1%% of the torque "
-                           "limits); robot: the robot file's per-joint friction and actuator dead zones "
-                           "(default none; --paper: robot)")
+    dist.add_argument(
+        "--payload-offset",
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 0.0),
+        metavar=("X", "Y", "Z"),
+        help="payload position in the flange frame, m",
+    )
+    dist.add_argument(
+        "--mismatch", type=float, default=0.0, metavar="M", help="plant link masses and inertias x (1 + M)"
+    )
+    dist.add_argument(
+        "--friction",
+        choices=FRICTION_KINDS,
+        default=None,
+        help="coulomb: Karnopp Coulomb + viscous friction with stiction (2%%/3%%/1%% of the torque "
+        "limits); robot: the robot file's per-joint friction and actuator dead zones "
+        "(default none; --paper: robot)",
+    )
     dist.add_argument("--friction-scale", type=float, default=1.0, help="multiply the friction values")
-    dist.add_argument("--noise", type=float, default=0.0, metavar="SIGMA",
-                      help="Gaussian noise on the measured q, rad (standard deviation)")
-    dist.add_argument("--velocity-noise", type=float, default=0.0, metavar="SIGMA",
-                      help="Gaussian noise on the measured qd, rad/s")
-    dist.add_argument("--encoder", action="store_true",
-                      help="quantise the measured q to each joint's encoder resolution (robot file drive data)")
+    dist.add_argument(
+        "--noise",
+        type=float,
+        default=0.0,
+        metavar="SIGMA",
+        help="Gaussian noise on the measured q, rad (standard deviation)",
+    )
+    dist.add_argument(
+        "--velocity-noise", type=float, default=0.0, metavar="SIGMA", help="Gaussian noise on the measured qd, rad/s"
+    )
+    dist.add_argument(
+        "--encoder",
+        action="store_true",
+        help="quantise the measured q to each joint's encoder resolution (robot file drive data)",
+    )
     dist.add_argument("--delay", action="store_true", help="apply each torque one sample late")
-    dist.add_argument("--measurement-delay", type=int, default=0, metavar="K",
-                      help="the controller reads the measurement of K samples earlier (default 0)")
-    dist.add_argument("--plant-robot", default=None, metavar="ROBOT",
-                      help="the plant's robot file in place of ROBOT's (same joints; the controller keeps ROBOT's "
-                           "model; the friction is this file's), e.g. a campaign's worst/robot.yaml")
+    dist.add_argument(
+        "--measurement-delay",
+        type=int,
+        default=0,
+        metavar="K",
+        help="the controller reads the measurement of K samples earlier (default 0)",
+    )
+    dist.add_argument(
+        "--plant-robot",
+        default=None,
+        metavar="ROBOT",
+        help="the plant's robot file in place of ROBOT's (same joints; the controller keeps ROBOT's "
+        "model; the friction is this file's), e.g. a campaign's worst/robot.yaml",
+    )
     dist.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    dist.add_argument("--disturbance", type=Path, default=None, metavar="FILE.csv",
-                      help="an extra joint torque d_tau(t), piecewise constant (CSV time,tau1..taun, e.g. hinfgen "
-                           "falsify's worst_disturbance_dt.csv); prints the L2 ratio ||z||/||d_tau|| of each H-inf law")
-    dist.add_argument("--no-torque-limits", action="store_true",
-                      help="generate the controller without the robot file's torque limits (no saturation)")
+    dist.add_argument(
+        "--disturbance",
+        type=Path,
+        default=None,
+        metavar="FILE.csv",
+        help="an extra joint torque d_tau(t), piecewise constant (CSV time,tau1..taun, e.g. hinfgen "
+        "falsify's worst_disturbance_dt.csv); prints the L2 ratio ||z||/||d_tau|| of each H-inf law",
+    )
+    dist.add_argument(
+        "--no-torque-limits",
+        action="store_true",
+        help="generate the controller without the robot file's torque limits (no saturation)",
+    )
     ident = parser.add_argument_group("identification experiments")
-    ident.add_argument("--reference", type=Path, default=None, metavar="EXCITE.yaml",
-                       help="follow this excitation (hinfgen excite) from its start posture instead of the quintic")
-    ident.add_argument("--log", type=Path, default=None, metavar="FILE.csv",
-                       help="write the first law's run as a measurement file for hinfgen identify "
-                            "(time, true q, qd; tau: the mean of the link-side torques held before and after "
-                            "each sample); refused (exit 1, no log) when that run failed")
-    ident.add_argument("--keep-failed-log", action="store_true",
-                       help="write the --log of a failed run all the same (it still exits 1)")
+    ident.add_argument(
+        "--reference",
+        type=Path,
+        default=None,
+        metavar="EXCITE.yaml",
+        help="follow this excitation (hinfgen excite) from its start posture instead of the quintic",
+    )
+    ident.add_argument(
+        "--log",
+        type=Path,
+        default=None,
+        metavar="FILE.csv",
+        help="write the first law's run as a measurement file for hinfgen identify "
+        "(time, true q, qd; tau: the mean of the link-side torques held before and after "
+        "each sample); refused (exit 1, no log) when that run failed",
+    )
+    ident.add_argument(
+        "--keep-failed-log", action="store_true", help="write the --log of a failed run all the same (it still exits 1)"
+    )
     out = parser.add_argument_group("output")
     out.add_argument("--out", type=Path, default=None, help="output directory (default results/<robot>)")
     out.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -162,8 +263,9 @@ class Progress:
         frac = min(1.0, k / max(total, 1))
         filled = int(round(frac * self.width))
         eta = elapsed / frac - elapsed if frac > 0 else 0.0
-        text = (f"  {law:>3} [{'#' * filled}{'.' * (self.width - filled)}] {frac * 100:3.0f}%  "
-                f"{elapsed:5.1f} s" + ("" if done else f", ~{eta:.0f} s left"))
+        text = f"  {law:>3} [{'#' * filled}{'.' * (self.width - filled)}] {frac * 100:3.0f}%  {elapsed:5.1f} s" + (
+            "" if done else f", ~{eta:.0f} s left"
+        )
         if self.tty:
             self.stream.write("\r" + text + ("\n" if done else ""))
         else:
@@ -177,16 +279,33 @@ def _without_torque_limits(robot):
 
 
 def scenario_from_args(args, robot, plant_model=None) -> Scenario:
-    friction = friction_model(plant_model or robot, args.friction or ("robot" if args.paper else "none"),
-                              args.friction_scale)
+    friction = friction_model(
+        plant_model or robot, args.friction or ("robot" if args.paper else "none"), args.friction_scale
+    )
     duration = args.time if args.time is not None else (PAPER_TIME if args.paper else 6.0)
-    return Scenario(duration=duration, dt=args.dt, paper=args.paper,
-                    compensation=common.compensation_from_args(args, robot), substeps=args.substeps,
-                    plant=args.plant, qf=args.qf, transition=args.transition, initial_error=args.initial_error, payload=args.payload,
-                    payload_offset=tuple(args.payload_offset), mismatch=args.mismatch, friction=friction,
-                    noise=args.noise, velocity_noise=args.velocity_noise, quantize=args.encoder, delay=args.delay,
-                    measurement_delay=args.measurement_delay, seed=args.seed, precision=args.precision,
-                    plant_model=plant_model)
+    return Scenario(
+        duration=duration,
+        dt=args.dt,
+        paper=args.paper,
+        compensation=common.compensation_from_args(args, robot),
+        substeps=args.substeps,
+        plant=args.plant,
+        qf=args.qf,
+        transition=args.transition,
+        initial_error=args.initial_error,
+        payload=args.payload,
+        payload_offset=tuple(args.payload_offset),
+        mismatch=args.mismatch,
+        friction=friction,
+        noise=args.noise,
+        velocity_noise=args.velocity_noise,
+        quantize=args.encoder,
+        delay=args.delay,
+        measurement_delay=args.measurement_delay,
+        seed=args.seed,
+        precision=args.precision,
+        plant_model=plant_model,
+    )
 
 
 def _design(args, robot, law: str):
@@ -198,9 +317,14 @@ def _design(args, robot, law: str):
     weights = None
     if flags or args.gamma is not None:
         base = table2(law)
-        weights = ParticularWeights(flags.get("w1", base.w1), flags.get("w2", base.w2),
-                                    flags.get("w3", base.w3) if law == "pid" else None, flags.get("wu", base.wu),
-                                    law=law, source="command line" if flags else base.source)
+        weights = ParticularWeights(
+            flags.get("w1", base.w1),
+            flags.get("w2", base.w2),
+            flags.get("w3", base.w3) if law == "pid" else None,
+            flags.get("wu", base.wu),
+            law=law,
+            source="command line" if flags else base.source,
+        )
     synthesis = synthesise(robot, args.dt, weights, law=law, gamma=args.gamma, allow_unstable=args.allow_unstable)
     if not args.quiet:
         print(f"{LAW_TITLES[law]}: weights {synthesis.choice}", file=sys.stderr)
@@ -234,35 +358,52 @@ def run_command(args: argparse.Namespace) -> int:
     for note in plant_friction_notes(scenario):  # what the plant leaves out of the friction (also in the summary)
         print(f"note: {note}", file=sys.stderr, flush=True)
     progress = None if args.quiet else Progress()
-    sim = simulate(robot, designs, scenario, progress=progress,
-                   warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True))
+    sim = simulate(
+        robot,
+        designs,
+        scenario,
+        progress=progress,
+        warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True),
+    )
     write_results(sim, out, plots=not args.no_plots)
     for law, run in sim.runs.items():
         if run.failed:
-            print(f"FAIL: {LAW_TITLES[law]}: {run.verdict.failure.message} (summary: {out}/summary.md)",
-                  file=sys.stderr)
+            print(
+                f"FAIL: {LAW_TITLES[law]}: {run.verdict.failure.message} (summary: {out}/summary.md)", file=sys.stderr
+            )
     if disturbance is not None:
         _report_disturbance_ratio(sim, disturbance, out, quiet=args.quiet)
     if args.log is not None:
         run = sim.runs[laws[0]]
         if run.failed and not args.keep_failed_log:
-            print(f"error: the run failed; no measurement log written to {args.log} (--keep-failed-log "
-                  "writes it all the same)", file=sys.stderr)
+            print(
+                f"error: the run failed; no measurement log written to {args.log} (--keep-failed-log "
+                "writes it all the same)",
+                file=sys.stderr,
+            )
         else:
             write_measurement(args.log, run.t, run.q, held_torque_at_samples(run.tau), qd=run.qd)
     if not args.quiet:
         metrics = sim.metrics()
-        print(f"wrote {out}/ ({robot.name}, {', '.join(laws)}; {scenario.duration:g} s at dt = {scenario.dt:g} s, "
-              f"wall time {sim.wall_time:.1f} s)")
+        print(
+            f"wrote {out}/ ({robot.name}, {', '.join(laws)}; {scenario.duration:g} s at dt = {scenario.dt:g} s, "
+            f"wall time {sim.wall_time:.1f} s)"
+        )
         q0, qf = scenario.reference_postures(robot.ndof)
-        print("  motion: " + (scenario.motion_text or f"quintic from {q0.tolist()} to {qf.tolist()} in "
-                                                       f"{scenario.transition:g} s"))
-        print(f"  {'law':28s} {'max|e| rad':>11s} {'RMS e rad':>11s} {'|e(end)| rad':>12s} {'sat s':>7s} "
-              f"{'faults':>6s} {'wall s':>7s}")
+        print(
+            "  motion: "
+            + (scenario.motion_text or f"quintic from {q0.tolist()} to {qf.tolist()} in {scenario.transition:g} s")
+        )
+        print(
+            f"  {'law':28s} {'max|e| rad':>11s} {'RMS e rad':>11s} {'|e(end)| rad':>12s} {'sat s':>7s} "
+            f"{'faults':>6s} {'wall s':>7s}"
+        )
         for law, m in metrics.items():
-            print(f"  {LAW_TITLES[law]:28s} {max(m['max_abs_e']):11.3g} {max(m['rms_e']):11.3g} "
-                  f"{max(abs(v) for v in m['final_e']):12.3g} {m['saturation_time_any']:7.3g} {m['faults']:6d} "
-                  f"{m['wall_time']:7.1f}")
+            print(
+                f"  {LAW_TITLES[law]:28s} {max(m['max_abs_e']):11.3g} {max(m['rms_e']):11.3g} "
+                f"{max(abs(v) for v in m['final_e']):12.3g} {m['saturation_time_any']:7.3g} {m['faults']:6d} "
+                f"{m['wall_time']:7.1f}"
+            )
         for line in section5_lines(sim):
             if line.startswith("- ("):  # the three claims, measured
                 print(line)
@@ -282,20 +423,28 @@ def with_motion(args, robot, scenario: Scenario) -> Scenario:
     elif args.motion is not None:
         motion, fourier = common.read_motion_file(args.motion, robot)
     if fourier is not None:
-        return dataclasses.replace(scenario, reference=fourier.at, q0=tuple(fourier.at(0.0)[0]),
-                                   motion_text=f"the excitation of {args.reference or args.motion}")
+        return dataclasses.replace(
+            scenario,
+            reference=fourier.at,
+            q0=tuple(fourier.at(0.0)[0]),
+            motion_text=f"the excitation of {args.reference or args.motion}",
+        )
     if args.qf is not None or args.transition != PAPER_TRANSITION:
         move = paper_motion(robot.ndof)
         qf = joint_vector(args.qf, robot.ndof, "--qf") if args.qf is not None else move.points[1]
-        check_motion(robot, Motion((0.0, args.transition), (move.points[0], tuple(float(v) for v in qf))),
-                     "the move of --qf/--transition")
+        check_motion(
+            robot,
+            Motion((0.0, args.transition), (move.points[0], tuple(float(v) for v in qf))),
+            "the move of --qf/--transition",
+        )
         return scenario
     motion = common.motion_for(robot, motion)
     if motion.same_as(paper_motion(robot.ndof)):  # the C quintic of the paper's experiment
         return dataclasses.replace(scenario, motion_text=f"{motion.description}, then held")
     duration = scenario.duration if args.time is not None else motion.run_time(scenario.duration)
-    return dataclasses.replace(scenario, reference=motion.at, q0=tuple(motion.start), duration=duration,
-                               motion_text=motion.description)
+    return dataclasses.replace(
+        scenario, reference=motion.at, q0=tuple(motion.start), duration=duration, motion_text=motion.description
+    )
 
 
 def _report_disturbance_ratio(sim, disturbance, out: Path, quiet: bool) -> None:
@@ -313,9 +462,13 @@ def _report_disturbance_ratio(sim, disturbance, out: Path, quiet: bool) -> None:
         if not hasattr(design, "rho"):
             continue  # computed torque has no H-inf bound
         d2 = disturbance.l2_squared(float(run.t[-1]))
-        ratios[law] = {"ratio": sampled_ratio(run.dt, run.e, run.ed, _z_matrix(design), d2),
-                       "bound": float(design.gamma * design.rho)}
+        ratios[law] = {
+            "ratio": sampled_ratio(run.dt, run.e, run.ed, _z_matrix(design), d2),
+            "bound": float(design.gamma * design.rho),
+        }
         if not quiet:
-            print(f"  {LAW_TITLES[law]}: ||z||/||d_tau|| = {ratios[law]['ratio']:.6g} "
-                  f"(bound gamma*rho = {ratios[law]['bound']:.6g})")
+            print(
+                f"  {LAW_TITLES[law]}: ||z||/||d_tau|| = {ratios[law]['ratio']:.6g} "
+                f"(bound gamma*rho = {ratios[law]['bound']:.6g})"
+            )
     write_file(out / "disturbance_ratio.json", json.dumps(ratios, indent=2) + "\n")

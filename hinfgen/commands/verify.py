@@ -1,4 +1,5 @@
 """``hinfgen verify``: generate, compile and compare the C controller with the NumPy reference."""
+
 from __future__ import annotations
 
 import argparse
@@ -41,31 +42,54 @@ examples:
 
 
 def register(subparsers) -> None:
-    parser = subparsers.add_parser("verify", help="compare the generated C with the NumPy reference",
-                                   description=DESCRIPTION, epilog=EPILOG,
-                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = subparsers.add_parser(
+        "verify",
+        help="compare the generated C with the NumPy reference",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     common.add_robot_argument(parser)
     add_design_arguments(parser)
-    parser.add_argument("--states", type=int, default=1000, metavar="N",
-                        help="random states for M, C, G and control_law (default 1000)")
-    parser.add_argument("--steps", type=int, default=1000, metavar="K",
-                        help="consecutive step calls (default 1000)")
-    parser.add_argument("--precision", choices=["double", "float"], default="double",
-                        help="build to check; float also checks double and compares the two")
-    parser.add_argument("--target", choices=list(TARGETS), default="host",
-                        help="ppc750: also cross-compile and run under qemu-ppc; cortex-m7 (double or float), "
-                             "cortex-m4f (float): under qemu-system-arm with semihosting")
+    parser.add_argument(
+        "--states", type=int, default=1000, metavar="N", help="random states for M, C, G and control_law (default 1000)"
+    )
+    parser.add_argument("--steps", type=int, default=1000, metavar="K", help="consecutive step calls (default 1000)")
+    parser.add_argument(
+        "--precision",
+        choices=["double", "float"],
+        default="double",
+        help="build to check; float also checks double and compares the two",
+    )
+    parser.add_argument(
+        "--target",
+        choices=list(TARGETS),
+        default="host",
+        help="ppc750: also cross-compile and run under qemu-ppc; cortex-m7 (double or float), "
+        "cortex-m4f (float): under qemu-system-arm with semihosting",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the random vectors (default 0)")
     parser.add_argument("--dt", type=float, default=1e-3, help="sample time in seconds (default 1e-3)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="keep the generated controllers in OUT/<name>_<precision> (default: a temporary "
-                             "directory, removed afterwards)")
-    parser.add_argument("--jobs", type=int, default=None,
-                        help="processes for the reference dynamics (default: the number of CPUs)")
-    parser.add_argument("--sizes", action="store_true",
-                        help="report the object code sizes (always done with --target ppc750)")
-    parser.add_argument("--tolerance", type=float, default=None, metavar="REL",
-                        help="relative bound against the reference (default 1e-13 double, 1e-5 float)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="keep the generated controllers in OUT/<name>_<precision> (default: a temporary "
+        "directory, removed afterwards)",
+    )
+    parser.add_argument(
+        "--jobs", type=int, default=None, help="processes for the reference dynamics (default: the number of CPUs)"
+    )
+    parser.add_argument(
+        "--sizes", action="store_true", help="report the object code sizes (always done with --target ppc750)"
+    )
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        default=None,
+        metavar="REL",
+        help="relative bound against the reference (default 1e-13 double, 1e-5 float)",
+    )
     parser.add_argument("--json", action="store_true", help="machine-readable report on stdout")
     common.add_compensation_arguments(parser)
     parser.set_defaults(func=run)
@@ -83,6 +107,7 @@ def _progress_printer():
             return
         last[0] = now
         print(f"verify [{now:5.0f} s] {message}", file=sys.stderr, flush=True)
+
     return say
 
 
@@ -90,11 +115,23 @@ def run(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args, show_warnings=not args.json)
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     common.compensation_from_args(args, robot)  # its warning when there is no friction to compensate
-    report = api.verify(robot, api.gains(robot, **common.design_options(args)), states=args.states,
-                        steps=args.steps, precision=args.precision, target=args.target, seed=args.seed, dt=args.dt,
-                        out=args.out, jobs=jobs, sizes=args.sizes, progress=_progress_printer(),
-                        friction_compensation=args.friction_compensation,
-                        friction_velocity=args.friction_velocity, tolerance=args.tolerance)
+    report = api.verify(
+        robot,
+        api.gains(robot, **common.design_options(args)),
+        states=args.states,
+        steps=args.steps,
+        precision=args.precision,
+        target=args.target,
+        seed=args.seed,
+        dt=args.dt,
+        out=args.out,
+        jobs=jobs,
+        sizes=args.sizes,
+        progress=_progress_printer(),
+        friction_compensation=args.friction_compensation,
+        friction_velocity=args.friction_velocity,
+        tolerance=args.tolerance,
+    )
     if args.json:
         sys.stdout.write(json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n")
     else:

@@ -19,6 +19,7 @@ The design object carries what ``codegen`` and ``spec.design_fingerprint``
 read (:data:`hinfgen.codegen.spec.DESIGN_FIELDS`); the fields of the H∞ contract that
 do not apply (``gamma``, ``rho``, ``a2``, ``a3``) are ``None``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -73,8 +74,10 @@ class ComputedTorqueDesign:
         object.__setattr__(self, "n", int(self.n))
         # Routh-Hurwitz for λ³ + KD λ² + KP λ + KI: all positive and KD KP > KI
         if not (self.kd > 0 and self.kp > 0 and self.kd * self.kp > self.ki):
-            raise HinfgenError(f"the error dynamics λ³ + {self.kd:g}λ² + {self.kp:g}λ + {self.ki:g} are not "
-                               "Hurwitz (need KD > 0, KP > 0, KD·KP > KI)")
+            raise HinfgenError(
+                f"the error dynamics λ³ + {self.kd:g}λ² + {self.kp:g}λ + {self.ki:g} are not "
+                "Hurwitz (need KD > 0, KP > 0, KD·KP > KI)"
+            )
 
     @property
     def ka(self) -> np.ndarray:
@@ -107,8 +110,14 @@ class ComputedTorqueDesign:
 
     def to_dict(self) -> dict:
         """JSON-serialisable and deterministic (keys sorted at every level)."""
-        weights = {"bandwidth": self.bandwidth, "form": "computed-torque", "kd": self.kd, "ki": self.ki,
-                   "kp": self.kp, "source": self.source}
+        weights = {
+            "bandwidth": self.bandwidth,
+            "form": "computed-torque",
+            "kd": self.kd,
+            "ki": self.ki,
+            "kp": self.kp,
+            "source": self.source,
+        }
         return {
             "a2": None,
             "a3": None,
@@ -128,9 +137,16 @@ class ComputedTorqueDesign:
         }
 
 
-def computed_torque_design(n: int, *, bandwidth: float | None = None, w1: float = 0.5, w3: float = 3.0,
-                           kp: float | None = None, kd: float | None = None,
-                           ki: float | None = None) -> ComputedTorqueDesign:
+def computed_torque_design(
+    n: int,
+    *,
+    bandwidth: float | None = None,
+    w1: float = 0.5,
+    w3: float = 3.0,
+    kp: float | None = None,
+    kd: float | None = None,
+    ki: float | None = None,
+) -> ComputedTorqueDesign:
     """Computed torque with the critically damped PID ``KD = 3ω, KP = 3ω², KI = ω³``.
 
     ``bandwidth`` ω defaults to :func:`filter_bandwidth` of ``w1``, ``w3`` (the

@@ -6,6 +6,7 @@ Notation (docs/theory.md §0, §2): ``x = [ė; e; ∫e]``, ``A = R⁻¹ − γ�
 ``Π + Rm = 0`` with ``Π = [[0, Y, S], [Y, S + Sᵀ, Zp], [Sᵀ, Zp, 0]]`` and
 ``Zp = Z + 2S``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -15,7 +16,6 @@ from typing import Literal
 import numpy as np
 
 from .linalg import _amax, _fmt, _sym
-
 
 #: Largest accepted relative residual of eq. (15).
 RESIDUAL_TOL = 1e-9
@@ -40,8 +40,14 @@ class Check:
     passed: bool
 
     def to_dict(self) -> dict:
-        return {"description": self.description, "name": self.name, "passed": bool(self.passed),
-                "relation": self.relation, "threshold": float(self.threshold), "value": float(self.value)}
+        return {
+            "description": self.description,
+            "name": self.name,
+            "passed": bool(self.passed),
+            "relation": self.relation,
+            "threshold": float(self.threshold),
+            "value": float(self.value),
+        }
 
     def __str__(self) -> str:
         return f"{self.description}: {_fmt(self.value)} (required {self.relation} {_fmt(self.threshold)})"
@@ -49,8 +55,7 @@ class Check:
 
 def _check(name: str, description: str, value: float, relation: str, threshold: float) -> Check:
     value, threshold = float(value), float(threshold)
-    ok = {"<": value < threshold, "<=": value <= threshold,
-          ">": value > threshold, ">=": value >= threshold}[relation]
+    ok = {"<": value < threshold, "<=": value <= threshold, ">": value > threshold, ">=": value >= threshold}[relation]
     return Check(name, description, value, relation, threshold, bool(ok and math.isfinite(value)))
 
 
@@ -129,8 +134,9 @@ def _filter_matrix(law: str, a2, a3) -> np.ndarray:
     return np.block([[-a2, -a3], [np.eye(n), np.zeros((n, n))]])
 
 
-def certify(*, law: Law, Q, R, Cbar, gamma: float, rho: float, T2, T3=None, Y, S=None, Zp=None,
-            Q_solved=None) -> Certificate:
+def certify(
+    *, law: Law, Q, R, Cbar, gamma: float, rho: float, T2, T3=None, Y, S=None, Zp=None, Q_solved=None
+) -> Certificate:
     """Check a design numerically; never raises (see :attr:`Certificate.passed`).
 
     ``law='pid'``: x = [ė; e; ∫e], ``Q`` 3n×3n, ``C̄`` 3n×n, storage
@@ -155,38 +161,63 @@ def certify(*, law: Law, Q, R, Cbar, gamma: float, rho: float, T2, T3=None, Y, S
     which = "eq. (15)" if Q_solved is None else "eq. (15) with the inflated Q'"
     if law == "pd":
         which = which.replace("eq. (15)", "the 2n-state analogue of eq. (15)")
-    checks.append(_check("eq15_residual", f"residual of {which}, max|E|/scale", residual, "<=",
-                         RESIDUAL_TOL))
+    checks.append(_check("eq15_residual", f"residual of {which}, max|E|/scale", residual, "<=", RESIDUAL_TOL))
     hj = None
     if Q_solved is not None:
         E_given, _ = _e15(Q, R, Cbar, gamma, T, Pi)
         hj = float(np.linalg.eigvalsh(_sym(E_given)).max())
-        checks.append(_check("hj_inequality", "HJ inequality E15(Q) <= 0 (docs/theory.md §2(c)), λmax/scale",
-                             hj / scale, "<=", RESIDUAL_TOL))
+        checks.append(
+            _check(
+                "hj_inequality",
+                "HJ inequality E15(Q) <= 0 (docs/theory.md §2(c)), λmax/scale",
+                hj / scale,
+                "<=",
+                RESIDUAL_TOL,
+            )
+        )
 
     checks.append(_check("rho_positive", "ρ > 0 (T1 = ρI)", rho, ">", 0.0))
     storage = np.linalg.eigvalsh(_sym(P22))
-    checks.append(_check("storage_positive", f"V > 0 (eq. 14): λmin({'Y' if law == 'pd' else 'P22'})",
-                         storage.min(), ">",
-                         STRICT_MARGIN * max(1.0, _amax(storage))))
+    checks.append(
+        _check(
+            "storage_positive",
+            f"V > 0 (eq. 14): λmin({'Y' if law == 'pd' else 'P22'})",
+            storage.min(),
+            ">",
+            STRICT_MARGIN * max(1.0, _amax(storage)),
+        )
+    )
     r_eig = np.linalg.eigvalsh(_sym(R))
-    checks.append(_check("R_positive", "R > 0: λmin(R)", r_eig.min(), ">",
-                         STRICT_MARGIN * max(1.0, _amax(r_eig))))
+    checks.append(_check("R_positive", "R > 0: λmin(R)", r_eig.min(), ">", STRICT_MARGIN * max(1.0, _amax(r_eig))))
     schur = _sym(Q - Cbar @ np.linalg.solve(R, Cbar.T))
     s_eig = np.linalg.eigvalsh(schur)
-    checks.append(_check("schur_positive", "Q − C̄R⁻¹C̄ᵀ > 0: λmin", s_eig.min(), ">",
-                         STRICT_MARGIN * max(1.0, _amax(s_eig))))
+    checks.append(
+        _check("schur_positive", "Q − C̄R⁻¹C̄ᵀ > 0: λmin", s_eig.min(), ">", STRICT_MARGIN * max(1.0, _amax(s_eig)))
+    )
     checks.append(_check("gamma_bound", "γ² > λmax(R)", gamma**2, ">", r_eig.max()))
     a2 = T2 / rho
     a3 = np.zeros((n, n)) if law == "pd" else T3 / rho
     poles = np.linalg.eigvals(_filter_matrix(law, a2, a3))
     poles = np.array(sorted(poles, key=lambda p: (round(p.real, 12), round(p.imag, 12))))
-    checks.append(_check("filter_hurwitz", "error filter Hurwitz: max Re(pole)", poles.real.max(), "<",
-                         -STRICT_MARGIN * max(1.0, _amax(poles))))
-    return Certificate(law=law, checks=tuple(checks), residual=residual, residual_abs=res_abs,
-                       storage_eigenvalues=tuple(float(v) for v in storage),
-                       filter_poles=tuple(complex(p) for p in poles),
-                       gamma_rho=float(gamma * rho), hj_max_eig=hj)
+    checks.append(
+        _check(
+            "filter_hurwitz",
+            "error filter Hurwitz: max Re(pole)",
+            poles.real.max(),
+            "<",
+            -STRICT_MARGIN * max(1.0, _amax(poles)),
+        )
+    )
+    return Certificate(
+        law=law,
+        checks=tuple(checks),
+        residual=residual,
+        residual_abs=res_abs,
+        storage_eigenvalues=tuple(float(v) for v in storage),
+        filter_poles=tuple(complex(p) for p in poles),
+        gamma_rho=float(gamma * rho),
+        hj_max_eig=hj,
+    )
 
 
 def sampled_data_check(margin: float) -> Check:

@@ -2,6 +2,7 @@
 
 ``a = √(w2² + 2 w1 w3)/w1``, ``b = w3/w1``, ``r = 1/w_u²``; the gains do not depend on γ.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,8 +29,9 @@ def _contract_from_T(rho, T2, T3, R, Cbar):
     return T2 / rho, T3 / rho, np.linalg.solve(R, Cbar.T + T) / rho
 
 
-def particular_design(n: int, w1: float, w2: float, w3: float | None, wu: float,
-                      gamma: float | None = None, law: Law = "pid") -> Design:
+def particular_design(
+    n: int, w1: float, w2: float, w3: float | None, wu: float, gamma: float | None = None, law: Law = "pid"
+) -> Design:
     """Closed-form design for ``Q_i = w_i² I``, ``R = w_u² I``, no cross terms (docs/theory.md §1).
 
     ``a = √(w2² + 2 w1 w3)/w1``, ``b = w3/w1``, ``r = 1/w_u²``; ``ρ = γ w1 wu/√(γ² − wu²)``,
@@ -62,8 +64,32 @@ def particular_design(n: int, w1: float, w2: float, w3: float | None, wu: float,
     cert = certify(law="pid", Q=Q, R=R, Cbar=Cbar, gamma=gamma, rho=rho, T2=T2, T3=T3, Y=Y, S=S, Zp=Zp)
     _refuse(cert, "design")
     ku = np.hstack([exact.to_float(v) * I for v in (r_x, r_x * a_x, r_x * b_x)])
-    return Design(law="pid", case="particular", n=n, gamma=gamma, rho=rho, T1=rho * I, T2=T2, T3=T3,
-                  S=S, Y=Y, Z=exact.to_float(w3x * root - 2 * w1x * w3x) * I, Zp=Zp,
-                  P22=np.block([[Y, S], [S.T, Zp]]), a2=a * I, a3=b * I, ku=ku, weights={"form": "particular", "w1": w1, "w2": w2, "w3": w3, "wu": wu},
-                  certificate=cert, Q=Q, R=R, Cbar=Cbar, Q_solved=Q, rho_rule="closed-form",
-                  a=a, b=b, r=r, gamma_note=note)
+    return Design(
+        law="pid",
+        case="particular",
+        n=n,
+        gamma=gamma,
+        rho=rho,
+        T1=rho * I,
+        T2=T2,
+        T3=T3,
+        S=S,
+        Y=Y,
+        Z=exact.to_float(w3x * root - 2 * w1x * w3x) * I,
+        Zp=Zp,
+        P22=np.block([[Y, S], [S.T, Zp]]),
+        a2=a * I,
+        a3=b * I,
+        ku=ku,
+        weights={"form": "particular", "w1": w1, "w2": w2, "w3": w3, "wu": wu},
+        certificate=cert,
+        Q=Q,
+        R=R,
+        Cbar=Cbar,
+        Q_solved=Q,
+        rho_rule="closed-form",
+        a=a,
+        b=b,
+        r=r,
+        gamma_note=note,
+    )

@@ -21,6 +21,7 @@ v_s is the joint's ``stribeck_velocity`` where the robot file gives one, else ``
 else :data:`DEFAULT_VELOCITY`. The NumPy formula here (:meth:`FrictionCompensation.torque`) is the
 reference; ``lawgraph`` builds the same law as a graph for the C.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -28,8 +29,8 @@ import math
 
 import numpy as np
 
-from ..util.errors import HinfgenError
 from ..robot.model import Robot
+from ..util.errors import HinfgenError
 
 #: v_s (rad/s or m/s) of a joint whose robot file gives no stribeck_velocity.
 DEFAULT_VELOCITY = 0.01
@@ -52,8 +53,7 @@ class FrictionCompensation:
     velocity: tuple[float, ...]
 
     @classmethod
-    def from_robot(cls, robot: Robot, fraction: float,
-                   velocity: float | None = None) -> "FrictionCompensation | None":
+    def from_robot(cls, robot: Robot, fraction: float, velocity: float | None = None) -> "FrictionCompensation | None":
         """The compensation of ``robot``'s friction, or ``None`` when there is nothing to add
         (F = 0, or no joint with viscous or Coulomb friction). ``velocity`` is v_s for the joints
         whose robot file gives no stribeck_velocity (default :data:`DEFAULT_VELOCITY`)."""
@@ -65,9 +65,12 @@ class FrictionCompensation:
         frictions = [j.friction for j in robot.joints]
         if fraction == 0.0 or all(f.viscous == 0.0 and f.coulomb == (0.0, 0.0) for f in frictions):
             return None
-        return cls(float(fraction), tuple(float(f.viscous) for f in frictions),
-                   tuple((float(f.coulomb[0]), float(f.coulomb[1])) for f in frictions),
-                   tuple(float(f.stribeck_velocity) if f.stribeck_velocity else default for f in frictions))
+        return cls(
+            float(fraction),
+            tuple(float(f.viscous) for f in frictions),
+            tuple((float(f.coulomb[0]), float(f.coulomb[1])) for f in frictions),
+            tuple(float(f.stribeck_velocity) if f.stribeck_velocity else default for f in frictions),
+        )
 
     def torque(self, qdr) -> np.ndarray:
         """tau_c at the reference velocity ``qdr``."""
@@ -77,5 +80,9 @@ class FrictionCompensation:
         return self.fraction * (np.array(self.viscous) * qdr + np.where(s >= 0, plus * s, -minus * s))
 
     def to_dict(self) -> dict:
-        return {"fraction": self.fraction, "viscous": list(self.viscous),
-                "coulomb": [list(c) for c in self.coulomb], "velocity": list(self.velocity)}
+        return {
+            "fraction": self.fraction,
+            "viscous": list(self.viscous),
+            "coulomb": [list(c) for c in self.coulomb],
+            "velocity": list(self.velocity),
+        }

@@ -23,6 +23,7 @@ section-4 law ``τ* = M q̈_r + V + G − (1/ρ)(M [T2 T3 0] + C T + R⁻¹(C̄�
 ``K_D = M a2 + C + ku_D``, ``K_P = M a3 + C a2 + ku_P``, ``K_I = C a3 + ku_I``
 (``law.gain_matrices``).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -32,9 +33,8 @@ import numpy as np
 
 from ..util import exact
 from ..util.errors import HinfgenError
-from .certificate import Certificate, STRICT_MARGIN
+from .certificate import STRICT_MARGIN, Certificate
 from .linalg import _amax, _fmt, _frozen, _sym
-
 
 #: The paper's Table 2 weights (RM-10 design).
 TABLE2 = {"w1": 0.5, "w2": 1.0, "w3": 3.0, "wu": 0.4}
@@ -89,8 +89,7 @@ class Design:
     gamma_search: dict | None = None
 
     def __post_init__(self):
-        for name in ("T1", "T2", "T3", "S", "Y", "Z", "Zp", "P22", "a2", "a3", "ku", "Q", "R", "Cbar",
-                     "Q_solved"):
+        for name in ("T1", "T2", "T3", "S", "Y", "Z", "Zp", "P22", "a2", "a3", "ku", "Q", "R", "Cbar", "Q_solved"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
 
     @property
@@ -99,6 +98,7 @@ class Design:
 
     def to_dict(self) -> dict:
         """JSON-serialisable content, keys sorted at every level."""
+
         def conv(v):
             if isinstance(v, np.ndarray):
                 return v.tolist()
@@ -149,8 +149,13 @@ def weight_problems(Q, R, Cbar, n: int | None = None, blocks: int = 3) -> list[t
     m = blocks * n
     for name, X, shape in (("R", R, (n, n)), ("Q", Q, (m, m)), ("Cbar", Cbar, (m, n))):
         if X.shape != shape:
-            out.append((name, f"must be {shape[0]}×{shape[1]} for n = {n} joints, got "
-                              f"{'×'.join(map(str, X.shape)) or 'a scalar'}"))
+            out.append(
+                (
+                    name,
+                    f"must be {shape[0]}×{shape[1]} for n = {n} joints, got "
+                    f"{'×'.join(map(str, X.shape)) or 'a scalar'}",
+                )
+            )
         elif not np.all(np.isfinite(X)):
             out.append((name, "has non-finite entries"))
     if out:
@@ -159,16 +164,25 @@ def weight_problems(Q, R, Cbar, n: int | None = None, blocks: int = 3) -> list[t
         asym = _amax(X - X.T)
         if asym > SYMMETRY_TOL * max(1.0, _amax(X)):
             i, j = np.unravel_index(np.argmax(np.abs(X - X.T)), X.shape)
-            out.append((f"{name}[{i}][{j}]", f"{name} is not symmetric: {name}[{i}][{j}] = {X[i, j]:.6g} but "
-                                             f"{name}[{j}][{i}] = {X[j, i]:.6g}"))
+            out.append(
+                (
+                    f"{name}[{i}][{j}]",
+                    f"{name} is not symmetric: {name}[{i}][{j}] = {X[i, j]:.6g} but {name}[{j}][{i}] = {X[j, i]:.6g}",
+                )
+            )
     if out:
         return out
     # the same margin as the certificate (STRICT_MARGIN relative to the largest eigenvalue)
     r_eig = np.linalg.eigvalsh(_sym(R))
     r_min = float(r_eig.min())
     if r_min <= STRICT_MARGIN * max(1.0, _amax(r_eig)):
-        out.append(("R", f"must be positive definite (R > 0), smallest eigenvalue {r_min:.6g}"
-                         + (" (numerically singular)" if r_min > 0 else "")))
+        out.append(
+            (
+                "R",
+                f"must be positive definite (R > 0), smallest eigenvalue {r_min:.6g}"
+                + (" (numerically singular)" if r_min > 0 else ""),
+            )
+        )
         return out
     schur = _sym(Q) - Cbar @ np.linalg.solve(_sym(R), Cbar.T)
     s_eig = np.linalg.eigvalsh(_sym(schur))
@@ -176,8 +190,13 @@ def weight_problems(Q, R, Cbar, n: int | None = None, blocks: int = 3) -> list[t
     if s_min <= STRICT_MARGIN * max(1.0, _amax(s_eig)):
         field = "Q" if not np.any(Cbar) else "Q, Cbar"
         what = "Q" if not np.any(Cbar) else "Q − Cbar R⁻¹ Cbarᵀ"
-        out.append((field, f"{what} must be positive definite (WᵀW > 0, paper section 2), "
-                           f"smallest eigenvalue {s_min:.6g}" + (" (numerically singular)" if s_min > 0 else "")))
+        out.append(
+            (
+                field,
+                f"{what} must be positive definite (WᵀW > 0, paper section 2), "
+                f"smallest eigenvalue {s_min:.6g}" + (" (numerically singular)" if s_min > 0 else ""),
+            )
+        )
     return out
 
 
@@ -196,9 +215,11 @@ def _refuse(cert: Certificate, what: str) -> None:
 def _gamma_vs_R(gamma: float, R: np.ndarray, label: str = "λmax(R)") -> None:
     lam = float(np.linalg.eigvalsh(_sym(R)).max())
     if not gamma**2 > lam:
-        raise HinfgenError(f"γ must satisfy γ² > {label} (paper eq. (4), docs/theory.md §2): γ = {_fmt(gamma)}, "
-                           f"γ² = {_fmt(gamma**2)}, {label} = {_fmt(lam)}, so γ must exceed "
-                           f"{_fmt(math.sqrt(lam))}")
+        raise HinfgenError(
+            f"γ must satisfy γ² > {label} (paper eq. (4), docs/theory.md §2): γ = {_fmt(gamma)}, "
+            f"γ² = {_fmt(gamma**2)}, {label} = {_fmt(lam)}, so γ must exceed "
+            f"{_fmt(math.sqrt(lam))}"
+        )
 
 
 def _closed_form_rho(w1, wu, gamma):
@@ -208,10 +229,12 @@ def _closed_form_rho(w1, wu, gamma):
 
 def _particular_gamma(gamma, wu):
     if gamma is None:
-        return exact.to_float(exact.sqrt(2) * exact.rational(wu)), "default √2·w_u: γ·ρ is smallest there, docs/theory.md §2"
+        return exact.to_float(
+            exact.sqrt(2) * exact.rational(wu)
+        ), "default √2·w_u: γ·ρ is smallest there, docs/theory.md §2"
     gamma = _positive_scalar("gamma", gamma)
     if not gamma > wu:
-        raise HinfgenError(f"γ must exceed w_u (γ² > λmax(R) = w_u², docs/theory.md §1): γ = {_fmt(gamma)}, "
-                           f"w_u = {_fmt(wu)}")
+        raise HinfgenError(
+            f"γ must exceed w_u (γ² > λmax(R) = w_u², docs/theory.md §1): γ = {_fmt(gamma)}, w_u = {_fmt(wu)}"
+        )
     return gamma, ""
-

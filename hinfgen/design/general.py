@@ -6,19 +6,30 @@ the square, S comes from (1,3), the symmetry of blocks (1,2) and (2,3) fixes the
 factors ``U2, U3 ∈ O(n)``, and the root with ``P22 > 0`` and a Hurwitz error filter is selected;
 ``polish`` refines it to 50 digits and rounds it once.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from . import polish
 from ..util import exact
 from ..util.errors import HinfgenError
+from . import polish
 from .certificate import _filter_matrix, certify
 from .closed_form import _contract_from_T
 from .gains import Design, _gamma_vs_R, _positive_scalar, _raise_problems, _refuse, weight_problems
-from .linalg import (_amax, _expm_skew, _fmt, _inv_sqrtm_pd, _skew, _skew_basis, _skew_from_params,
-    _skew_stack, _sqrt_divided_differences, _sqrtm_psd, _sym)
-
+from .linalg import (
+    _amax,
+    _expm_skew,
+    _fmt,
+    _inv_sqrtm_pd,
+    _skew,
+    _skew_basis,
+    _skew_from_params,
+    _skew_stack,
+    _sqrt_divided_differences,
+    _sqrtm_psd,
+    _sym,
+)
 
 #: Relative tolerance for "Q1 satisfies the (1,1) constraint exactly".
 RHO_MATCH_TOL = 1e-10
@@ -84,9 +95,9 @@ class _PidSolver:
         self.A, self.Ri, self.rho = A, Ri, rho
         Ai = _sym(np.linalg.inv(A))
         self.Aih = _inv_sqrtm_pd(A)
-        blk = lambda i, j: Q[i * n:(i + 1) * n, j * n:(j + 1) * n]  # noqa: E731
+        blk = lambda i, j: Q[i * n : (i + 1) * n, j * n : (j + 1) * n]  # noqa: E731
         self.Q12, self.Q13, self.Q23 = blk(0, 1), blk(0, 2), blk(1, 2)
-        C1, C2, C3 = Cbar[:n], Cbar[n:2 * n], Cbar[2 * n:]
+        C1, C2, C3 = Cbar[:n], Cbar[n : 2 * n], Cbar[2 * n :]
         self.C1Ri, self.C2Ri = C1 @ Ri, C2 @ Ri
         self.C3 = C3
         self.C2 = C2
@@ -148,8 +159,10 @@ class _PidSolver:
         dT2 = Aih @ (U2 @ basis) @ D2h
         dR12 = -SA @ dT2
         dR23 = -(tr(dT2) @ AT3) - tr(dT2) @ RiC3T
-        J2 = np.concatenate([_skew_stack(dR12)[:, iu[0], iu[1]], _skew_stack(dR23)[:, iu[0], iu[1]],
-                             np.zeros((basis.shape[0], n))], axis=1)
+        J2 = np.concatenate(
+            [_skew_stack(dR12)[:, iu[0], iu[1]], _skew_stack(dR23)[:, iu[0], iu[1]], np.zeros((basis.shape[0], n))],
+            axis=1,
+        )
         # directions in U3: T3, S, D̃2, its square root and T2 move
         dT3 = Aih @ (U3 @ basis) @ self.D3h
         dS = SA @ dT3
@@ -160,8 +173,7 @@ class _PidSolver:
         dR12 = -SA @ dT2
         dR23 = -(tr(dT2) @ AT3) - T2.T @ A @ dT3 - self.C2Ri @ dT3 - tr(dT2) @ RiC3T
         dw = np.einsum("kii->ki", dDe) * (w < 0)[None, :]
-        J3 = np.concatenate([_skew_stack(dR12)[:, iu[0], iu[1]], _skew_stack(dR23)[:, iu[0], iu[1]], dw],
-                            axis=1)
+        J3 = np.concatenate([_skew_stack(dR12)[:, iu[0], iu[1]], _skew_stack(dR23)[:, iu[0], iu[1]], dw], axis=1)
         J = np.concatenate([J2, J3], axis=0).T
         return r / self.scale, J / self.scale
 
@@ -247,8 +259,12 @@ def _solve_symmetry(solver: _PidSolver, *, starts: int, exhaustive: bool, warm=N
         for s2, s3 in comps:
             K2 = np.zeros(p) if k == 0 else rng.normal(0.0, 1.5, p)
             K3 = np.zeros(p) if k == 0 else rng.normal(0.0, 1.5, p)
-            plan.append((_reflection(n, s2) @ _expm_skew(_skew_from_params(K2, n)),
-                         _reflection(n, s3) @ _expm_skew(_skew_from_params(K3, n))))
+            plan.append(
+                (
+                    _reflection(n, s2) @ _expm_skew(_skew_from_params(K2, n)),
+                    _reflection(n, s3) @ _expm_skew(_skew_from_params(K3, n)),
+                )
+            )
 
     for U2, U3 in plan:
         stats["solves"] += 1
@@ -257,8 +273,10 @@ def _solve_symmetry(solver: _PidSolver, *, starts: int, exhaustive: bool, warm=N
             continue
         stats["exact"] += 1
         T2, T3, S, w, Rm12, Rm23 = solver.blocks(U2, U3)
-        if any(_amax(T2 - r["T2"]) <= 1e-7 * max(1.0, _amax(T2)) and
-               _amax(T3 - r["T3"]) <= 1e-7 * max(1.0, _amax(T3)) for r in roots):
+        if any(
+            _amax(T2 - r["T2"]) <= 1e-7 * max(1.0, _amax(T2)) and _amax(T3 - r["T3"]) <= 1e-7 * max(1.0, _amax(T3))
+            for r in roots
+        ):
             continue
         Y, Zp = -_sym(Rm12), -_sym(Rm23)
         P22 = np.block([[Y, S], [S.T, Zp]])
@@ -266,9 +284,19 @@ def _solve_symmetry(solver: _PidSolver, *, starts: int, exhaustive: bool, warm=N
         poles = np.linalg.eigvals(_filter_matrix("pid", T2 / rho, T3 / rho))
         p_min = float(np.linalg.eigvalsh(_sym(P22)).min())
         comp = (int(round(np.linalg.det(U2))), int(round(np.linalg.det(U3))))
-        root = {"T2": T2, "T3": T3, "S": S, "Y": Y, "Zp": Zp, "P22": P22, "D2_min": float(w.min()),
-                "P22_min": p_min, "max_re": float(poles.real.max()), "start": (U2, U3),
-                "component": comp}
+        root = {
+            "T2": T2,
+            "T3": T3,
+            "S": S,
+            "Y": Y,
+            "Zp": Zp,
+            "P22": P22,
+            "D2_min": float(w.min()),
+            "P22_min": p_min,
+            "max_re": float(poles.real.max()),
+            "start": (U2, U3),
+            "component": comp,
+        }
         root["admissible"] = p_min > 0 and root["max_re"] < 0
         roots.append(root)
         if root["admissible"] and not exhaustive:
@@ -296,7 +324,8 @@ def _general_core(Q, R, Cbar, gamma, *, inflate: bool, starts: int, exhaustive: 
                 f"Q1 = (ρI + C̄1)R⁻¹(ρI + C̄1)ᵀ − (ρ/γ)²I for some ρ > 0 (docs/theory.md §2, step 1), and the best "
                 f"ρ = {_fmt(rho)} (the smallest with Q1'(ρ) ≥ Q1) leaves max|Q1'(ρ) − Q1| = {mismatch:.3g}. "
                 f"Choose Q1 from that formula, or use --inflate (solve with Q1 raised to Q1'(ρ), "
-                f"certifying the HJ inequality) or --min-gamma")
+                f"certifying the HJ inequality) or --min-gamma"
+            )
         Q_solved = Q
         rule = "exact"
     solver = _PidSolver(Q_solved, R, Cbar, gamma, rho)
@@ -307,16 +336,24 @@ def _general_core(Q, R, Cbar, gamma, *, inflate: bool, starts: int, exhaustive: 
             raise HinfgenError(
                 f"design refused at γ = {_fmt(gamma)}: the symmetry conditions on blocks (1,2) and (2,3) "
                 f"of eq. (15) (docs/theory.md §2, step 5) have no solution with D̃2 ≥ 0 found from "
-                f"{stats['solves']} starts over O(n)×O(n)")
+                f"{stats['solves']} starts over O(n)×O(n)"
+            )
         best = max(roots, key=lambda r: min(r["P22_min"], -r["max_re"]))
         raise HinfgenError(
             f"design refused at γ = {_fmt(gamma)}: none of the {len(roots)} roots of eq. (15) found has "
             f"V > 0 and a Hurwitz error filter (docs/theory.md §2); the best has λmin(P22) = {best['P22_min']:.6g} "
-            f"(required > 0) and max Re(filter pole) = {best['max_re']:.6g} (required < 0)")
+            f"(required > 0) and max Re(filter pole) = {best['max_re']:.6g} (required < 0)"
+        )
     root = admissible[0]
-    info = {"roots_found": len(roots), "admissible_roots": len(admissible), "solves": stats["solves"],
-            "starts_per_component": starts, "exhaustive": exhaustive,
-            "rho_mismatch": mismatch, "component": list(root["component"])}
+    info = {
+        "roots_found": len(roots),
+        "admissible_roots": len(admissible),
+        "solves": stats["solves"],
+        "starts_per_component": starts,
+        "exhaustive": exhaustive,
+        "rho_mismatch": mismatch,
+        "component": list(root["component"]),
+    }
     return dict(gamma=gamma, rho=rho, Q_solved=Q_solved, rule=rule, info=info), root
 
 
@@ -331,14 +368,19 @@ def _validated(Q, R, Cbar):
 
 def _general_summary(Q, R, Cbar) -> dict:
     """What the header says about the weights (eigenvalues at 50 digits, rounded once: ``exact.py``)."""
-    return {"form": "general", "Q_eigenvalues": [exact.to_float(v) for v in exact.eigenvalue_range(Q)],
-            "R_eigenvalues": [exact.to_float(v) for v in exact.eigenvalue_range(R)], "Cbar_max_abs": _amax(Cbar)}
+    return {
+        "form": "general",
+        "Q_eigenvalues": [exact.to_float(v) for v in exact.eigenvalue_range(Q)],
+        "R_eigenvalues": [exact.to_float(v) for v in exact.eigenvalue_range(R)],
+        "Cbar_max_abs": _amax(Cbar),
+    }
 
 
 def _refined(Q, R, Cbar, core, root):
     """The selected root at 50 digits, rounded once (``polish.py``): the same design on every machine."""
-    rho, Q_solved, values = polish.refine(Q, R, Cbar, core["gamma"], core["rho"], core["rule"] == "inflated",
-                                          root["T2"], root["T3"])
+    rho, Q_solved, values = polish.refine(
+        Q, R, Cbar, core["gamma"], core["rho"], core["rule"] == "inflated", root["T2"], root["T3"]
+    )
     P22 = np.block([[values["Y"], values["S"]], [values["S"].T, values["Zp"]]])
     return dict(core, rho=rho, Q_solved=Q_solved), dict(root, P22=P22, **values)
 
@@ -348,16 +390,50 @@ def _general_from_core(Q, R, Cbar, core, root, gamma_search=None) -> Design:
     gamma, rho = core["gamma"], core["rho"]
     T2, T3, S, Y, Zp = root["T2"], root["T3"], root["S"], root["Y"], root["Zp"]
     inflated = core["rule"] == "inflated"
-    cert = certify(law="pid", Q=Q, R=R, Cbar=Cbar, gamma=gamma, rho=rho, T2=T2, T3=T3, Y=Y, S=S, Zp=Zp,
-                   Q_solved=core["Q_solved"] if inflated else None)
+    cert = certify(
+        law="pid",
+        Q=Q,
+        R=R,
+        Cbar=Cbar,
+        gamma=gamma,
+        rho=rho,
+        T2=T2,
+        T3=T3,
+        Y=Y,
+        S=S,
+        Zp=Zp,
+        Q_solved=core["Q_solved"] if inflated else None,
+    )
     _refuse(cert, f"design at γ = {_fmt(gamma)}")
     # refined designs (``_refined``) carry their contract; the bisection's trial designs compute it
     a2, a3, ku = (root["a2"], root["a3"], root["ku"]) if "ku" in root else _contract_from_T(rho, T2, T3, R, Cbar)
-    return Design(law="pid", case="general", n=n, gamma=gamma, rho=rho, T1=rho * np.eye(n), T2=T2,
-                  T3=T3, S=S, Y=Y, Z=Zp - 2 * S, Zp=Zp, P22=root["P22"], a2=a2, a3=a3, ku=ku,
-                  weights=_general_summary(Q, R, Cbar), certificate=cert, Q=Q, R=R, Cbar=Cbar,
-                  Q_solved=core["Q_solved"], rho_rule=core["rule"], solver=core["info"],
-                  gamma_search=gamma_search)
+    return Design(
+        law="pid",
+        case="general",
+        n=n,
+        gamma=gamma,
+        rho=rho,
+        T1=rho * np.eye(n),
+        T2=T2,
+        T3=T3,
+        S=S,
+        Y=Y,
+        Z=Zp - 2 * S,
+        Zp=Zp,
+        P22=root["P22"],
+        a2=a2,
+        a3=a3,
+        ku=ku,
+        weights=_general_summary(Q, R, Cbar),
+        certificate=cert,
+        Q=Q,
+        R=R,
+        Cbar=Cbar,
+        Q_solved=core["Q_solved"],
+        rho_rule=core["rule"],
+        solver=core["info"],
+        gamma_search=gamma_search,
+    )
 
 
 def general_design(Q, R, Cbar=None, gamma: float = None, *, inflate: bool = False, starts: int = 3) -> Design:

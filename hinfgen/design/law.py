@@ -1,4 +1,5 @@
 """Using a design: the section-4 gains K_D, K_P, K_I, the factored law τ (the code-generation contract), the storage Σ(q) of eq. (14), and (Ka, Kv, Ku) of any law."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,8 +18,8 @@ def gain_matrices(design: Design, M, C):
     n = design.n
     ku = design.ku
     KD = M @ design.a2 + C + ku[:, :n]
-    KP = M @ design.a3 + C @ design.a2 + ku[:, n:2 * n]
-    KI = C @ design.a3 + ku[:, 2 * n:]
+    KP = M @ design.a3 + C @ design.a2 + ku[:, n : 2 * n]
+    KI = C @ design.a3 + ku[:, 2 * n :]
     return KD, KP, KI
 
 
@@ -47,7 +48,7 @@ def storage_matrix(design: Design, M) -> np.ndarray:
     T = np.hstack([design.T1, design.T2, design.T3])
     Sigma = T.T @ M @ T
     k = design.P22.shape[0]
-    Sigma[n:n + k, n:n + k] += design.P22
+    Sigma[n : n + k, n : n + k] += design.P22
     return Sigma
 
 

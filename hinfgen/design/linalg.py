@@ -1,4 +1,5 @@
 """Small dense linear algebra of the syntheses: symmetric and skew parts, PSD square roots, skew exponentials and bases."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -9,7 +10,7 @@ def _block_diag(*blocks: np.ndarray) -> np.ndarray:
     out = np.zeros((size, size))
     k = 0
     for b in blocks:
-        out[k:k + b.shape[0], k:k + b.shape[0]] = b
+        out[k : k + b.shape[0], k : k + b.shape[0]] = b
         k += b.shape[0]
     return out
 

@@ -1,4 +1,5 @@
 """The Feng-Postlethwaite H∞ PD, the predecessor without the integral term (docs/theory.md §7), from the 2n-state construction."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -34,9 +35,32 @@ def pd_design(n: int, w1: float, w2: float, wu: float, gamma: float | None = Non
     Cbar2 = np.zeros((2 * n, n))
     cert = certify(law="pd", Q=Q2, R=R, Cbar=Cbar2, gamma=gamma, rho=rho, T2=T2, Y=Y)
     _refuse(cert, "PD design")
-    return Design(law="pd", case="particular", n=n, gamma=gamma, rho=rho, T1=rho * I, T2=T2, T3=Z0,
-                  S=None, Y=Y, Z=None, Zp=None, P22=Y, a2=a * I, a3=Z0,
-                  ku=np.hstack([r * I, exact.to_float(r_x * a_x) * I, Z0]),
-                  weights={"form": "particular", "w1": w1, "w2": w2, "wu": wu},
-                  certificate=cert, Q=Q2, R=R, Cbar=Cbar2, Q_solved=Q2, rho_rule="closed-form",
-                  a=a, b=0.0, r=r, gamma_note=note)
+    return Design(
+        law="pd",
+        case="particular",
+        n=n,
+        gamma=gamma,
+        rho=rho,
+        T1=rho * I,
+        T2=T2,
+        T3=Z0,
+        S=None,
+        Y=Y,
+        Z=None,
+        Zp=None,
+        P22=Y,
+        a2=a * I,
+        a3=Z0,
+        ku=np.hstack([r * I, exact.to_float(r_x * a_x) * I, Z0]),
+        weights={"form": "particular", "w1": w1, "w2": w2, "wu": wu},
+        certificate=cert,
+        Q=Q2,
+        R=R,
+        Cbar=Cbar2,
+        Q_solved=Q2,
+        rho_rule="closed-form",
+        a=a,
+        b=0.0,
+        r=r,
+        gamma_note=note,
+    )

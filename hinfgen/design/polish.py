@@ -22,6 +22,7 @@ A number whose refined value lies within 10^-40 (relative) of a point halfway be
 two doubles would round differently for different starting points; the design is then
 refused rather than made machine dependent.
 """
+
 from __future__ import annotations
 
 import copy
@@ -56,8 +57,10 @@ def _rounded(value, what: str) -> float:
     x = ctx.mpf(value)
     out = float(x)
     if x != 0 and not float(x * (1 + ctx.mpf(TIE_MARGIN))) == out == float(x * (1 - ctx.mpf(TIE_MARGIN))):
-        raise HinfgenError(f"the general design cannot be rounded reproducibly: {what} = {ctx.nstr(x, 45)} lies "
-                           "within 1e-40 of halfway between two doubles; change a weight in its last digit")
+        raise HinfgenError(
+            f"the general design cannot be rounded reproducibly: {what} = {ctx.nstr(x, 45)} lies "
+            "within 1e-40 of halfway between two doubles; change a weight in its last digit"
+        )
     return out
 
 
@@ -88,8 +91,7 @@ class _Problem:
         n = R.shape[0]
         self.n = n
         self.Q = _mp_array(Q)
-        self.Ri = np.array([[exact.mp_value(v) for v in row] for row in exact.inverse(exact.matrix(R))],
-                           dtype=object)
+        self.Ri = np.array([[exact.mp_value(v) for v in row] for row in exact.inverse(exact.matrix(R))], dtype=object)
         self.C = _mp_array(Cbar)
         eye = np.array([[ctx.mpf(int(i == j)) for j in range(n)] for i in range(n)], dtype=object)
         self.eye = eye
@@ -108,7 +110,7 @@ class _Problem:
 
     def block(self, X, i, j):
         n = self.n
-        return X[i * n:(i + 1) * n, j * n:(j + 1) * n]
+        return X[i * n : (i + 1) * n, j * n : (j + 1) * n]
 
     def inflation(self, rho) -> np.ndarray:
         """``L(ρ) = ρ²A + ρB1 + D1 − Q1``."""
@@ -137,8 +139,10 @@ class _Problem:
             lo, hi = (lo, mid) if self._pd(mid) else (mid, hi)
         up_hi, up_lo = _round_up(hi), _round_up(lo)
         if up_hi != up_lo:
-            raise HinfgenError(f"the general design cannot be rounded reproducibly: ρ* = {ctx.nstr(hi, 45)} lies "
-                               "within 1e-48 of a double; change a weight in its last digit")
+            raise HinfgenError(
+                f"the general design cannot be rounded reproducibly: ρ* = {ctx.nstr(hi, 45)} lies "
+                "within 1e-48 of a double; change a weight in its last digit"
+            )
         return up_hi
 
     def _pd(self, rho) -> bool:
@@ -156,11 +160,17 @@ class _Problem:
         """The blocks Rm_ij of eq. (15) (module docstring of ``certificate``) as a function (i, j) -> n×n."""
         n = self.n
         T = [rho * self.eye, T2, T3]
-        C = [self.C[k * n:(k + 1) * n] for k in range(3)]
+        C = [self.C[k * n : (k + 1) * n] for k in range(3)]
 
         def rm(i, j):
-            return (self.block(Q, i, j) - T[i].T @ self.A @ T[j] - C[i] @ self.Ri @ T[j]
-                    - T[i].T @ self.Ri @ C[j].T - C[i] @ self.Ri @ C[j].T)
+            return (
+                self.block(Q, i, j)
+                - T[i].T @ self.A @ T[j]
+                - C[i] @ self.Ri @ T[j]
+                - T[i].T @ self.Ri @ C[j].T
+                - C[i] @ self.Ri @ C[j].T
+            )
+
         return rm
 
     def equations(self, Q, rho, T2, T3) -> np.ndarray:
@@ -193,16 +203,20 @@ def refine(Q, R, Cbar, gamma: float, rho: float, inflated: bool, T2, T3):
     twin = problem.in_double()
 
     def split(v):
-        return v[:n * n].reshape(n, n), v[n * n:].reshape(n, n)
+        return v[: n * n].reshape(n, n), v[n * n :].reshape(n, n)
 
     def residual(v, weights, r):
         return (problem if v.dtype == object else twin).equations(weights, r, *split(v))
 
-    scale = max(1.0, float(np.max(np.abs(Q_float))), float(np.max(np.abs(x))) ** 2 * float(np.max(np.abs(
-        np.array(problem.A, dtype=float)))))
+    scale = max(
+        1.0,
+        float(np.max(np.abs(Q_float))),
+        float(np.max(np.abs(x))) ** 2 * float(np.max(np.abs(np.array(problem.A, dtype=float)))),
+    )
     h = 1e-4 * max(1.0, float(np.max(np.abs(x))))
-    jacobian = np.column_stack([(residual(x + h * e, Q_float, rho) - residual(x - h * e, Q_float, rho)) / (2 * h)
-                                for e in np.eye(x.size)])
+    jacobian = np.column_stack(
+        [(residual(x + h * e, Q_float, rho) - residual(x - h * e, Q_float, rho)) / (2 * h) for e in np.eye(x.size)]
+    )
     for _ in range(MAX_NEWTON):
         f = residual(x_mp, Q_mp, rho_mp)
         size = max(abs(v) for v in f) / scale
@@ -213,19 +227,22 @@ def refine(Q, R, Cbar, gamma: float, rho: float, inflated: bool, T2, T3):
         except np.linalg.LinAlgError:
             delta = None
         if delta is None or not np.all(np.isfinite(delta)):
-            raise HinfgenError("the general design cannot be refined: the root of eq. (15) is degenerate "
-                               "(singular Newton system for T2, T3)")
+            raise HinfgenError(
+                "the general design cannot be refined: the root of eq. (15) is degenerate "
+                "(singular Newton system for T2, T3)"
+            )
         x_mp = x_mp - _from_float(delta)
     else:
-        raise HinfgenError(f"the general design cannot be refined to {exact.DIGITS} digits: Newton's method "
-                           f"stalled at a relative residual {float(size):.3g} of eq. (15)")
+        raise HinfgenError(
+            f"the general design cannot be refined to {exact.DIGITS} digits: Newton's method "
+            f"stalled at a relative residual {float(size):.3g} of eq. (15)"
+        )
     T2_mp, T3_mp = split(x_mp)
     rm = problem.remainder(Q_mp, rho_mp, T2_mp, T3_mp)
     S = -rm(0, 2)
     Y, Zp = -(rm(0, 1) + rm(0, 1).T) / 2, -(rm(1, 2) + rm(1, 2).T) / 2
     T = np.hstack([rho_mp * problem.eye, T2_mp, T3_mp])
     ku = problem.Ri @ (problem.C.T + T) / rho_mp
-    names = {"T2": T2_mp, "T3": T3_mp, "S": S, "Y": Y, "Zp": Zp, "a2": T2_mp / rho_mp, "a3": T3_mp / rho_mp,
-             "ku": ku}
+    names = {"T2": T2_mp, "T3": T3_mp, "S": S, "Y": Y, "Zp": Zp, "a2": T2_mp / rho_mp, "a3": T3_mp / rho_mp, "ku": ku}
     out = {name: _rounded_array(value, name) for name, value in names.items()}
     return rho, Q_float, out

@@ -1,4 +1,5 @@
 """Human-readable report of a :class:`~hinfgen.design.gains.Design` (``hinfgen gains``)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -51,10 +52,12 @@ def _grouped(values, fmt) -> str:
 def _poles(poles) -> str:
     # show conjugate pairs once, as a ± b j
     shown = [p for p in poles if p.imag >= -1e-12 * max(1.0, abs(p))]
+
     def fmt(p):
         if abs(p.imag) <= 1e-12 * max(1.0, abs(p)):
             return _g(p.real)
         return f"{_g(p.real)} ± {_g(abs(p.imag))}j"
+
     return _grouped(shown, fmt) if len(shown) else "none"
 
 
@@ -63,8 +66,7 @@ def _certificate_lines(design: Design, sampled=None) -> list[str]:
     rows = []
     checks = cert.checks + (() if sampled is None else (sampled_data_check(sampled.margin),))
     for c in checks:
-        rows.append((c.description, f"{c.value:.6g}", f"{c.relation} {c.threshold:.3g}",
-                     "ok" if c.passed else "FAIL"))
+        rows.append((c.description, f"{c.value:.6g}", f"{c.relation} {c.threshold:.3g}", "ok" if c.passed else "FAIL"))
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
     w2 = max(len(r[2]) for r in rows)
@@ -72,17 +74,20 @@ def _certificate_lines(design: Design, sampled=None) -> list[str]:
     for d, v, t, s in rows:
         lines.append(f"  {d.ljust(w0)}  {v.rjust(w1)}  {t.ljust(w2)}  {s}")
     storage = "P22" if design.law == "pid" else "Y"
-    lines.append(f"  eigenvalues of the storage matrix {storage} of V (eq. 14): "
-                 f"{_grouped(sorted(cert.storage_eigenvalues), _g)}")
+    lines.append(
+        f"  eigenvalues of the storage matrix {storage} of V (eq. 14): {_grouped(sorted(cert.storage_eigenvalues), _g)}"
+    )
     filt = "[[-T2/ρ, -T3/ρ], [I, 0]]" if design.law == "pid" else "-T2/ρ"
     lines.append(f"  error-filter poles ({filt}): {_poles(cert.filter_poles)}")
-    lines.append(f"  γ·ρ = {_g(cert.gamma_rho)}  (L2 gain bound from the torque disturbance d_τ to z, "
-                 f"since d = ρ d_τ)")
+    lines.append(f"  γ·ρ = {_g(cert.gamma_rho)}  (L2 gain bound from the torque disturbance d_τ to z, since d = ρ d_τ)")
     if sampled is not None:
         lines.extend("  " + line for line in sampled.describe())
     passed = cert.passed and (sampled is None or sampled.stable)
-    lines.append("result: " + ("CERTIFIED" if passed else "REFUSED") + (
-        "" if sampled is None or sampled.stable else " (unstable sampled; generated only with --allow-unstable)"))
+    lines.append(
+        "result: "
+        + ("CERTIFIED" if passed else "REFUSED")
+        + ("" if sampled is None or sampled.stable else " (unstable sampled; generated only with --allow-unstable)")
+    )
     return lines
 
 
@@ -90,23 +95,32 @@ def format_design(design: Design, robot_name: str, sampled=None) -> str:
     """The whole report: weights, γ and ρ, T, the storage, the gains, the certificate (with the
     sampled-data check ``sampled``, a ``sampling.SampledCheck``, if given)."""
     n = design.n
-    law = "PID law (paper sections 3-4)" if design.law == "pid" else \
-        "PD law (Feng-Postlethwaite predecessor, docs/theory.md §7)"
+    law = (
+        "PID law (paper sections 3-4)"
+        if design.law == "pid"
+        else "PD law (Feng-Postlethwaite predecessor, docs/theory.md §7)"
+    )
     out = [f"hinfgen gains: {robot_name} (n = {n}), {law}, {design.case} case"]
     w = design.weights
     if design.case == "particular":
         if design.law == "pid":
-            out.append(f"weights   Q1 = w1² I, Q2 = w2² I, Q3 = w3² I, R = wu² I, no cross terms "
-                       f"(w1 = {_g(w['w1'])}, w2 = {_g(w['w2'])}, w3 = {_g(w['w3'])}, wu = {_g(w['wu'])})")
+            out.append(
+                f"weights   Q1 = w1² I, Q2 = w2² I, Q3 = w3² I, R = wu² I, no cross terms "
+                f"(w1 = {_g(w['w1'])}, w2 = {_g(w['w2'])}, w3 = {_g(w['w3'])}, wu = {_g(w['wu'])})"
+            )
         else:
-            out.append(f"weights   Q1 = w1² I, Q2 = w2² I, R = wu² I (w1 = {_g(w['w1'])}, "
-                       f"w2 = {_g(w['w2'])}, wu = {_g(w['wu'])})")
+            out.append(
+                f"weights   Q1 = w1² I, Q2 = w2² I, R = wu² I (w1 = {_g(w['w1'])}, "
+                f"w2 = {_g(w['w2'])}, wu = {_g(w['wu'])})"
+            )
     else:
         q_eig = np.linalg.eigvalsh(design.Q)
         r_eig = np.linalg.eigvalsh(design.R)
-        out.append(f"weights   Q {3 * n}×{3 * n} (eigenvalues {_g(q_eig.min())} … {_g(q_eig.max())}), "
-                   f"R {n}×{n} ({_g(r_eig.min())} … {_g(r_eig.max())}), C̄ {3 * n}×{n} "
-                   f"({'zero' if not np.any(design.Cbar) else 'max |entry| ' + _g(np.max(np.abs(design.Cbar)))})")
+        out.append(
+            f"weights   Q {3 * n}×{3 * n} (eigenvalues {_g(q_eig.min())} … {_g(q_eig.max())}), "
+            f"R {n}×{n} ({_g(r_eig.min())} … {_g(r_eig.max())}), C̄ {3 * n}×{n} "
+            f"({'zero' if not np.any(design.Cbar) else 'max |entry| ' + _g(np.max(np.abs(design.Cbar)))})"
+        )
     gamma_line = f"γ         {_g(design.gamma)}"
     if design.gamma_note:
         gamma_line += f"   ({design.gamma_note})"
@@ -115,22 +129,32 @@ def format_design(design: Design, robot_name: str, sampled=None) -> str:
     out.append(rho_line)
     if design.rho_rule == "inflated":
         dq = design.Q_solved[:n, :n] - design.Q[:n, :n]
-        out.append(f"          ρ by the inflation rule (docs/theory.md §2(c)): the smallest ρ with Q1'(ρ) ≥ Q1; "
-                   f"(15) solved for Q' = Q + diag(Q1' − Q1, 0, 0), max|Q1' − Q1| = {_g(np.max(np.abs(dq)))}")
+        out.append(
+            f"          ρ by the inflation rule (docs/theory.md §2(c)): the smallest ρ with Q1'(ρ) ≥ Q1; "
+            f"(15) solved for Q' = Q + diag(Q1' − Q1, 0, 0), max|Q1' − Q1| = {_g(np.max(np.abs(dq)))}"
+        )
     elif design.rho_rule == "exact":
-        out.append("          ρ from the (1,1) block of eq. (15), which the weights satisfy exactly (docs/theory.md §2)")
+        out.append(
+            "          ρ from the (1,1) block of eq. (15), which the weights satisfy exactly (docs/theory.md §2)"
+        )
     if design.gamma_search and design.gamma_search.get("objective") == "gamma_rho":
         gs = design.gamma_search
-        out.append(f"γ search  the γ minimising γ·ρ_min(γ) (the bound from d_τ to z; ρ by the inflation rule): "
-                   f"golden section on a grid over (√λmax(R), …) = ({_g(gs['bound'])}, …)")
-        out.append(f"          γ ∈ [{_g(gs['lower'])}, {_g(gs['upper'])}] (γ·ρ = {_g(gs['gamma_rho_lower'])}, "
-                   f"{_g(gs['gamma_rho_upper'])} at the ends), tolerance {_g(gs['tol'])}, "
-                   f"{gs['grid_points']} grid points, {gs['iterations']} steps")
+        out.append(
+            f"γ search  the γ minimising γ·ρ_min(γ) (the bound from d_τ to z; ρ by the inflation rule): "
+            f"golden section on a grid over (√λmax(R), …) = ({_g(gs['bound'])}, …)"
+        )
+        out.append(
+            f"          γ ∈ [{_g(gs['lower'])}, {_g(gs['upper'])}] (γ·ρ = {_g(gs['gamma_rho_lower'])}, "
+            f"{_g(gs['gamma_rho_upper'])} at the ends), tolerance {_g(gs['tol'])}, "
+            f"{gs['grid_points']} grid points, {gs['iterations']} steps"
+        )
     elif design.gamma_search:
         gs = design.gamma_search
-        out.append(f"γ search  smallest certified γ by bisection on (√λmax(R), γ_hi] = "
-                   f"({_g(gs['bound'])}, …]: γ ∈ ({_g(gs['lower'])}, {_g(gs['upper'])}], tolerance "
-                   f"{_g(gs['tol'])}, {gs['iterations']} steps")
+        out.append(
+            f"γ search  smallest certified γ by bisection on (√λmax(R), γ_hi] = "
+            f"({_g(gs['bound'])}, …]: γ ∈ ({_g(gs['lower'])}, {_g(gs['upper'])}], tolerance "
+            f"{_g(gs['tol'])}, {gs['iterations']} steps"
+        )
         out.append("          (as γ → √λmax(R), ρ grows without bound: γ·ρ, not γ, is the physical figure)")
     out.append("")
 
@@ -152,9 +176,12 @@ def format_design(design: Design, robot_name: str, sampled=None) -> str:
         out.append(f"          S  = {_mat(design.S, indent)}")
         out.append(f"          Z  = {_mat(design.Z, indent)}")
         out.append(f"          Z + 2S = {_mat(design.Zp, indent + 4)}")
-        out.append("          (P22 = [[Y, S], [Sᵀ, Z + 2S]]; Z = (Z + 2S) − 2S is not symmetric when S is not, "
-                   "docs/theory.md §2)" if not np.allclose(design.S, design.S.T) else
-                   "          (P22 = [[Y, S], [S, Z + 2S]], docs/theory.md §0)")
+        out.append(
+            "          (P22 = [[Y, S], [Sᵀ, Z + 2S]]; Z = (Z + 2S) − 2S is not symmetric when S is not, "
+            "docs/theory.md §2)"
+            if not np.allclose(design.S, design.S.T)
+            else "          (P22 = [[Y, S], [S, Z + 2S]], docs/theory.md §0)"
+        )
     else:
         out.append(f"storage   Y  = {_mat(design.Y, indent)}")
     out.append("")
@@ -179,7 +206,7 @@ def format_design(design: Design, robot_name: str, sampled=None) -> str:
     out.append("control   τ = M (q̈_r − a2 ė − a3 e) + C (q̇_r − a2 e − a3 ∫e) + G − ku x,  x = [ė; e; ∫e]")
     out.append(f"          a2 = {_mat(design.a2, indent + 5)}")
     out.append(f"          a3 = {_mat(design.a3, indent + 5)}")
-    blocks = [design.ku[:, k * n:(k + 1) * n] for k in range(3)]
+    blocks = [design.ku[:, k * n : (k + 1) * n] for k in range(3)]
     scal = [_scalar_identity(B) for B in blocks]
     if all(s is not None for s in scal) and scal[0]:
         r0 = scal[0]
@@ -190,9 +217,11 @@ def format_design(design: Design, robot_name: str, sampled=None) -> str:
             out.append(f"          {name} = {_mat(B, indent + 7)}")
     if design.solver:
         s = design.solver
-        out.append(f"          (symmetry conditions: {s['roots_found']} distinct roots found from "
-                   f"{s['solves']} starts over O(n)×O(n); {s['admissible_roots']} with V > 0 and a "
-                   f"Hurwitz filter)")
+        out.append(
+            f"          (symmetry conditions: {s['roots_found']} distinct roots found from "
+            f"{s['solves']} starts over O(n)×O(n); {s['admissible_roots']} with V > 0 and a "
+            f"Hurwitz filter)"
+        )
     out.append("")
     out.extend(_certificate_lines(design, sampled))
     return "\n".join(line.rstrip() for line in "\n".join(out).splitlines()) + "\n"

@@ -16,6 +16,7 @@ evaluated on the way (no symmetry solve); the design at the end is solved and ce
 (the general algorithm with the inflation rule). That φ has one minimum is [NOT verified] in general;
 a second one narrower than a grid cell would be missed.
 """
+
 from __future__ import annotations
 
 import math
@@ -51,8 +52,16 @@ def _grid(phi: Callable[[float], float], bound: float, gamma_hi: float | None) -
         k += 1
 
 
-def min_gamma_rho_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | None = None, *,
-                         starts: int = 3, progress: Callable[[str], None] | None = None) -> Design:
+def min_gamma_rho_design(
+    Q,
+    R,
+    Cbar=None,
+    tol: float = 1e-4,
+    gamma_hi: float | None = None,
+    *,
+    starts: int = 3,
+    progress: Callable[[str], None] | None = None,
+) -> Design:
     """The certified design at the γ minimising γ·ρ_min(γ) (module docstring).
 
     ``tol`` is absolute on γ; the design is at the midpoint of the final bracket rounded to a
@@ -98,19 +107,38 @@ def min_gamma_rho_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | N
     gamma = round(mid / tol) * tol
     if not gamma > bound:
         gamma = mid
-    search = {"objective": "gamma_rho", "lower": lo, "upper": hi, "tol": tol, "bound": bound,
-              "gamma_rho_lower": gamma_rho(Q, R, Cbar, lo), "gamma_rho_upper": gamma_rho(Q, R, Cbar, hi),
-              "grid_points": len(grid), "iterations": k, "evaluations": evaluations}
+    search = {
+        "objective": "gamma_rho",
+        "lower": lo,
+        "upper": hi,
+        "tol": tol,
+        "bound": bound,
+        "gamma_rho_lower": gamma_rho(Q, R, Cbar, lo),
+        "gamma_rho_upper": gamma_rho(Q, R, Cbar, hi),
+        "grid_points": len(grid),
+        "iterations": k,
+        "evaluations": evaluations,
+    }
     try:
         core, root = _general_core(Q, R, Cbar, gamma, inflate=True, starts=starts, exhaustive=True)
         return _general_from_core(Q, R, Cbar, *_refined(Q, R, Cbar, core, root), gamma_search=search)
     except HinfgenError as err:
-        raise HinfgenError(f"γ = {gamma:.6g} minimises γ·ρ_min(γ) = {gamma_rho(Q, R, Cbar, gamma):.6g}, but no "
-                           f"design is certified there: {err}; --min-gamma finds the smallest certified γ") from None
+        raise HinfgenError(
+            f"γ = {gamma:.6g} minimises γ·ρ_min(γ) = {gamma_rho(Q, R, Cbar, gamma):.6g}, but no "
+            f"design is certified there: {err}; --min-gamma finds the smallest certified γ"
+        ) from None
 
 
-def min_gamma_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | None = None, *,
-                     starts: int = 3, progress: Callable[[str], None] | None = None) -> Design:
+def min_gamma_design(
+    Q,
+    R,
+    Cbar=None,
+    tol: float = 1e-4,
+    gamma_hi: float | None = None,
+    *,
+    starts: int = 3,
+    progress: Callable[[str], None] | None = None,
+) -> Design:
     """Smallest certified γ by bisection on ``(√λmax(R), γ_hi]`` (docs/theory.md §2(c)).
 
     At each γ, ρ is chosen by the inflation rule and eq. (15) is solved for the
@@ -131,8 +159,7 @@ def min_gamma_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | None 
 
     def attempt(g, warm=None):
         try:
-            core, root = _general_core(Q, R, Cbar, g, inflate=True, starts=starts, exhaustive=False,
-                                       warm=warm)
+            core, root = _general_core(Q, R, Cbar, g, inflate=True, starts=starts, exhaustive=False, warm=warm)
             d = _general_from_core(Q, R, Cbar, core, root)
         except HinfgenError as err:
             evaluations.append({"gamma": g, "certified": False, "reason": str(err).splitlines()[0]})
@@ -171,6 +198,5 @@ def min_gamma_design(Q, R, Cbar=None, tol: float = 1e-4, gamma_hi: float | None 
         say(f"min-gamma: step {k}/{steps}: γ ∈ ({lo:.6g}, {hi:.6g}], γ·ρ = {best.gamma_rho:.6g} at γ = {hi:.6g}")
     # final design at hi with the full multi-start search (unique root selection)
     core, root = _general_core(Q, R, Cbar, hi, inflate=True, starts=starts, exhaustive=True, warm=warm)
-    search = {"lower": lo, "upper": hi, "tol": tol, "bound": bound, "iterations": k,
-              "evaluations": evaluations}
+    search = {"lower": lo, "upper": hi, "tol": tol, "bound": bound, "iterations": k, "evaluations": evaluations}
     return _general_from_core(Q, R, Cbar, *_refined(Q, R, Cbar, core, root), gamma_search=search)

@@ -19,6 +19,7 @@ run at (docs/theory.md §6, §9):
   choice cannot flip with BLAS noise). A larger wu lowers ``r = 1/wu²``, the
   velocity feedback that the sampled loop cannot hold fast enough on light links.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -35,8 +36,16 @@ from .search import min_gamma_design, min_gamma_rho_design
 from .weights import GeneralWeights, ParticularWeights, table2
 
 #: Control-effort weights tried for the default design: two significant digits, from 0.4 up to 990.
-WU_LADDER = tuple(sorted({round(m * 10.0 ** (e - 1), 10) for e in range(-1, 3) for m in range(10, 100)
-                          if m * 10.0 ** (e - 1) >= 0.4 - 1e-12}))
+WU_LADDER = tuple(
+    sorted(
+        {
+            round(m * 10.0 ** (e - 1), 10)
+            for e in range(-1, 3)
+            for m in range(10, 100)
+            if m * 10.0 ** (e - 1) >= 0.4 - 1e-12
+        }
+    )
+)
 
 SEARCHES = (None, "min-gamma", "min-gamma-rho")
 
@@ -60,18 +69,23 @@ class Synthesis:
         return out
 
     def to_dict(self) -> dict:
-        return {"allowed_unstable": self.allowed_unstable, "choice": self.choice, "notes": list(self.notes),
-                "sampled_data": self.sampled.to_dict(), "warnings": list(self.warnings)}
+        return {
+            "allowed_unstable": self.allowed_unstable,
+            "choice": self.choice,
+            "notes": list(self.notes),
+            "sampled_data": self.sampled.to_dict(),
+            "warnings": list(self.warnings),
+        }
 
 
-def design_of_weights(n: int, weights, gamma=None, search=None, tol=1e-4, gamma_hi=None, inflate=False,
-                      progress=None) -> Design:
+def design_of_weights(
+    n: int, weights, gamma=None, search=None, tol=1e-4, gamma_hi=None, inflate=False, progress=None
+) -> Design:
     """The certified design of ``weights`` (closed form, PD, general, or a γ search), without the sampled check."""
     if search is not None:
         option = f"--{search}"
         if weights.law == "pd":
-            raise HinfgenError(f"{option} uses the general PID algorithm; the PD law is certified for every "
-                               "gamma > wu")
+            raise HinfgenError(f"{option} uses the general PID algorithm; the PD law is certified for every gamma > wu")
         if isinstance(weights, ParticularWeights):
             Q, R, Cbar = particular_matrices(n, weights.w1, weights.w2, weights.w3, weights.wu)
         else:
@@ -84,8 +98,10 @@ def design_of_weights(n: int, weights, gamma=None, search=None, tol=1e-4, gamma_
             return pd_design(n, weights.w1, weights.w2, weights.wu, gamma)
         return particular_design(n, weights.w1, weights.w2, weights.w3, weights.wu, gamma)
     if gamma is None:
-        raise HinfgenError(f"{weights.source}: the general case needs gamma: give --gamma, a 'gamma:' field in "
-                           f"the weights file, or --min-gamma")
+        raise HinfgenError(
+            f"{weights.source}: the general case needs gamma: give --gamma, a 'gamma:' field in "
+            f"the weights file, or --min-gamma"
+        )
     return general_design(weights.Q, weights.R, weights.Cbar, gamma, inflate=inflate)
 
 
@@ -94,20 +110,26 @@ def armature_note(robot: Robot) -> str | None:
     bare = [i + 1 for i, j in enumerate(robot.joints) if j.armature == 0.0]
     if not bare:
         return None
-    which = "every joint" if len(bare) == robot.ndof else "joint" + ("s " if len(bare) > 1 else " ") + \
-        ", ".join(map(str, bare))
-    return (f"{which} of {robot.name} has no drive inertia: real drives add the rotor inertia J_m G^2 "
-            f"(motor side J_m, gear ratio G) to M's diagonal, which raises the sampled-data limit of light links. "
-            f"Give it as `armature: VALUE` (link side) or `drive: {{rotor_inertia: J_m, gear_ratio: G}}` in a "
-            f"robot file, or `<hinfgen:armature value=\"VALUE\"/>` under the URDF <joint> (docs/urdf.md)")
+    which = (
+        "every joint"
+        if len(bare) == robot.ndof
+        else "joint" + ("s " if len(bare) > 1 else " ") + ", ".join(map(str, bare))
+    )
+    return (
+        f"{which} of {robot.name} has no drive inertia: real drives add the rotor inertia J_m G^2 "
+        f"(motor side J_m, gear ratio G) to M's diagonal, which raises the sampled-data limit of light links. "
+        f"Give it as `armature: VALUE` (link side) or `drive: {{rotor_inertia: J_m, gear_ratio: G}}` in a "
+        f'robot file, or `<hinfgen:armature value="VALUE"/>` under the URDF <joint> (docs/urdf.md)'
+    )
 
 
 def _with_wu(weights: ParticularWeights, wu: float) -> ParticularWeights:
     return dataclasses.replace(weights, wu=wu, gamma=None, source="")
 
 
-def smallest_wu(robot: Robot, weights: ParticularWeights, dt: float, margin: float,
-                workspace: sampling.Workspace) -> tuple[float, Design, sampling.SampledCheck] | None:
+def smallest_wu(
+    robot: Robot, weights: ParticularWeights, dt: float, margin: float, workspace: sampling.Workspace
+) -> tuple[float, Design, sampling.SampledCheck] | None:
     """The smallest ``wu`` of the ladder (``≥ weights.wu``) whose design passes at ``dt`` with ``margin``."""
     n = robot.ndof
     ladder = [w for w in WU_LADDER if w >= weights.wu]
@@ -139,22 +161,28 @@ def smallest_wu(robot: Robot, weights: ParticularWeights, dt: float, margin: flo
     return None
 
 
-def _refusal(robot: Robot, weights, design: Design, check: sampling.SampledCheck, dt: float,
-             workspace: sampling.Workspace) -> str:
-    lines = [f"the design is unstable at dt = {check.dt:g} s with the zero-order hold: the sampled loop is stable "
-             f"only for dt < {check.dt_limit:.3g} s (worst state q = "
-             f"({', '.join(f'{v:.3g}' for v in check.worst_q)}), qd = "
-             f"({', '.join(f'{v:.3g}' for v in check.worst_qd)})). What works:",
-             f"  - a shorter sample time: --dt {sampling.round_down(check.dt_limit / sampling.WARN_MARGIN, 2):g} "
-             f"(half the limit) with these weights"]
+def _refusal(
+    robot: Robot, weights, design: Design, check: sampling.SampledCheck, dt: float, workspace: sampling.Workspace
+) -> str:
+    lines = [
+        f"the design is unstable at dt = {check.dt:g} s with the zero-order hold: the sampled loop is stable "
+        f"only for dt < {check.dt_limit:.3g} s (worst state q = "
+        f"({', '.join(f'{v:.3g}' for v in check.worst_q)}), qd = "
+        f"({', '.join(f'{v:.3g}' for v in check.worst_qd)})). What works:",
+        f"  - a shorter sample time: --dt {sampling.round_down(check.dt_limit / sampling.WARN_MARGIN, 2):g} "
+        f"(half the limit) with these weights",
+    ]
     if isinstance(weights, ParticularWeights) and design.case == "particular":
         found = smallest_wu(robot, weights, dt, sampling.WARN_MARGIN, workspace)
         if found is not None:
-            lines.append(f"  - at dt = {dt:g} s, a larger control-effort weight: --wu {found[0]:g} (stable up to "
-                         f"{found[2].dt_limit:.3g} s), or omit every weight option for the default design")
+            lines.append(
+                f"  - at dt = {dt:g} s, a larger control-effort weight: --wu {found[0]:g} (stable up to "
+                f"{found[2].dt_limit:.3g} s), or omit every weight option for the default design"
+            )
     else:
-        lines.append("  - a larger R (control-effort weight) in the weights file, or omit the weights for the "
-                     "default design")
+        lines.append(
+            "  - a larger R (control-effort weight) in the weights file, or omit the weights for the default design"
+        )
     note = armature_note(robot)
     if note:
         lines.append(f"  - the drives' inertia: {note}")
@@ -162,11 +190,21 @@ def _refusal(robot: Robot, weights, design: Design, check: sampling.SampledCheck
     return "\n".join(lines)
 
 
-def synthesise(robot: Robot, dt: float, weights: ParticularWeights | GeneralWeights | None = None, *,
-               law: str | None = None, gamma: float | None = None, search: str | None = None,
-               tol: float = 1e-4, gamma_hi: float | None = None, inflate: bool = False,
-               allow_unstable: bool = False, progress: Callable[[str], None] | None = None,
-               workspace: sampling.Workspace | None = None) -> Synthesis:
+def synthesise(
+    robot: Robot,
+    dt: float,
+    weights: ParticularWeights | GeneralWeights | None = None,
+    *,
+    law: str | None = None,
+    gamma: float | None = None,
+    search: str | None = None,
+    tol: float = 1e-4,
+    gamma_hi: float | None = None,
+    inflate: bool = False,
+    allow_unstable: bool = False,
+    progress: Callable[[str], None] | None = None,
+    workspace: sampling.Workspace | None = None,
+) -> Synthesis:
     """The design for ``robot`` at sample time ``dt`` (module docstring); raises ``HinfgenError`` if refused.
 
     ``weights=None`` picks the default weights for ``law`` ('pid' or 'pd');
@@ -177,8 +215,10 @@ def synthesise(robot: Robot, dt: float, weights: ParticularWeights | GeneralWeig
     if search not in SEARCHES:
         raise HinfgenError(f"search must be one of {SEARCHES}, got {search!r}")
     if inflate and not isinstance(weights, GeneralWeights):
-        raise HinfgenError("--inflate applies to a general weights file (Q, R, Cbar); the particular case "
-                           "satisfies the (1,1) block exactly for every gamma > wu")
+        raise HinfgenError(
+            "--inflate applies to a general weights file (Q, R, Cbar); the particular case "
+            "satisfies the (1,1) block exactly for every gamma > wu"
+        )
     n = robot.ndof
     workspace = workspace or sampling.Workspace(robot)
     notes = tuple(x for x in [armature_note(robot)] if x)
@@ -187,24 +227,29 @@ def synthesise(robot: Robot, dt: float, weights: ParticularWeights | GeneralWeig
         design = design_of_weights(n, base)
         check = workspace.check(design, dt)
         if check.with_margin:
-            choice = (f"Table 2 of the paper (w1 = {base.w1:g}, w2 = {base.w2:g}"
-                      + (f", w3 = {base.w3:g}" if base.w3 is not None else "")
-                      + f", wu = {base.wu:g}): stable sampled at dt = {dt:g} s with margin "
-                      f"{check.margin:.3g} >= {sampling.MARGIN:g}")
+            choice = (
+                f"Table 2 of the paper (w1 = {base.w1:g}, w2 = {base.w2:g}"
+                + (f", w3 = {base.w3:g}" if base.w3 is not None else "")
+                + f", wu = {base.wu:g}): stable sampled at dt = {dt:g} s with margin "
+                f"{check.margin:.3g} >= {sampling.MARGIN:g}"
+            )
             return Synthesis(design, check, choice, notes, _margin_warnings(check))
         found = smallest_wu(robot, base, dt, sampling.WARN_MARGIN, workspace)
         if found is None:
-            raise HinfgenError(f"no default design is stable at dt = {dt:g} s for {robot.name}: Table 2 needs "
-                               f"dt < {check.dt_limit:.3g} s and no wu up to {WU_LADDER[-1]:g} reaches margin "
-                               f"{sampling.WARN_MARGIN:g}; give a shorter --dt"
-                               + (f"\n  {notes[0]}" if notes else ""))
+            raise HinfgenError(
+                f"no default design is stable at dt = {dt:g} s for {robot.name}: Table 2 needs "
+                f"dt < {check.dt_limit:.3g} s and no wu up to {WU_LADDER[-1]:g} reaches margin "
+                f"{sampling.WARN_MARGIN:g}; give a shorter --dt" + (f"\n  {notes[0]}" if notes else "")
+            )
         wu, design, new_check = found
-        choice = (f"Table 2's error weights (w1 = {base.w1:g}, w2 = {base.w2:g}"
-                  + (f", w3 = {base.w3:g}" if base.w3 is not None else "")
-                  + f") with wu = {wu:g} instead of {base.wu:g}: Table 2 is stable sampled only for dt < "
-                  f"{check.dt_limit:.3g} s (margin {check.margin:.3g} at dt = {dt:g} s, {sampling.MARGIN:g} "
-                  f"needed); wu = {wu:g} is the smallest control-effort weight (two significant digits) stable "
-                  f"with margin {new_check.margin:.3g} >= {sampling.WARN_MARGIN:g}")
+        choice = (
+            f"Table 2's error weights (w1 = {base.w1:g}, w2 = {base.w2:g}"
+            + (f", w3 = {base.w3:g}" if base.w3 is not None else "")
+            + f") with wu = {wu:g} instead of {base.wu:g}: Table 2 is stable sampled only for dt < "
+            f"{check.dt_limit:.3g} s (margin {check.margin:.3g} at dt = {dt:g} s, {sampling.MARGIN:g} "
+            f"needed); wu = {wu:g} is the smallest control-effort weight (two significant digits) stable "
+            f"with margin {new_check.margin:.3g} >= {sampling.WARN_MARGIN:g}"
+        )
         return Synthesis(design, new_check, choice, notes, _margin_warnings(new_check))
     weights = weights or table2(law or "pid")
     design = design_of_weights(n, weights, gamma, search, tol, gamma_hi, inflate, progress)
@@ -214,8 +259,10 @@ def synthesise(robot: Robot, dt: float, weights: ParticularWeights | GeneralWeig
     if not check.stable:
         if not allow_unstable:
             raise HinfgenError(_refusal(robot, weights, design, check, dt, workspace))
-        warning = (f"the design is UNSTABLE at dt = {dt:g} s (sampled-data limit {check.dt_limit:.3g} s); "
-                   f"generated anyway (--allow-unstable)")
+        warning = (
+            f"the design is UNSTABLE at dt = {dt:g} s (sampled-data limit {check.dt_limit:.3g} s); "
+            f"generated anyway (--allow-unstable)"
+        )
         return Synthesis(design, check, choice, notes, (warning,), allowed_unstable=True)
     return Synthesis(design, check, choice, notes, _margin_warnings(check))
 
@@ -223,6 +270,8 @@ def synthesise(robot: Robot, dt: float, weights: ParticularWeights | GeneralWeig
 def _margin_warnings(check: sampling.SampledCheck) -> tuple[str, ...]:
     if not check.thin:
         return ()
-    return (f"dt = {check.dt:g} s is more than half the sampled-data limit {check.dt_limit:.3g} s (margin "
-            f"{check.margin:.3g}): the sampled loop is stable but lightly damped; a shorter dt or a larger wu "
-            f"gives more margin",)
+    return (
+        f"dt = {check.dt:g} s is more than half the sampled-data limit {check.dt_limit:.3g} s (margin "
+        f"{check.margin:.3g}): the sampled loop is stable but lightly damped; a shorter dt or a larger wu "
+        f"gives more margin",
+    )

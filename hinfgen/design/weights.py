@@ -38,6 +38,7 @@ n rows of ``Cbar``); weights that do not satisfy it are refused unless
 ``--inflate`` (or ``--min-gamma``) is given, which raises Q1 to the smallest
 such matrix above it and certifies the HJ inequality instead (docs/theory.md §2(c)).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -47,8 +48,8 @@ from pathlib import Path
 import numpy as np
 
 from ..util.errors import InputFileError, Problem
-from .gains import TABLE2, weight_problems
 from ..util.yamlsource import LocatedYaml
+from .gains import TABLE2, weight_problems
 
 PARTICULAR_KEYS = ("w1", "w2", "w3", "wu")
 GENERAL_KEYS = ("Q", "R", "Cbar")
@@ -83,8 +84,14 @@ class GeneralWeights:
 
 def table2(law: str = "pid") -> ParticularWeights:
     """The paper's Table 2 weights (RM-10 design)."""
-    return ParticularWeights(TABLE2["w1"], TABLE2["w2"], TABLE2["w3"] if law == "pid" else None,
-                             TABLE2["wu"], law=law, source="paper Table 2")
+    return ParticularWeights(
+        TABLE2["w1"],
+        TABLE2["w2"],
+        TABLE2["w3"] if law == "pid" else None,
+        TABLE2["wu"],
+        law=law,
+        source="paper Table 2",
+    )
 
 
 def load_weights(path: str | Path, n: int, law: str | None = None) -> ParticularWeights | GeneralWeights:
@@ -97,8 +104,9 @@ def load_weights(path: str | Path, n: int, law: str | None = None) -> Particular
     try:
         text = Path(path).read_text()
     except OSError as err:
-        raise InputFileError([Problem(name, None, "", f"cannot read the weights file: {err.strerror or err}")]) \
-            from None
+        raise InputFileError(
+            [Problem(name, None, "", f"cannot read the weights file: {err.strerror or err}")]
+        ) from None
     return parse_weights(text, name, n, law)
 
 
@@ -121,8 +129,9 @@ def _positive(doc, path, value, problems) -> float | None:
     return v
 
 
-def _matrix(doc: LocatedYaml, path: str, value, shape: tuple[int, int], what: str,
-            problems: list[Problem]) -> np.ndarray | None:
+def _matrix(
+    doc: LocatedYaml, path: str, value, shape: tuple[int, int], what: str, problems: list[Problem]
+) -> np.ndarray | None:
     rows, cols = shape
     want = f"a {rows}×{cols} matrix ({what}), as a list of {rows} rows of {cols} numbers"
     if not isinstance(value, list):
@@ -152,30 +161,37 @@ def _matrix(doc: LocatedYaml, path: str, value, shape: tuple[int, int], what: st
     return out if ok else None
 
 
-def parse_weights(text: str, filename: str, n: int,
-                  law: str | None = None) -> ParticularWeights | GeneralWeights:
+def parse_weights(text: str, filename: str, n: int, law: str | None = None) -> ParticularWeights | GeneralWeights:
     """Parse weights-file text (see the module docstring) for ``n`` joints."""
     doc = LocatedYaml(text, filename)
     data = doc.data
     problems: list[Problem] = []
     if not isinstance(data, dict):
-        raise InputFileError([doc.problem("", "a weights file must be a mapping with either w1, w2, w3, wu "
-                                              "or Q, R (and optional Cbar)")])
+        raise InputFileError(
+            [doc.problem("", "a weights file must be a mapping with either w1, w2, w3, wu or Q, R (and optional Cbar)")]
+        )
     keys = set(data)
     particular = keys & set(PARTICULAR_KEYS)
     general = keys & set(GENERAL_KEYS)
     allowed = set(PARTICULAR_KEYS) | set(GENERAL_KEYS) | set(COMMON_KEYS)
     for key in sorted(keys - allowed, key=str):
-        problems.append(doc.problem(str(key), "unknown field; allowed: w1, w2, w3, wu (particular case) or "
-                                              "Q, R, Cbar (general case), and gamma, law"))
+        problems.append(
+            doc.problem(
+                str(key),
+                "unknown field; allowed: w1, w2, w3, wu (particular case) or Q, R, Cbar (general case), and gamma, law",
+            )
+        )
     if particular and general:
-        problems.append(doc.problem(sorted(general)[0],
-                                    f"mixes the particular form ({', '.join(sorted(particular))}) with the "
-                                    f"general form ({', '.join(sorted(general))}); use one of them"))
+        problems.append(
+            doc.problem(
+                sorted(general)[0],
+                f"mixes the particular form ({', '.join(sorted(particular))}) with the "
+                f"general form ({', '.join(sorted(general))}); use one of them",
+            )
+        )
         raise InputFileError(problems)
     if not particular and not general:
-        problems.append(doc.problem("", "no weights: give w1, w2, w3, wu (particular case) or Q, R "
-                                        "(general case)"))
+        problems.append(doc.problem("", "no weights: give w1, w2, w3, wu (particular case) or Q, R (general case)"))
         raise InputFileError(problems)
 
     file_law = data.get("law")
@@ -194,24 +210,32 @@ def parse_weights(text: str, filename: str, n: int,
         values = {}
         for key in need:
             if key not in data:
-                problems.append(doc.problem("", f"missing field {key}" +
-                                            (" (the PID law weights the integral error)" if key == "w3" else "")))
+                problems.append(
+                    doc.problem(
+                        "",
+                        f"missing field {key}" + (" (the PID law weights the integral error)" if key == "w3" else ""),
+                    )
+                )
             else:
                 values[key] = _positive(doc, key, data[key], problems)
         if law == "pd" and "w3" in data:
-            problems.append(doc.problem("w3", "the PD law (docs/theory.md §7) has no integral error to weight; "
-                                              "remove w3 or use law: pid"))
+            problems.append(
+                doc.problem(
+                    "w3", "the PD law (docs/theory.md §7) has no integral error to weight; remove w3 or use law: pid"
+                )
+            )
         if gamma is not None and values.get("wu") is not None and not gamma > values["wu"]:
-            problems.append(doc.problem("gamma", f"must exceed wu = {values['wu']:.6g} (γ² > λmax(R) = wu²), "
-                                                 f"got {gamma:.6g}"))
+            problems.append(
+                doc.problem("gamma", f"must exceed wu = {values['wu']:.6g} (γ² > λmax(R) = wu²), got {gamma:.6g}")
+            )
         if problems:
             raise InputFileError(problems)
-        return ParticularWeights(values["w1"], values["w2"], values.get("w3"), values["wu"], gamma=gamma,
-                                 law=law, source=filename)
+        return ParticularWeights(
+            values["w1"], values["w2"], values.get("w3"), values["wu"], gamma=gamma, law=law, source=filename
+        )
 
     if law == "pd":
-        problems.append(doc.problem("law", "the PD law is available with the particular weights "
-                                           "(w1, w2, wu) only"))
+        problems.append(doc.problem("law", "the PD law is available with the particular weights (w1, w2, wu) only"))
     for key in ("Q", "R"):
         if key not in data:
             problems.append(doc.problem("", f"missing field {key} (general case: Q, R and optional Cbar)"))
@@ -230,8 +254,11 @@ def parse_weights(text: str, filename: str, n: int,
     if not problems and gamma is not None:
         lam = float(np.linalg.eigvalsh((R + R.T) / 2).max())
         if not gamma**2 > lam:
-            problems.append(doc.problem("gamma", f"must satisfy γ² > λmax(R) = {lam:.6g}, i.e. exceed "
-                                                 f"{math.sqrt(lam):.6g}; got {gamma:.6g}"))
+            problems.append(
+                doc.problem(
+                    "gamma", f"must satisfy γ² > λmax(R) = {lam:.6g}, i.e. exceed {math.sqrt(lam):.6g}; got {gamma:.6g}"
+                )
+            )
     if problems:
         raise InputFileError(problems)
     return GeneralWeights((Q + Q.T) / 2, (R + R.T) / 2, Cbar, gamma=gamma, law=law, source=filename)

@@ -7,6 +7,7 @@ polarised velocity products of ``christoffel_product``). With the diagonal model
 paper's section 5) M_ii comes from those columns and C_ii = Ṁ_ii / 2 from its exact directional
 derivative (N_ii = 0). The control law of ``codegen.lawgraph`` and the simulated plant use them.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -45,8 +46,10 @@ def _mass_columns(robot: Robot, q: list) -> list[list]:
     n = robot.ndof
     poses = kin.link_poses(robot, q, ca.cos, ca.sin)
     links = inertia.base_parameters(robot)
-    return [kin.newton_euler(robot, poses, links, None, [1.0 if k == j else 0.0 for k in range(n)], gravity=False)
-            for j in range(n)]
+    return [
+        kin.newton_euler(robot, poses, links, None, [1.0 if k == j else 0.0 for k in range(n)], gravity=False)
+        for j in range(n)
+    ]
 
 
 def diagonal_model(robot: Robot, q_sym: ca.SX, qd_sym: ca.SX) -> tuple[list, list, list]:

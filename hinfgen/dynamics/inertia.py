@@ -24,13 +24,14 @@ A joint's drive armature (``Joint.armature``, constant, on M's diagonal) is not 
 link parameter: it is a base parameter of its own joint, never regrouped, and
 ``kinematics.newton_euler`` adds ``I_a,i qdd_i`` to tau_i.
 """
+
 from __future__ import annotations
 
 import dataclasses
 from fractions import Fraction
 
-from ..util import exact
 from ..robot.model import Robot
+from ..util import exact
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,12 +46,16 @@ class LinkInertia:
     def of(cls, mass, first_moment, inertia) -> "LinkInertia":
         """Round exact parameters (``exact.py``) once to floats; the inertia is symmetrised."""
         inertia = exact.scale(Fraction(1, 2), exact.add(exact.matrix(inertia), exact.transpose(exact.matrix(inertia))))
-        return cls(exact.to_float(mass), tuple(exact.to_array(first_moment).tolist()),
-                   tuple(tuple(row) for row in exact.to_array(inertia).tolist()))
+        return cls(
+            exact.to_float(mass),
+            tuple(exact.to_array(first_moment).tolist()),
+            tuple(tuple(row) for row in exact.to_array(inertia).tolist()),
+        )
 
 
 # The arithmetic below is exact (Fractions, ``exact.py``) and rounded once in ``LinkInertia.of``:
 # these parameters are constants of the generated C, which must not depend on BLAS.
+
 
 def _about_origin(mass, com, inertia_com) -> list:
     """J_O = I_c + m (|c|^2 I - c c^T)."""
@@ -61,9 +66,12 @@ def _about_origin(mass, com, inertia_com) -> list:
 
 def link_inertias(robot: Robot) -> list[LinkInertia]:
     """(m, m c, J_O) of every link, straight from the robot model."""
-    return [LinkInertia.of(j.mass, exact.scale(exact.rational(j.mass), exact.vector(j.com)),
-                           _about_origin(j.mass, j.com, j.inertia))
-            for j in robot.joints]
+    return [
+        LinkInertia.of(
+            j.mass, exact.scale(exact.rational(j.mass), exact.vector(j.com)), _about_origin(j.mass, j.com, j.inertia)
+        )
+        for j in robot.joints
+    ]
 
 
 def _coordinate_axis(axis) -> int | None:
@@ -95,8 +103,11 @@ def base_parameters(robot: Robot) -> list[LinkInertia]:
         if joint.kind == "revolute":
             k = _coordinate_axis(u)
             lam = inertia[i][(k + 1) % 3][(k + 1) % 3] if k is not None else Fraction(0)
-            moved = (mass[i], exact.scale(exact.dot(first[i], u), u),
-                     exact.scale(lam, exact.sub(exact.identity(3), exact.outer(u, u))))
+            moved = (
+                mass[i],
+                exact.scale(exact.dot(first[i], u), u),
+                exact.scale(lam, exact.sub(exact.identity(3), exact.outer(u, u))),
+            )
             mass[i] = Fraction(0)
             first[i] = exact.sub(first[i], moved[1])
             inertia[i] = exact.sub(inertia[i], moved[2])

@@ -6,6 +6,7 @@ numbers until they meet a symbol, and the helpers drop exact zeros and ones,
 so that the DH zeros and the +-pi/2 twists (snapped to exact 0/+-1 by the
 robot file reader) fold away instead of reaching the generated C.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -201,8 +202,10 @@ def velocity_products(wa: Sequence, wh: Sequence, known: dict | None = None) -> 
     diagonal pairs and S_ij = wa_i wh_j + wa_j wh_i (= Pi_ij) for the others; ``known`` gives
     entries already computed (pair -> expression)."""
     known = known or {}
-    return [known[(i, j)] if (i, j) in known else mul(wa[i], wh[i]) if i == j
-            else add(mul(wa[i], wh[j]), mul(wa[j], wh[i])) for i, j in SYMMETRIC_PAIRS]
+    return [
+        known[(i, j)] if (i, j) in known else mul(wa[i], wh[i]) if i == j else add(mul(wa[i], wh[j]), mul(wa[j], wh[i]))
+        for i, j in SYMMETRIC_PAIRS
+    ]
 
 
 def _coordinate_index(axis: Sequence[float]) -> int | None:
@@ -226,12 +229,20 @@ def double_cross_terms(products, p: Sequence) -> list[list]:
         return [[], [], []]
     if all(_num(c) for c in p):
         p = [float(c) for c in p]
-        return _combine_terms(products, [[sum(_share(pair, i, j) * p[j] for j in range(3))
-                                          - (2.0 * p[i] if pair[0] == pair[1] else 0.0)
-                                          for pair in SYMMETRIC_PAIRS] for i in range(3)])
+        return _combine_terms(
+            products,
+            [
+                [
+                    sum(_share(pair, i, j) * p[j] for j in range(3)) - (2.0 * p[i] if pair[0] == pair[1] else 0.0)
+                    for pair in SYMMETRIC_PAIRS
+                ]
+                for i in range(3)
+            ],
+        )
     entry = dict(zip(SYMMETRIC_PAIRS, products))
-    pi = [[mul(_share((min(i, j), max(i, j)), i, j), entry[(min(i, j), max(i, j))]) for j in range(3)]
-          for i in range(3)]
+    pi = [
+        [mul(_share((min(i, j), max(i, j)), i, j), entry[(min(i, j), max(i, j))]) for j in range(3)] for i in range(3)
+    ]
     trace = add(add(pi[0][0], pi[1][1]), pi[2][2])
     return [[(1.0, sub(dot(pi[i], p), mul(trace, p[i])))] for i in range(3)]
 
@@ -294,8 +305,12 @@ def _axisymmetric(link, axis: Sequence[float]) -> bool:
         return False
     i, j = (k + 1) % 3, (k + 2) % 3
     inertia = link.inertia
-    return (link.first_moment[i] == 0 and link.first_moment[j] == 0 and inertia[i][i] == inertia[j][j]
-            and all(inertia[r][c] == 0 for r in range(3) for c in range(3) if r != c))
+    return (
+        link.first_moment[i] == 0
+        and link.first_moment[j] == 0
+        and inertia[i][i] == inertia[j][j]
+        and all(inertia[r][c] == 0 for r in range(3) for c in range(3) if r != c)
+    )
 
 
 def _axis_moment_only_here(robot, i: int) -> bool:
@@ -312,8 +327,9 @@ def _axis_moment_only_here(robot, i: int) -> bool:
     return dot([float(c) for c in first.axis], matvec(origin, [float(c) for c in second.axis])) == 0
 
 
-def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: tuple | None,
-                 qdd: Sequence, gravity: bool) -> list:
+def newton_euler(
+    robot, poses: Sequence[LinkPose], links: Sequence, velocities: tuple | None, qdd: Sequence, gravity: bool
+) -> list:
     """Recursive Newton–Euler in link frames (eq. 6) with the Christoffel product.
 
     Returns ``M(q) qdd + C(q, a) b [+ G(q)]`` for ``velocities = (a, b)`` (no velocity
@@ -356,8 +372,16 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         rt = pose.rotation
         if i == n - 1 and joint.kind == "revolute" and _axisymmetric(link, joint.axis):
             rt = [[float(v) for v in row[:3]] for row in joint.origin[:3]]  # before the joint's own rotation
-        accel = matTvec(rt, _summed(_joined(_vector_terms(accel), _cross_terms(alpha, pose.position),
-                                            double_cross_terms(products, pose.position))))
+        accel = matTvec(
+            rt,
+            _summed(
+                _joined(
+                    _vector_terms(accel),
+                    _cross_terms(alpha, pose.position),
+                    double_cross_terms(products, pose.position),
+                )
+            ),
+        )
         revolute = joint.kind == "revolute"
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
         omegas_in = [matTvec(rt, omega) for omega in omegas]
@@ -384,10 +408,16 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         first = list(link.first_moment)
         inertia = [list(row) for row in link.inertia]
         rotations.append(rt)
-        forces.append(_joined(_vector_terms(accel, link.mass), _cross_terms(alpha, first),
-                              double_cross_terms(products, first)))
-        moments.append(_joined(_matvec_terms(inertia, alpha), _cross_terms(first, accel),
-                               _combine_terms(products, gyroscopic_coefficients(inertia))))
+        forces.append(
+            _joined(_vector_terms(accel, link.mass), _cross_terms(alpha, first), double_cross_terms(products, first))
+        )
+        moments.append(
+            _joined(
+                _matvec_terms(inertia, alpha),
+                _cross_terms(first, accel),
+                _combine_terms(products, gyroscopic_coefficients(inertia)),
+            )
+        )
     tau = [None] * n
     f_next, n_next = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
     for i in reversed(range(n)):
@@ -402,8 +432,9 @@ def newton_euler(robot, poses: Sequence[LinkPose], links: Sequence, velocities: 
         if joint.kind == "revolute" and _axis_moment_only_here(robot, i):
             tau[i] = lincomb([(a * c, x) for a, terms in zip(u, moment_terms) for c, x in terms] + [armature])
         else:
-            tau[i] = lincomb([_term(a, m) for a, m in zip(u, moment if joint.kind == "revolute" else force)]
-                             + [armature])
+            tau[i] = lincomb(
+                [_term(a, m) for a, m in zip(u, moment if joint.kind == "revolute" else force)] + [armature]
+            )
         f_next = matvec(rotations[i], force)
         n_next = matvec(rotations[i], moment)
     return tau

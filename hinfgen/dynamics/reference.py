@@ -44,6 +44,7 @@ Pass ``full=True`` to any of them (or use :func:`full_model`) to get the full
 matrices of such a robot. :func:`rnea` and :func:`forward_dynamics` describe the
 *real plant* and always use the full physics, whatever the reduction.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -71,6 +72,7 @@ COMPLEX_STEP = 1e-30
 
 
 # --------------------------------------------------------------------------- helpers
+
 
 def full_model(robot: Robot) -> Robot:
     """The same robot with ``model_reduction = 'full'`` (all matrices in full)."""
@@ -134,6 +136,7 @@ def _gravity_vector(robot: Robot, gravity) -> np.ndarray:
 
 # --------------------------------------------------------------------------- Newton-Euler
 
+
 def rnea(robot: Robot, q, qd, qdd, gravity=True) -> np.ndarray:
     """Inverse dynamics by recursive Newton-Euler: ``tau = M qdd + V(q, qd) + G(q)``.
 
@@ -194,6 +197,7 @@ def rnea(robot: Robot, q, qd, qdd, gravity=True) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- CRBA
+
 
 def _spatial_inertia(mass: float, com, inertia) -> np.ndarray:
     """6x6 spatial inertia about the base origin, for twists (omega; v_origin)."""
@@ -340,6 +344,7 @@ def coriolis_vector(robot: Robot, q, qd, full: bool = False) -> np.ndarray:
 
 # --------------------------------------------------------------------------- simulation
 
+
 def forward_dynamics(robot: Robot, q, qd, tau, external=None) -> np.ndarray:
     """Joint accelerations of the real plant, eq. (6) solved for qdd:
     ``M(q) qdd = tau + external - V(q, qd) - G(q)``.
@@ -354,4 +359,3 @@ def forward_dynamics(robot: Robot, q, qd, tau, external=None) -> np.ndarray:
     if external is not None:
         rhs = rhs + _vector(external, n, "external")
     return np.linalg.solve(_crba(robot, _vector(q, n, "q")), rhs)
-

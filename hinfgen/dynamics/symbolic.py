@@ -11,6 +11,7 @@ Mdot and N from the exact partial derivatives dM/dq_k. With the ``diagonal``
 model reduction (the paper's section 5) M and C keep only their diagonals, so
 C = diag(Mdot)/2 and N = 0.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -21,8 +22,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from . import kinematics
 from ..robot.model import Robot
+from . import kinematics
 
 BACKENDS = ("casadi", "sympy")
 
@@ -68,8 +69,10 @@ class Dynamics:
     def op_counts(self) -> dict[str, int]:
         """Operations in M, C and G after common-subexpression elimination."""
         if self.backend == "casadi":
-            return {name: ca.Function("f", [self.q, self.qd], [getattr(self, name)]).n_instructions()
-                    for name in ("M", "C", "G")}
+            return {
+                name: ca.Function("f", [self.q, self.qd], [getattr(self, name)]).n_instructions()
+                for name in ("M", "C", "G")
+            }
         import sympy as sp
 
         out = {}
@@ -95,7 +98,7 @@ def derive(robot: Robot, backend: str = "casadi") -> Dynamics:
     n = robot.ndof
     if backend == "casadi":
         q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
-        qs, qds = [q[i] for i in range(n)], [qd[i] for i in range(n)]
+        qs = [q[i] for i in range(n)]
         mass, grav = kinematics.jacobian_mass_matrix(robot, qs, ca.cos, ca.sin)
         M = _sx_matrix(mass)
         G = _sx_matrix([[g] for g in grav])
@@ -116,8 +119,9 @@ def derive(robot: Robot, backend: str = "casadi") -> Dynamics:
             return derivs[k][i, j]
 
     Mdot = [[sum((dM(i, j, k) * qd[k] for k in range(n)), 0) for j in range(n)] for i in range(n)]  # eq. (9)
-    N = [[sum(((dM(i, k, j) - dM(j, k, i)) * qd[k] for k in range(n)), 0) * 0.5 for j in range(n)]
-         for i in range(n)]  # eq. (10)
+    N = [
+        [sum(((dM(i, k, j) - dM(j, k, i)) * qd[k] for k in range(n)), 0) * 0.5 for j in range(n)] for i in range(n)
+    ]  # eq. (10)
     if robot.model_reduction == "diagonal":
         mass_diag = [[mass[i][j] if i == j else 0 for j in range(n)] for i in range(n)]
         Mdot = [[Mdot[i][j] if i == j else 0 for j in range(n)] for i in range(n)]

@@ -23,18 +23,19 @@ base-parameter regrouping (``inertia.py``) moves to the parent, so it can be
 taken *from* the parent (or from the fixed base, for the first link) without
 changing a single base parameter, hence not M, C, G.
 """
+
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
 
+from ..dynamics.reference import full_model
+from ..robot.bodies import combine_bodies
+from ..robot.model import Robot
 from ..util import exact
 from ..util.errors import HinfgenError
 from .values import joint_friction, num, nums
-from ..robot.model import Robot
-from ..dynamics.reference import full_model
-from ..robot.bodies import combine_bodies
 
 #: The MuJoCo integrator and time step written to exported files, and used by ``plant_mujoco``.
 INTEGRATOR = "RK4"
@@ -62,8 +63,10 @@ class Mjcf:
 def accepted(mass: float, inertia: np.ndarray) -> bool:
     """Does MuJoCo take a moving body of this mass and inertia about its COM? (MuJoCo's compiler judges.)"""
     mujoco = import_mujoco()
-    body = (f'<mujoco><worldbody><body><inertial pos="0 0 0" mass="{num(mass)}" '
-            f'fullinertia="{_fullinertia(inertia)}"/><joint type="hinge"/></body></worldbody></mujoco>')
+    body = (
+        f'<mujoco><worldbody><body><inertial pos="0 0 0" mass="{num(mass)}" '
+        f'fullinertia="{_fullinertia(inertia)}"/><joint type="hinge"/></body></worldbody></mujoco>'
+    )
     try:
         mujoco.MjModel.from_xml_string(body)
     except ValueError:
@@ -98,23 +101,30 @@ def resolution_notes(robot: Robot, model) -> tuple[str, ...]:
     mujoco = import_mujoco()
     notes = []
     for i, j in enumerate(robot.joints):
-        pos, rotation = _effective_frame(mujoco, model.body_sameframe[i + 1], model.body_ipos[i + 1],
-                                         model.body_iquat[i + 1], None, None)
+        pos, rotation = _effective_frame(
+            mujoco, model.body_sameframe[i + 1], model.body_ipos[i + 1], model.body_iquat[i + 1], None, None
+        )
         inertia = rotation @ np.diag(model.body_inertia[i + 1]) @ rotation.T
         com_error = float(np.linalg.norm(pos - j.com))
         inertia_error = float(np.max(np.abs(inertia - j.inertia))) / max(float(np.max(np.abs(j.inertia))), MIN_VALUE)
         if com_error > RESOLUTION * max(1.0, float(np.linalg.norm(j.com))) or inertia_error > RESOLUTION:
-            notes.append(f"link {i + 1} (joint {j.name}): MuJoCo takes its inertial frame as the link frame "
-                         f"(offsets below about 1e-6 m or rad): COM off by {com_error:.3g} m, inertia off by "
-                         f"{inertia_error:.3g} relative; M, C, G differ by about that much")
+            notes.append(
+                f"link {i + 1} (joint {j.name}): MuJoCo takes its inertial frame as the link frame "
+                f"(offsets below about 1e-6 m or rad): COM off by {com_error:.3g} m, inertia off by "
+                f"{inertia_error:.3g} relative; M, C, G differ by about that much"
+            )
     n = robot.ndof
-    pos, rotation = _effective_frame(mujoco, model.site_sameframe[0], model.site_pos[0], model.site_quat[0],
-                                     model.body_ipos[n], model.body_iquat[n])
-    tool_error = max(float(np.linalg.norm(pos - robot.tool[:3, 3])),
-                     float(np.max(np.abs(rotation - robot.tool[:3, :3]))))
+    pos, rotation = _effective_frame(
+        mujoco, model.site_sameframe[0], model.site_pos[0], model.site_quat[0], model.body_ipos[n], model.body_iquat[n]
+    )
+    tool_error = max(
+        float(np.linalg.norm(pos - robot.tool[:3, 3])), float(np.max(np.abs(rotation - robot.tool[:3, :3])))
+    )
     if tool_error > RESOLUTION * max(1.0, float(np.linalg.norm(robot.tool[:3, 3]))):
-        notes.append(f"the tool site is off by {tool_error:.3g} (m or rad): MuJoCo takes frames within about 1e-6 "
-                     "of the last link's as that frame")
+        notes.append(
+            f"the tool site is off by {tool_error:.3g} (m or rad): MuJoCo takes frames within about 1e-6 "
+            "of the last link's as that frame"
+        )
     return tuple(notes)
 
 
@@ -177,39 +187,53 @@ def mujoco_robot(robot: Robot) -> tuple[Robot, tuple[str, ...]]:
             continue
         u = np.asarray(joint.axis, dtype=float)
         where = f"link {i + 1} (joint {joint.name})"
-        refused = (f"{where}: MuJoCo refuses its mass {mass:g} kg and inertia {np.round(inertia, 12).tolist()} "
-                   "kg m^2 about the COM")
+        refused = (
+            f"{where}: MuJoCo refuses its mass {mass:g} kg and inertia {np.round(inertia, 12).tolist()} "
+            "kg m^2 about the COM"
+        )
         if joint.kind != "revolute" or float(u @ inertia @ u) <= MIN_VALUE:
-            raise HinfgenError(f"{refused}, and no dynamically equivalent body exists for it (a prismatic joint, "
-                               "or no inertia about its revolute axis); give the link a positive mass and a valid "
-                               "inertia")
+            raise HinfgenError(
+                f"{refused}, and no dynamically equivalent body exists for it (a prismatic joint, "
+                "or no inertia about its revolute axis); give the link a positive mass and a valid "
+                "inertia"
+            )
         source = sum(b[0] for b in bodies) if i == 0 else bodies[i - 1][0]
         delta = exact.rational(BORROWED_MASS) * source if mass <= MIN_VALUE else exact.rational(0)
-        size = exact.rational(START_FRACTION) * max(sum(bodies[i][2][k][k] for k in range(3)),
-                                                    exact.rational(MIN_VALUE))  # the trace: exact, unlike eigenvalues
+        size = exact.rational(START_FRACTION) * max(
+            sum(bodies[i][2][k][k] for k in range(3)), exact.rational(MIN_VALUE)
+        )  # the trace: exact, unlike eigenvalues
         for _ in range(80):
             if i == 0:
                 grown, shrunk = _first_link(joint, *bodies[i], delta), None
             else:
                 grown, shrunk = _lent(joint, bodies[i], bodies[i - 1], delta, size)
-            if accepted(exact.to_float(grown[0]), exact.to_array(grown[2])) and \
-                    (shrunk is None or accepted(exact.to_float(shrunk[0]), exact.to_array(shrunk[2]))):
+            if accepted(exact.to_float(grown[0]), exact.to_array(grown[2])) and (
+                shrunk is None or accepted(exact.to_float(shrunk[0]), exact.to_array(shrunk[2]))
+            ):
                 break
             size *= 2
         else:
-            raise HinfgenError(f"{refused}, and its parent link is too light to lend it an equivalent mass and "
-                               "inertia; give the link a positive mass and a valid inertia")
+            raise HinfgenError(
+                f"{refused}, and its parent link is too light to lend it an equivalent mass and "
+                "inertia; give the link a positive mass and a valid inertia"
+            )
         bodies[i] = grown
         if shrunk is not None:
             bodies[i - 1] = shrunk
-        how = (f"inertia about the COM {float(grown[2][0][0]):.6g} I kg m^2 (same moment about the joint axis; "
-               "the fixed base takes the rest)" if i == 0 else
-               f"{float(size):.6g} (I - u u^T) kg m^2 about the axis, taken from link {i}")
-        notes.append(f"{refused}; written dynamically equivalent (same base parameters, same M, C, G): "
-                     f"{float(delta):.6g} kg added on the joint axis, {how}")
-    joints = tuple(dataclasses.replace(j, mass=exact.to_float(b[0]), com=exact.to_array(b[1]),
-                                       inertia=exact.to_array(b[2]))
-                   for j, b in zip(robot.joints, bodies))
+        how = (
+            f"inertia about the COM {float(grown[2][0][0]):.6g} I kg m^2 (same moment about the joint axis; "
+            "the fixed base takes the rest)"
+            if i == 0
+            else f"{float(size):.6g} (I - u u^T) kg m^2 about the axis, taken from link {i}"
+        )
+        notes.append(
+            f"{refused}; written dynamically equivalent (same base parameters, same M, C, G): "
+            f"{float(delta):.6g} kg added on the joint axis, {how}"
+        )
+    joints = tuple(
+        dataclasses.replace(j, mass=exact.to_float(b[0]), com=exact.to_array(b[1]), inertia=exact.to_array(b[2]))
+        for j, b in zip(robot.joints, bodies)
+    )
     return dataclasses.replace(robot, joints=joints), tuple(notes)
 
 
@@ -231,8 +255,16 @@ def _geom(end) -> str:
     return f'<geom type="capsule" size="{num(GEOM_RADIUS)}" fromto="0 0 0 {nums(end)}" {common}/>'
 
 
-def write_mjcf(robot: Robot, *, damping=None, frictionloss=None, joint_limits: bool = True,
-               actuators: bool = True, timestep: float = TIMESTEP, integrator: str = INTEGRATOR) -> Mjcf:
+def write_mjcf(
+    robot: Robot,
+    *,
+    damping=None,
+    frictionloss=None,
+    joint_limits: bool = True,
+    actuators: bool = True,
+    timestep: float = TIMESTEP,
+    integrator: str = INTEGRATOR,
+) -> Mjcf:
     """The MJCF text of ``robot`` (module docstring).
 
     ``damping`` / ``frictionloss`` (one value per joint) replace the robot
@@ -251,27 +283,36 @@ def write_mjcf(robot: Robot, *, damping=None, frictionloss=None, joint_limits: b
         raise HinfgenError(f"damping and frictionloss need {n} values (one per joint)")
     lines = [f'<mujoco model="{body_robot.name}">']
     lines += [f"  <!-- {note} -->" for note in notes]
-    lines += ['  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-              f'  <option gravity="{nums(body_robot.gravity)}" timestep="{num(timestep)}" '
-              f'integrator="{integrator}"/>',
-              "  <worldbody>"]
+    lines += [
+        '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
+        f'  <option gravity="{nums(body_robot.gravity)}" timestep="{num(timestep)}" integrator="{integrator}"/>',
+        "  <worldbody>",
+    ]
     indent = "    "
     for i, joint in enumerate(body_robot.joints):
         nxt = body_robot.joints[i + 1].origin[:3, 3] if i + 1 < n else body_robot.tool[:3, 3]
         kind = "hinge" if joint.kind == "revolute" else "slide"
-        attributes = [f'name="{joint.name}"', f'type="{kind}"', 'pos="0 0 0"', f'axis="{nums(joint.axis)}"',
-                      f'armature="{num(joint.armature)}"', f'damping="{num(damping[i])}"',
-                      f'frictionloss="{num(frictionloss[i])}"']
+        attributes = [
+            f'name="{joint.name}"',
+            f'type="{kind}"',
+            'pos="0 0 0"',
+            f'axis="{nums(joint.axis)}"',
+            f'armature="{num(joint.armature)}"',
+            f'damping="{num(damping[i])}"',
+            f'frictionloss="{num(frictionloss[i])}"',
+        ]
         if joint_limits and joint.limits.position is not None:
             attributes.append(f'range="{nums(joint.limits.position)}"')
-        lines += [f'{indent}<body name="link{i + 1}" {_frame(joint.origin)}>',
-                  f'{indent}  <inertial pos="{nums(joint.com)}" mass="{num(joint.mass)}" '
-                  f'fullinertia="{_fullinertia(joint.inertia)}"/>',
-                  f'{indent}  <joint {" ".join(attributes)}/>',
-                  f"{indent}  {_geom(nxt)}"]
+        lines += [
+            f'{indent}<body name="link{i + 1}" {_frame(joint.origin)}>',
+            f'{indent}  <inertial pos="{nums(joint.com)}" mass="{num(joint.mass)}" '
+            f'fullinertia="{_fullinertia(joint.inertia)}"/>',
+            f"{indent}  <joint {' '.join(attributes)}/>",
+            f"{indent}  {_geom(nxt)}",
+        ]
         indent += "  "
     lines.append(f'{indent}<site name="tool" {_frame(body_robot.tool)}/>')
-    for i in reversed(range(n)):
+    for _ in range(n):
         indent = indent[:-2]
         lines.append(f"{indent}</body>")
     lines.append("  </worldbody>")
@@ -301,6 +342,7 @@ def import_mujoco():
     try:
         import mujoco
     except ImportError as err:
-        raise HinfgenError("this needs MuJoCo, an optional dependency: pip install 'hinfgen[mujoco]' "
-                           f"(or pip install mujoco) ({err})") from err
+        raise HinfgenError(
+            f"this needs MuJoCo, an optional dependency: pip install 'hinfgen[mujoco]' (or pip install mujoco) ({err})"
+        ) from err
     return mujoco

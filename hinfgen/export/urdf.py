@@ -23,17 +23,18 @@ robot whose gravity has that magnitude but another direction gets a root link
 becomes ``world``'s and M, C, G stay the same); any other magnitude is
 refused.
 """
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-from ..util.errors import HinfgenError
-from .values import joint_friction, num, nums
+from ..dynamics.reference import full_model
 from ..robot.model import Robot
 from ..robot.urdfxml import EXTENSION_NS
-from ..dynamics.reference import full_model
+from ..util.errors import HinfgenError
+from .values import joint_friction, num, nums
 
 STANDARD_GRAVITY = 9.81
 
@@ -65,12 +66,14 @@ def _world_rotation(gravity: np.ndarray) -> np.ndarray | None:
 
 def _inertial(mass, com, inertia, indent) -> list[str]:
     i = np.asarray(inertia, dtype=float)
-    return [f"{indent}<inertial>",
-            f'{indent}  <origin xyz="{nums(com)}" rpy="0 0 0"/>',
-            f'{indent}  <mass value="{num(mass)}"/>',
-            f'{indent}  <inertia ixx="{num(i[0, 0])}" ixy="{num(i[0, 1])}" ixz="{num(i[0, 2])}" '
-            f'iyy="{num(i[1, 1])}" iyz="{num(i[1, 2])}" izz="{num(i[2, 2])}"/>',
-            f"{indent}</inertial>"]
+    return [
+        f"{indent}<inertial>",
+        f'{indent}  <origin xyz="{nums(com)}" rpy="0 0 0"/>',
+        f'{indent}  <mass value="{num(mass)}"/>',
+        f'{indent}  <inertia ixx="{num(i[0, 0])}" ixy="{num(i[0, 1])}" ixz="{num(i[0, 2])}" '
+        f'iyy="{num(i[1, 1])}" iyz="{num(i[1, 2])}" izz="{num(i[2, 2])}"/>',
+        f"{indent}</inertial>",
+    ]
 
 
 def _limit(limits) -> list[str]:
@@ -88,11 +91,16 @@ def _limit(limits) -> list[str]:
 def _limit_notes(robot: Robot) -> tuple[str, ...]:
     notes = []
     for i, joint in enumerate(robot.joints):
-        unknown = [name for name, value in (("effort", joint.limits.torque), ("velocity", joint.limits.velocity))
-                   if value is None]
+        unknown = [
+            name
+            for name, value in (("effort", joint.limits.torque), ("velocity", joint.limits.velocity))
+            if value is None
+        ]
         if unknown:
-            notes.append(f"{robot.joint_label(i)}: no {' and no '.join(unknown)} limit in the robot file; "
-                         f"left out of <limit> rather than written as 0 (which reads as 'none allowed')")
+            notes.append(
+                f"{robot.joint_label(i)}: no {' and no '.join(unknown)} limit in the robot file; "
+                f"left out of <limit> rather than written as 0 (which reads as 'none allowed')"
+            )
     return tuple(notes)
 
 
@@ -112,33 +120,51 @@ def write_urdf(robot: Robot) -> tuple[str, tuple[str, ...]]:
     robot = full_model(robot)
     gravity = np.asarray(robot.gravity, dtype=float)
     if not math.isclose(float(np.linalg.norm(gravity)), STANDARD_GRAVITY, rel_tol=1e-12):
-        raise HinfgenError(f"URDF has no gravity field (readers use {STANDARD_GRAVITY} m/s^2 along -z of the root "
-                           f"link); this robot's gravity {gravity.tolist()} has another magnitude")
+        raise HinfgenError(
+            f"URDF has no gravity field (readers use {STANDARD_GRAVITY} m/s^2 along -z of the root "
+            f"link); this robot's gravity {gravity.tolist()} has another magnitude"
+        )
     friction = joint_friction(robot, "URDF", keeps_pair=True)
     lines = ['<?xml version="1.0"?>', f'<robot name="{robot.name}" xmlns:hinfgen="{EXTENSION_NS}">']
     notes = friction.notes + _limit_notes(robot)
     lines += [f"  <!-- {note} -->" for note in notes]
     turn = _world_rotation(gravity)
     if turn is not None:
-        lines += ['  <link name="world"/>', '  <joint name="world_to_base" type="fixed">',
-                  '    <parent link="world"/>', '    <child link="base"/>',
-                  f"    {_origin(np.block([[turn, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]))}",
-                  "  </joint>"]
+        lines += [
+            '  <link name="world"/>',
+            '  <joint name="world_to_base" type="fixed">',
+            '    <parent link="world"/>',
+            '    <child link="base"/>',
+            f"    {_origin(np.block([[turn, np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]]))}",
+            "  </joint>",
+        ]
     lines.append('  <link name="base"/>')
     parent = "base"
     for i, joint in enumerate(robot.joints):
         link = f"link{i + 1}"
         kind = joint.kind if joint.kind == "prismatic" or joint.limits.position else "continuous"
-        lines += [f'  <link name="{link}">', *_inertial(joint.mass, joint.com, joint.inertia, "    "), "  </link>",
-                  f'  <joint name="{joint.name}" type="{kind}">',
-                  f'    <parent link="{parent}"/>', f'    <child link="{link}"/>',
-                  f"    {_origin(joint.origin)}", f'    <axis xyz="{nums(joint.axis)}"/>',
-                  *_limit(joint.limits),
-                  f'    <dynamics damping="{num(friction.viscous[i])}" friction="{num(friction.coulomb[i])}"/>',
-                  *_extensions(joint),
-                  "  </joint>"]
+        lines += [
+            f'  <link name="{link}">',
+            *_inertial(joint.mass, joint.com, joint.inertia, "    "),
+            "  </link>",
+            f'  <joint name="{joint.name}" type="{kind}">',
+            f'    <parent link="{parent}"/>',
+            f'    <child link="{link}"/>',
+            f"    {_origin(joint.origin)}",
+            f'    <axis xyz="{nums(joint.axis)}"/>',
+            *_limit(joint.limits),
+            f'    <dynamics damping="{num(friction.viscous[i])}" friction="{num(friction.coulomb[i])}"/>',
+            *_extensions(joint),
+            "  </joint>",
+        ]
         parent = link
-    lines += ['  <link name="tool"/>', '  <joint name="tool_joint" type="fixed">',
-              f'    <parent link="{parent}"/>', '    <child link="tool"/>', f"    {_origin(robot.tool)}",
-              "  </joint>", "</robot>"]
+    lines += [
+        '  <link name="tool"/>',
+        '  <joint name="tool_joint" type="fixed">',
+        f'    <parent link="{parent}"/>',
+        '    <child link="tool"/>',
+        f"    {_origin(robot.tool)}",
+        "  </joint>",
+        "</robot>",
+    ]
     return "\n".join(lines) + "\n", notes

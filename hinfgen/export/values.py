@@ -8,6 +8,7 @@ zone. The writers take the viscous coefficient as it is and the *mean* Coulomb
 magnitude ``(Tc+ - Tc-)/2`` as the dry-friction level, and say so in a note for
 every joint where that, or dropping the other terms, loses something.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -47,11 +48,20 @@ def joint_friction(robot: Robot, fmt: str, keeps_pair: bool = False) -> JointFri
         coulomb.append(float(mean))
         if tc_plus != -tc_minus:
             kept = " (hinfgen:coulomb keeps the pair)" if keeps_pair else ""
-            notes.append(f"joint {j.name}: Coulomb friction ({tc_plus:g}, {tc_minus:g}) is asymmetric; {fmt} has "
-                         f"one symmetric level: written as the mean magnitude {mean:g}{kept}")
+            notes.append(
+                f"joint {j.name}: Coulomb friction ({tc_plus:g}, {tc_minus:g}) is asymmetric; {fmt} has "
+                f"one symmetric level: written as the mean magnitude {mean:g}{kept}"
+            )
         stiction = f.static if f.static and f.static > max(tc_plus, -tc_minus) else None
-        lost = [name for name, value in (("static", stiction), ("stribeck_velocity", f.stribeck_velocity),
-                                         ("dead_zone", f.dead_zone)) if value]
+        lost = [
+            name
+            for name, value in (
+                ("static", stiction),
+                ("stribeck_velocity", f.stribeck_velocity),
+                ("dead_zone", f.dead_zone),
+            )
+            if value
+        ]
         if lost:
             notes.append(f"joint {j.name}: {fmt} cannot express {', '.join(lost)} friction; left out")
     return JointFriction(tuple(viscous), tuple(coulomb), tuple(notes))

@@ -12,6 +12,7 @@
 The test shows the two agree: the numeric base parameters are functions of the regrouped
 ones, with equal count for a general robot and fewer for special geometries.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -112,7 +113,7 @@ def regrouping_matrix(robot: Robot) -> np.ndarray:
     """The 10n x 10n matrix of ``inertia.base_parameters`` acting on the link parameters."""
     n = robot.ndof
     phi = standard_parameters(robot)
-    phi[0:10 * n:10] += 1.0  # any point will do (linear); positive masses keep com = h / m defined
+    phi[0 : 10 * n : 10] += 1.0  # any point will do (linear); positive masses keep com = h / m defined
 
     def regrouped(vector):
         out = []
@@ -128,4 +129,3 @@ def regrouping_matrix(robot: Robot) -> np.ndarray:
         shifted[k] += 1.0
         columns.append(regrouped(shifted) - start)
     return np.array(columns).T
-

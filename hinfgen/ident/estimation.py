@@ -15,6 +15,7 @@
   directions the data do not determine: two SDPs (fit first, so the prior never biases what the
   data see), solved by Clarabel through cvxpy.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -23,8 +24,8 @@ import warnings
 import numpy as np
 import scipy.linalg
 
-from .baseparams import BaseParameters
 from ..util.errors import HinfgenError
+from .baseparams import BaseParameters
 
 EXCITATION_TOLERANCE = 1e-6  # a base column below this (relative, in typical units) is not excited
 NOISE_FLOOR = 1e-6  # relative to a joint's RMS torque: the smallest residual a WLS weight believes
@@ -68,16 +69,18 @@ def _solve(w: np.ndarray, y: np.ndarray):
     return theta, y - w @ theta
 
 
-def least_squares(w_b: np.ndarray, y: np.ndarray, joint_of_row: np.ndarray, ndof: int, typical: np.ndarray,
-                  weighted: bool = True) -> LeastSquares:
+def least_squares(
+    w_b: np.ndarray, y: np.ndarray, joint_of_row: np.ndarray, ndof: int, typical: np.ndarray, weighted: bool = True
+) -> LeastSquares:
     """OLS, then (``weighted``) WLS of ``y = W_b theta``; rows belong to joints ``joint_of_row``,
     ``typical`` the base columns' typical sizes (``excited_columns``)."""
     excited = excited_columns(w_b, typical)
     w = w_b[:, excited]
     rows, cols = w.shape
     theta, residual = _solve(w, y)
-    sigma = np.array([np.sqrt(np.mean(residual[joint_of_row == i] ** 2)) if np.any(joint_of_row == i)
-                      else 0.0 for i in range(ndof)])
+    sigma = np.array(
+        [np.sqrt(np.mean(residual[joint_of_row == i] ** 2)) if np.any(joint_of_row == i) else 0.0 for i in range(ndof)]
+    )
     joint_weight = joint_weights(sigma, y, joint_of_row, ndof) if weighted else np.ones(ndof)
     if weighted:
         weight = joint_weight[joint_of_row]
@@ -86,7 +89,7 @@ def least_squares(w_b: np.ndarray, y: np.ndarray, joint_of_row: np.ndarray, ndof
     variance = float(residual @ residual) / max(rows - cols, 1)
     _, r = np.linalg.qr(w)
     r_inv = scipy.linalg.solve_triangular(r, np.eye(cols))
-    std = np.sqrt(variance * np.sum(r_inv ** 2, axis=1))
+    std = np.sqrt(variance * np.sum(r_inv**2, axis=1))
     full_theta = np.full(w_b.shape[1], np.nan)
     full_std = np.full(w_b.shape[1], np.nan)
     full_theta[excited], full_std[excited] = theta, std
@@ -98,8 +101,9 @@ def least_squares(w_b: np.ndarray, y: np.ndarray, joint_of_row: np.ndarray, ndof
 def joint_weights(sigma: np.ndarray, y: np.ndarray, joint_of_row: np.ndarray, ndof: int) -> np.ndarray:
     """1 / sigma_i, with sigma_i at least ``NOISE_FLOOR`` times the RMS torque of joint i (a residual
     below that is round-off, and weighting by it would only make W ill-conditioned)."""
-    rms = np.array([np.sqrt(np.mean(y[joint_of_row == i] ** 2)) if np.any(joint_of_row == i) else 1.0
-                    for i in range(ndof)])
+    rms = np.array(
+        [np.sqrt(np.mean(y[joint_of_row == i] ** 2)) if np.any(joint_of_row == i) else 1.0 for i in range(ndof)]
+    )
     return 1.0 / np.maximum(sigma, NOISE_FLOOR * np.maximum(rms, 1e-300))
 
 
@@ -115,8 +119,9 @@ def pseudo_inertia(phi, j: int, bmat=np.array):
     (``bmat=np.array``) or an affine cvxpy expression (``bmat=cvxpy.bmat``)."""
     m, hx, hy, hz, jxx, jyy, jzz, jxy, jxz, jyz = (phi[10 * j + k] for k in range(10))
     half = (jxx + jyy + jzz) / 2
-    return bmat([[half - jxx, -jxy, -jxz, hx], [-jxy, half - jyy, -jyz, hy],
-                 [-jxz, -jyz, half - jzz, hz], [hx, hy, hz, m]])
+    return bmat(
+        [[half - jxx, -jxy, -jxz, hx], [-jxy, half - jyy, -jyz, hy], [-jxz, -jyz, half - jzz, hz], [hx, hy, hz, m]]
+    )
 
 
 def physical(phi: np.ndarray, ndof: int, tolerance: float = 1e-9) -> bool:
@@ -125,7 +130,7 @@ def physical(phi: np.ndarray, ndof: int, tolerance: float = 1e-9) -> bool:
         pseudo = pseudo_inertia(phi, j)
         if np.linalg.eigvalsh(pseudo)[0] < -tolerance * max(1.0, float(np.abs(pseudo).max())):
             return False
-    drive = phi[10 * ndof:14 * ndof].reshape(ndof, 4) * [1, 1, 1, -1]  # a torque offset after them is free
+    drive = phi[10 * ndof : 14 * ndof].reshape(ndof, 4) * [1, 1, 1, -1]  # a torque offset after them is free
     return bool(np.all(drive >= -tolerance * max(1.0, float(np.abs(drive).max()))))
 
 
@@ -144,8 +149,9 @@ def _drive_and_body_constraints(cp, phi, ndof: int) -> list:
     return constraints + [phi[drive] >= 0, phi[drive + 1] >= 0, phi[drive + 2] >= 0, phi[drive + 3] <= 0]
 
 
-def consistent(w_weighted: np.ndarray, y_weighted: np.ndarray, base: BaseParameters, ndof: int,
-               prior: np.ndarray) -> Consistent:
+def consistent(
+    w_weighted: np.ndarray, y_weighted: np.ndarray, base: BaseParameters, ndof: int, prior: np.ndarray
+) -> Consistent:
     """The SDPs above for the weighted base regressor (rows x r) and torques (rows).
 
     With ``a = R K`` (W_b = Q R) and its SVD, ``start`` is the least-squares fit closest to the
@@ -174,14 +180,16 @@ def _consistent(cp, w_weighted, y_weighted, base, ndof, prior) -> Consistent:
     if null.size:
         nu = cp.Variable(len(null))
         phi = start + null.T @ nu
-        exact = cp.Problem(cp.Minimize(cp.norm(nu + null @ (start - prior))),
-                           _drive_and_body_constraints(cp, phi, ndof))
+        exact = cp.Problem(
+            cp.Minimize(cp.norm(nu + null @ (start - prior))), _drive_and_body_constraints(cp, phi, ndof)
+        )
         _solve_sdp(cp, exact)
         # any nu within the constraints fits exactly (phi - start lies in what the data do not see);
         # an 'inaccurate' optimum is checked here rather than trusted
         if nu.value is not None and physical(np.array(phi.value, dtype=float), ndof):
-            return Consistent(np.array(phi.value, dtype=float), from_prior,
-                              "least-squares base parameters realised exactly")
+            return Consistent(
+                np.array(phi.value, dtype=float), from_prior, "least-squares base parameters realised exactly"
+            )
     norms = np.linalg.norm(a, axis=0)
     # a column the data do not see keeps its own units (scaling it like the others would blow its variable up)
     column = np.where(norms > NULL_TOLERANCE * norms.max(), 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
@@ -198,8 +206,10 @@ def _consistent(cp, w_weighted, y_weighted, base, ndof, prior) -> Consistent:
         problem = cp.Problem(cp.Minimize(objective), _drive_and_body_constraints(cp, phi, ndof) + extra)
         _solve_sdp(cp, problem)
         if unit.value is None:
-            raise HinfgenError(f"the consistency SDP failed ({problem.status}); the data may not excite the "
-                               "robot enough (see the relative standard deviations)")
+            raise HinfgenError(
+                f"the consistency SDP failed ({problem.status}); the data may not excite the "
+                "robot enough (see the relative standard deviations)"
+            )
         return np.array(phi.value, dtype=float), str(problem.status)
 
     best, solved = around(start, lambda phi, misfit: (misfit, []))

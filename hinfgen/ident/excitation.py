@@ -9,6 +9,7 @@ so ``qd_i = sum_l a_il cos(w_f l t) + b_il sin(w_f l t)`` and
 ``scaled_condition_number`` (columns of W_b at unit norm) and the ``margins`` to every limit,
 the ramp-in's included (``ramp_in``: how the generated program starts it from any posture).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -63,9 +64,9 @@ def blend(tau, ramp_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The quintic blend s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 at tau = t / T (clipped to [0, 1])
     and its time derivatives s', s'' (1/s, 1/s^2): the generated ``<p>_traj`` from 0 to 1 in T."""
     tau = np.clip(np.asarray(tau, float), 0.0, 1.0)
-    s = tau ** 3 * (10 - tau * (15 - 6 * tau))
-    sd = tau ** 2 * (30 - tau * (60 - 30 * tau)) / ramp_time
-    sdd = tau * (60 - tau * (180 - 120 * tau)) / ramp_time ** 2
+    s = tau**3 * (10 - tau * (15 - 6 * tau))
+    sd = tau**2 * (30 - tau * (60 - 30 * tau)) / ramp_time
+    sdd = tau * (60 - tau * (180 - 120 * tau)) / ramp_time**2
     return s, sd, sdd
 
 
@@ -80,8 +81,14 @@ def ramp_in(fourier: Fourier, start, t, ramp_time: float | None = None):
     return start + s * away, s * qd + sd * away, s * qdd + 2 * sd * qd + sdd * away
 
 
-def write_excitation(path: Path, robot_name: str, fourier: Fourier, condition_number: float,
-                     margins: dict, scaled_condition_number: float | None = None) -> None:
+def write_excitation(
+    path: Path,
+    robot_name: str,
+    fourier: Fourier,
+    condition_number: float,
+    margins: dict,
+    scaled_condition_number: float | None = None,
+) -> None:
     """The excitation file; ``condition_number`` is cond(W_b), ``scaled_condition_number`` that of
     W_b with unit-norm columns (independent of the parameters' units)."""
     data = {
@@ -96,9 +103,11 @@ def write_excitation(path: Path, robot_name: str, fourier: Fourier, condition_nu
         **({} if scaled_condition_number is None else {"scaled_condition_number": float(scaled_condition_number)}),
         "margins": margins,
     }
-    text = ("# Excitation trajectory (hinfgen excite): Swevers' Fourier form, q_i(t) = q_i0 + sum_l\n"
-            "# [a_il/(omega_f l) sin(omega_f l t) - b_il/(omega_f l) cos(omega_f l t)]; starts at rest.\n"
-            + yaml.safe_dump(data, sort_keys=False))
+    text = (
+        "# Excitation trajectory (hinfgen excite): Swevers' Fourier form, q_i(t) = q_i0 + sum_l\n"
+        "# [a_il/(omega_f l) sin(omega_f l t) - b_il/(omega_f l) cos(omega_f l t)]; starts at rest.\n"
+        + yaml.safe_dump(data, sort_keys=False)
+    )
     write_file(path, text)
 
 
@@ -119,8 +128,9 @@ def read_excitation(path: Path, ndof: int, robot_name: str | None = None) -> Fou
         if key not in data:
             bad("", f"missing required field '{key}'")
     if robot_name is not None and data.get("robot") != robot_name:
-        bad("robot" if "robot" in data else "", f"the excitation is for robot {data.get('robot')!r}, "
-            f"not {robot_name!r}")
+        bad(
+            "robot" if "robot" in data else "", f"the excitation is for robot {data.get('robot')!r}, not {robot_name!r}"
+        )
     if problems:
         raise InputFileError(problems)
     omega = data["omega_f"]

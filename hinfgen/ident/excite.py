@@ -9,6 +9,7 @@ position, velocity, acceleration and torque limits (``exciteconstraints``); a fi
 outside them is scaled down about q0. ``random_excitation`` is the baseline: a random
 trajectory of the same form, scaled to the largest amplitude within the same limits.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -19,13 +20,13 @@ import numpy as np
 import scipy.optimize
 from threadpoolctl import threadpool_limits
 
-from . import baseparams
-from ..util.errors import HinfgenError
-from .excitation import Fourier, ramp_in
-from .excitecriterion import Criterion
-from .exciteconstraints import feasible, limit_constraint, rest_constraint, torque_constraint
-from .excitemaps import fourier_maps, ramp_maps, rest_matrix, unpack
 from ..robot.model import Robot
+from ..util.errors import HinfgenError
+from . import baseparams
+from .excitation import Fourier, ramp_in
+from .exciteconstraints import feasible, limit_constraint, rest_constraint, torque_constraint
+from .excitecriterion import Criterion
+from .excitemaps import fourier_maps, ramp_maps, rest_matrix, unpack
 from .regressor import Regressor, build_regressor, standard_parameters
 
 POINTS = 100  # instants per period where W_b and the limits are evaluated
@@ -43,25 +44,37 @@ class ExcitationLimits:
     torque: np.ndarray | None  # (n,) or None when the robot gives none
 
 
-def limits_of(robot: Robot, max_velocity: float | None = None, max_acceleration: float | None = None,
-              default_acceleration_factor: float = 2.0) -> ExcitationLimits:
+def limits_of(
+    robot: Robot,
+    max_velocity: float | None = None,
+    max_acceleration: float | None = None,
+    default_acceleration_factor: float = 2.0,
+) -> ExcitationLimits:
     """The limits from the robot file, velocity and acceleration overridable; refuse what is missing."""
     missing = [j.name for j in robot.joints if j.limits.position is None]
     if missing:
-        raise HinfgenError(f"{robot.name}: joints {', '.join(missing)} have no position limits "
-                           "(limits.position in the robot file); an excitation must stay inside them")
+        raise HinfgenError(
+            f"{robot.name}: joints {', '.join(missing)} have no position limits "
+            "(limits.position in the robot file); an excitation must stay inside them"
+        )
     velocity = []
     for joint in robot.joints:
         v = max_velocity if max_velocity is not None else joint.limits.velocity
         if v is None:
-            raise HinfgenError(f"{robot.name}: joint {joint.name} has no velocity limit (limits.velocity in "
-                               "the robot file); give --max-velocity")
+            raise HinfgenError(
+                f"{robot.name}: joint {joint.name} has no velocity limit (limits.velocity in "
+                "the robot file); give --max-velocity"
+            )
         velocity.append(v)
     velocity = np.array(velocity, float)
-    acceleration = (np.full(robot.ndof, max_acceleration) if max_acceleration is not None
-                    else default_acceleration_factor * velocity)
-    return ExcitationLimits(np.array([j.limits.position for j in robot.joints], float), velocity, acceleration,
-                            robot.torque_limits)
+    acceleration = (
+        np.full(robot.ndof, max_acceleration)
+        if max_acceleration is not None
+        else default_acceleration_factor * velocity
+    )
+    return ExcitationLimits(
+        np.array([j.limits.position for j in robot.joints], float), velocity, acceleration, robot.torque_limits
+    )
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -120,8 +133,11 @@ def _check_start(robot: Robot, limits: ExcitationLimits, start) -> np.ndarray | 
     start = np.asarray(start, float)
     if start.shape != (robot.ndof,) or not np.all(np.isfinite(start)):
         raise HinfgenError(f"the starting posture must be {robot.ndof} finite numbers, got {start.tolist()}")
-    outside = [robot.joints[i].name for i in range(robot.ndof)
-               if not limits.position[i, 0] <= start[i] <= limits.position[i, 1]]
+    outside = [
+        robot.joints[i].name
+        for i in range(robot.ndof)
+        if not limits.position[i, 0] <= start[i] <= limits.position[i, 1]
+    ]
     if outside:
         raise HinfgenError(f"the starting posture is outside the position limits of {', '.join(outside)}")
     return start
@@ -138,8 +154,15 @@ def problem_of(robot: Robot, limits: ExcitationLimits, period: float, harmonics:
     if limits.torque is not None:
         constraints.append(torque_constraint(reg, robot, maps, limits.torque, keep))
     constraints.append(rest_constraint(n, harmonics))
-    return Problem(n, harmonics, omega, reg, Criterion(reg, baseparams.numeric(reg), maps), constraints,
-                   limits.position.mean(axis=1))
+    return Problem(
+        n,
+        harmonics,
+        omega,
+        reg,
+        Criterion(reg, baseparams.numeric(reg), maps),
+        constraints,
+        limits.position.mean(axis=1),
+    )
 
 
 def _random_coefficients(problem: Problem, limits: ExcitationLimits, seed: int) -> np.ndarray:
@@ -162,8 +185,10 @@ def _random_coefficients(problem: Problem, limits: ExcitationLimits, seed: int) 
     fourier = problem.fourier(x)
     q, qd, qdd = fourier.evaluate(np.linspace(0, fourier.period, CHECK_POINTS, endpoint=False))
     room = np.minimum(limits.position[:, 1] - q0, q0 - limits.position[:, 0])
-    joint = np.min([room / np.abs(q - q0).max(0), limits.velocity / np.abs(qd).max(0),
-                    limits.acceleration / np.abs(qdd).max(0)], axis=0)
+    joint = np.min(
+        [room / np.abs(q - q0).max(0), limits.velocity / np.abs(qd).max(0), limits.acceleration / np.abs(qdd).max(0)],
+        axis=0,
+    )
     return np.concatenate([x[:n], (x[n:].reshape(2, n, harmonics) * joint[:, None]).reshape(-1)])
 
 
@@ -192,13 +217,20 @@ def _shrunk_into_limits(problem: Problem, x: np.ndarray) -> tuple[np.ndarray, in
     """SLSQP's last iterate, scaled down about q0 until it is within the limits (at most SHRINK_STEPS)."""
     x, shrunk = x.copy(), 0
     while not problem.feasible(x) and shrunk < SHRINK_STEPS:
-        x[problem.n:] *= SHRINK
+        x[problem.n :] *= SHRINK
         shrunk += 1
     return x, shrunk
 
 
-def random_excitation(robot: Robot, limits: ExcitationLimits, period: float, harmonics: int, seed: int,
-                      start=None, problem: Problem | None = None) -> Excitation:
+def random_excitation(
+    robot: Robot,
+    limits: ExcitationLimits,
+    period: float,
+    harmonics: int,
+    seed: int,
+    start=None,
+    problem: Problem | None = None,
+) -> Excitation:
     """The baseline: random coefficients of the same form (at rest at t = 0, 1/l decay of the
     harmonics), scaled to the largest amplitude within the same limits."""
     begin = time.perf_counter()
@@ -206,24 +238,42 @@ def random_excitation(robot: Robot, limits: ExcitationLimits, period: float, har
     x = _largest_within_limits(problem, _random_coefficients(problem, limits, 1000 + seed))
     plain, scaled = problem.criterion.condition_numbers(x)
     fourier = problem.fourier(x)
-    return Excitation(fourier, plain, scaled, margins_of(robot, fourier, limits, problem.regressor, start),
-                      [(seed, scaled, 0, True)], time.perf_counter() - begin)
+    return Excitation(
+        fourier,
+        plain,
+        scaled,
+        margins_of(robot, fourier, limits, problem.regressor, start),
+        [(seed, scaled, 0, True)],
+        time.perf_counter() - begin,
+    )
 
 
 def _one_seed(problem: Problem, limits: ExcitationLimits, seed: int, max_iterations: int):
     x0 = _largest_within_limits(problem, _random_coefficients(problem, limits, seed))
-    x0[problem.n:] /= 1.5  # start inside the limits, not on them
-    result = scipy.optimize.minimize(problem.criterion, x0, jac=True, method="SLSQP",
-                                     constraints=problem.constraints,
-                                     options={"maxiter": max_iterations, "ftol": 1e-6})
+    x0[problem.n :] /= 1.5  # start inside the limits, not on them
+    result = scipy.optimize.minimize(
+        problem.criterion,
+        x0,
+        jac=True,
+        method="SLSQP",
+        constraints=problem.constraints,
+        options={"maxiter": max_iterations, "ftol": 1e-6},
+    )
     x, shrunk = _shrunk_into_limits(problem, result.x)
     return x, shrunk, result
 
 
 @threadpool_limits.wrap(limits=1, user_api="blas")  # small SVDs: BLAS threads only cost (15x on 2 loaded cores)
-def optimise(robot: Robot, limits: ExcitationLimits, period: float = 10.0, harmonics: int = 5,
-             seeds: int = 3, max_iterations: int = 50, progress: Callable[[str], None] = lambda _: None,
-             start=None) -> Excitation:
+def optimise(
+    robot: Robot,
+    limits: ExcitationLimits,
+    period: float = 10.0,
+    harmonics: int = 5,
+    seeds: int = 3,
+    max_iterations: int = 50,
+    progress: Callable[[str], None] = lambda _: None,
+    start=None,
+) -> Excitation:
     """The best of ``seeds`` SLSQP runs (``start``: the posture the ramp-in begins at, default the
     excitation's own q(0))."""
     begin = time.perf_counter()
@@ -234,15 +284,24 @@ def optimise(robot: Robot, limits: ExcitationLimits, period: float = 10.0, harmo
         plain, scaled = problem.criterion.condition_numbers(x)
         ok = problem.feasible(x)
         tried.append((seed, scaled, int(result.nit), ok))
-        note = f", amplitude x {SHRINK ** shrunk:.3g} to stay within the limits" if shrunk and ok else ""
-        progress(f"seed {seed}: scaled cond(W_b D) = {scaled:.4g} (plain cond(W_b) = {plain:.4g}) after "
-                 f"{result.nit} SLSQP iterations ({result.message.rstrip('.')}){note}"
-                 f"{'' if ok else ' (outside the limits, discarded)'} ({time.perf_counter() - begin:.1f} s)")
+        note = f", amplitude x {SHRINK**shrunk:.3g} to stay within the limits" if shrunk and ok else ""
+        progress(
+            f"seed {seed}: scaled cond(W_b D) = {scaled:.4g} (plain cond(W_b) = {plain:.4g}) after "
+            f"{result.nit} SLSQP iterations ({result.message.rstrip('.')}){note}"
+            f"{'' if ok else ' (outside the limits, discarded)'} ({time.perf_counter() - begin:.1f} s)"
+        )
         if ok and (best is None or scaled < best[2]):
             best = (x, plain, scaled)
     if best is None:
-        raise HinfgenError("no seed found an excitation within the limits; widen the limits or change "
-                           "--period / --harmonics")
+        raise HinfgenError(
+            "no seed found an excitation within the limits; widen the limits or change --period / --harmonics"
+        )
     fourier = problem.fourier(best[0])
-    return Excitation(fourier, best[1], best[2], margins_of(robot, fourier, limits, problem.regressor, start),
-                      tried, time.perf_counter() - begin)
+    return Excitation(
+        fourier,
+        best[1],
+        best[2],
+        margins_of(robot, fourier, limits, problem.regressor, start),
+        tried,
+        time.perf_counter() - begin,
+    )

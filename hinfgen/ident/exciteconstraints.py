@@ -5,6 +5,7 @@ Each is a ``scipy.optimize`` dict (``fun`` >= 0 or = 0, with its Jacobian). Posi
 and accelerations are affine in the coefficients (``excitemaps``); the torques
 Y(q, q̇, q̈) phi of the nominal model are not, and their Jacobian is CasADi's.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -27,8 +28,10 @@ def limit_constraint(maps: StateMaps, ramp: StateMaps, limits, keep: float) -> d
     blocks = [_both_sides(maps.q, -np.tile(centre, points), np.tile(span, points))]
     for m, n_points in ((maps, points), (ramp, ramp.points)):
         zero = np.zeros(n_points * len(lo))
-        velocity, acceleration = np.tile(keep * limits.velocity, n_points), np.tile(keep * limits.acceleration,
-                                                                                       n_points)
+        velocity, acceleration = (
+            np.tile(keep * limits.velocity, n_points),
+            np.tile(keep * limits.acceleration, n_points),
+        )
         blocks.append(_both_sides(m.qd, zero if m.offset_qd is None else m.offset_qd, velocity))
         blocks.append(_both_sides(m.qdd, zero if m.offset_qdd is None else m.offset_qdd, acceleration))
     matrix = np.vstack([a for a, _ in blocks])
@@ -42,14 +45,16 @@ def torque_constraint(reg: Regressor, robot, maps: StateMaps, torque_limit: np.n
     n, points, nx = reg.ndof, maps.points, maps.q.shape[1]
     phi = standard_parameters(robot)
     q_s, qd_s, qdd_s = (ca.SX.sym(k, n) for k in ("q", "qd", "qdd"))
-    tau_s = ca.mtimes(reg.function(q_s, qd_s, qdd_s), ca.DM(phi[:10 * n]))
+    tau_s = ca.mtimes(reg.function(q_s, qd_s, qdd_s), ca.DM(phi[: 10 * n]))
     value_map = ca.Function("torque", [q_s, qd_s, qdd_s], [tau_s]).map(points, "serial")
-    jacobian_map = ca.Function("torque_jacobian", [q_s, qd_s, qdd_s],
-                               [ca.jacobian(tau_s, ca.vertcat(q_s, qd_s, qdd_s))]).map(points, "serial")
+    jacobian_map = ca.Function(
+        "torque_jacobian", [q_s, qd_s, qdd_s], [ca.jacobian(tau_s, ca.vertcat(q_s, qd_s, qdd_s))]
+    ).map(points, "serial")
     stacked = np.stack([m.reshape(points, n, nx) for m in (maps.q, maps.qd, maps.qdd)], axis=2)  # (k, i, kind, x)
-    drive_phi = phi[10 * n:].reshape(n, 4)
-    drive_rows = (maps.qdd * np.tile(drive_phi[:, 0], points)[:, None]
-                  + maps.qd * np.tile(drive_phi[:, 1], points)[:, None])
+    drive_phi = phi[10 * n :].reshape(n, 4)
+    drive_rows = (
+        maps.qdd * np.tile(drive_phi[:, 0], points)[:, None] + maps.qd * np.tile(drive_phi[:, 1], points)[:, None]
+    )
     bound = np.tile(keep * torque_limit - np.maximum(drive_phi[:, 2], -drive_phi[:, 3]), points)
 
     def states(x):

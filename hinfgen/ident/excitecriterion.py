@@ -14,6 +14,7 @@ Gradient: with S = W D, s_k its singular values and u_k, v_k its singular vector
 d log s_k / d w_j = (v_kj / (s_k |w_j|)) (u_k - s_k v_kj S_j), pulled back through the
 regressor by CasADi's reverse mode (link columns) and the linear maps (drive columns).
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -69,23 +70,24 @@ class Criterion:
         u, s, vt = np.linalg.svd(scaled, full_matrices=False)
         if s[-1] <= 0:
             return 1e3, np.zeros_like(x)
-        return float(np.log(s[0] / s[-1])), self._pull_back(self._d_log_singular(scaled, norms, u, s, vt, 0)
-                                                            - self._d_log_singular(scaled, norms, u, s, vt, -1), x)
+        return float(np.log(s[0] / s[-1])), self._pull_back(
+            self._d_log_singular(scaled, norms, u, s, vt, 0) - self._d_log_singular(scaled, norms, u, s, vt, -1), x
+        )
 
     @staticmethod
     def _d_log_singular(scaled, norms, u, s, vt, k) -> np.ndarray:
         """d log s_k / d W (rows x r)."""
         v = vt[k]
-        return (np.outer(u[:, k], v) - s[k] * scaled * v ** 2) / (s[k] * norms)
+        return (np.outer(u[:, k], v) - s[k] * scaled * v**2) / (s[k] * norms)
 
     def _pull_back(self, g: np.ndarray, x: np.ndarray) -> np.ndarray:
         """The gradient in x of <g, W_b(x)>."""
         n, points = self.n, self.points
         full = np.zeros((points, n, 14 * n))
         full[:, :, self.independent] = g.reshape(points, n, -1)
-        adjoint = full[:, :, :10 * n].transpose(1, 0, 2).reshape(n, points * 10 * n)
+        adjoint = full[:, :, : 10 * n].transpose(1, 0, 2).reshape(n, points * 10 * n)
         grad = np.asarray(self._links_reverse(x, 0, adjoint)).reshape(-1)
-        drive = full[:, :, 10 * n:].reshape(points, n, n, 4)
+        drive = full[:, :, 10 * n :].reshape(points, n, n, 4)
         grad += self.maps.qdd.T @ np.einsum("kii->ki", drive[..., 0]).reshape(-1)
         grad += self.maps.qd.T @ np.einsum("kii->ki", drive[..., 1]).reshape(-1)
         return grad

@@ -5,6 +5,7 @@ instants are ``B x``; the ramp-in from a starting posture q_s (``excitation.ramp
 q_r = q_s + s (q - q_s), s the quintic blend over one ramp time) is affine in x too, and so
 are the start-at-rest conditions q̇(0) = sum_l a_il = 0, q̈(0) = w_f sum_l l b_il = 0.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -39,15 +40,16 @@ def fourier_maps(omega: float, harmonics: int, n: int, t: np.ndarray) -> StateMa
     def block(coef_a, coef_b, offset):
         out = np.zeros((t.size, n, n * (1 + 2 * harmonics)))
         out[:, :, :n] = offset * eye
-        out[:, :, n:n + n * harmonics] = np.einsum("ij,kl->kijl", eye, coef_a).reshape(t.size, n, -1)
-        out[:, :, n + n * harmonics:] = np.einsum("ij,kl->kijl", eye, coef_b).reshape(t.size, n, -1)
+        out[:, :, n : n + n * harmonics] = np.einsum("ij,kl->kijl", eye, coef_a).reshape(t.size, n, -1)
+        out[:, :, n + n * harmonics :] = np.einsum("ij,kl->kijl", eye, coef_b).reshape(t.size, n, -1)
         return out.reshape(t.size * n, -1)
 
     return StateMaps(t, block(s / wl, -c / wl, 1.0), block(c, s, 0.0), block(-s * wl, c * wl, 0.0))
 
 
-def ramp_maps(omega: float, harmonics: int, n: int, ramp_time: float, points: int,
-              start: np.ndarray | None) -> StateMaps:
+def ramp_maps(
+    omega: float, harmonics: int, n: int, ramp_time: float, points: int, start: np.ndarray | None
+) -> StateMaps:
     """q̇_r, q̈_r of the ramp-in at ``points`` instants of [0, ramp_time] (``start`` None: the
     excitation's own q(0)). q_r is a convex combination of q_s and q, so within the position
     limits whenever both are; only q̇_r and q̈_r need constraints."""
@@ -70,12 +72,16 @@ def rest_matrix(n: int, harmonics: int) -> np.ndarray:
     nx = n * (1 + 2 * harmonics)
     rest = np.zeros((2 * n, nx))
     for i in range(n):
-        rest[i, n + i * harmonics:n + (i + 1) * harmonics] = 1.0
+        rest[i, n + i * harmonics : n + (i + 1) * harmonics] = 1.0
         first_b = n + n * harmonics + i * harmonics
-        rest[n + i, first_b:first_b + harmonics] = np.arange(1, harmonics + 1)
+        rest[n + i, first_b : first_b + harmonics] = np.arange(1, harmonics + 1)
     return rest
 
 
 def unpack(x: np.ndarray, n: int, harmonics: int, omega: float) -> Fourier:
-    return Fourier(omega, x[:n].copy(), x[n:n + n * harmonics].reshape(n, harmonics).copy(),
-                   x[n + n * harmonics:].reshape(n, harmonics).copy())
+    return Fourier(
+        omega,
+        x[:n].copy(),
+        x[n : n + n * harmonics].reshape(n, harmonics).copy(),
+        x[n + n * harmonics :].reshape(n, harmonics).copy(),
+    )

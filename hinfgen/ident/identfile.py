@@ -10,16 +10,17 @@ static friction below the new Coulomb friction is raised to it (the header says 
 An ``identification:`` block records, date-free, the data files' hashes, the method, the base
 parameters with their relative standard deviations and the residual and validation RMS.
 """
+
 from __future__ import annotations
 
 import io
 
 import numpy as np
 
+from ..robot.bodies import rot_x, snap, trans
 from ..util import exact
 from ..util.errors import HinfgenError
 from .identify import Identification
-from ..robot.bodies import rot_x, snap, trans
 
 
 def _to_dh_frame(link: dict, convention: str, com, inertia) -> tuple[np.ndarray, np.ndarray]:
@@ -53,10 +54,14 @@ def consistent_values(joint) -> dict:
     """One joint's identified values as written to a robot file: mass, armature and friction
     clipped at 0 and the inertia made positive semidefinite (the SDP's round-off removed);
     ``com`` and ``inertia`` in the model's link frame."""
-    return {"mass": max(float(joint.mass), 0.0), "com": np.array(joint.com, dtype=float),
-            "inertia": _cone(np.array(joint.inertia, dtype=float)), "armature": max(float(joint.armature), 0.0),
-            "viscous": max(float(joint.friction.viscous), 0.0),
-            "coulomb": [max(float(joint.friction.coulomb[0]), 0.0), min(float(joint.friction.coulomb[1]), 0.0)]}
+    return {
+        "mass": max(float(joint.mass), 0.0),
+        "com": np.array(joint.com, dtype=float),
+        "inertia": _cone(np.array(joint.inertia, dtype=float)),
+        "armature": max(float(joint.armature), 0.0),
+        "viscous": max(float(joint.friction.viscous), 0.0),
+        "coulomb": [max(float(joint.friction.coulomb[0]), 0.0), min(float(joint.friction.coulomb[1]), 0.0)],
+    }
 
 
 def _round_trip():
@@ -120,9 +125,11 @@ def identified_yaml(source_text: str, source_name: str, result: Identification, 
         _set_sequence(data, "assumed", [k for k in data["assumed"] if k not in ("com", "inertia", "friction")])
     data["source"] = f"{data.get('source', source_name)} Inertial parameters, armature and friction: identified."
     data["identification"] = record(result, method)
-    header = ["# Identified by hinfgen identify from the robot file " + source_name + ":",
-              "# every link's mass, com, inertia, armature and friction are the physically consistent",
-              "# estimate from the measurements listed under identification (sha256 of each file)."]
+    header = [
+        "# Identified by hinfgen identify from the robot file " + source_name + ":",
+        "# every link's mass, com, inertia, armature and friction are the physically consistent",
+        "# estimate from the measurements listed under identification (sha256 of each file).",
+    ]
     header += [f"# Note: {note}." for note in notes]
     text = io.StringIO()
     yaml_rt.dump(data, text)
@@ -134,9 +141,15 @@ def record(result: Identification, method: str) -> dict:
     ls = result.least_squares
     theta_c = result.theta_consistent
     labels = result.base.labels()
-    base = [{"parameter": label, "least_squares": None if np.isnan(t) else float(t),
-             "relative_std_percent": None if np.isnan(r) else float(r), "consistent": float(c)}
-            for label, t, r, c in zip(labels, ls.theta, ls.relative_std, theta_c)]
+    base = [
+        {
+            "parameter": label,
+            "least_squares": None if np.isnan(t) else float(t),
+            "relative_std_percent": None if np.isnan(r) else float(r),
+            "consistent": float(c),
+        }
+        for label, t, r, c in zip(labels, ls.theta, ls.relative_std, theta_c)
+    ]
     out = {
         "method": method,
         "data": [{"file": f, "sha256": h} for f, h in result.data],
@@ -149,10 +162,21 @@ def record(result: Identification, method: str) -> dict:
         **({} if result.torque_offset is None else {"torque_offset": _numbers(result.torque_offset)}),
         "residual_rms": _numbers(result.residual_rms),
         "residual_rms_least_squares": _numbers(result.residual_rms_ls),
-        "validation": [{"file": v.file, "sha256": v.sha256, "rms": _numbers(v.rms),
-                        "relative_rms": _numbers(v.relative_rms), "total_relative": v.total_relative,
-                        "least_squares": {"rms": _numbers(v.rms_ls), "relative_rms": _numbers(v.relative_rms_ls),
-                                          "total_relative": v.total_relative_ls},
-                        "cost_of_consistency": v.cost_of_consistency} for v in result.validations],
+        "validation": [
+            {
+                "file": v.file,
+                "sha256": v.sha256,
+                "rms": _numbers(v.rms),
+                "relative_rms": _numbers(v.relative_rms),
+                "total_relative": v.total_relative,
+                "least_squares": {
+                    "rms": _numbers(v.rms_ls),
+                    "relative_rms": _numbers(v.relative_rms_ls),
+                    "total_relative": v.total_relative_ls,
+                },
+                "cost_of_consistency": v.cost_of_consistency,
+            }
+            for v in result.validations
+        ],
     }
     return out

@@ -7,6 +7,7 @@ measurements -> ``preprocess`` (resample, zero-phase filter, differentiate, para
 The Coulomb columns are filtered in parallel with tau (``preprocess``), so no sample near
 q̇ = 0 has to be dropped.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -16,10 +17,10 @@ from typing import Callable
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from . import baseparams, estimation
-from ..util.errors import HinfgenError
-from .measurements import Measurement
 from ..robot.model import Robot
+from ..util.errors import HinfgenError
+from . import baseparams, estimation
+from .measurements import Measurement
 from .preprocess import Samples, prepare
 from .regressor import Regressor, build_regressor, robot_with_parameters, standard_parameters
 
@@ -31,7 +32,7 @@ def rms_error(predicted: np.ndarray, measured: np.ndarray) -> np.ndarray:
 
 def relative_rms_error(predicted: np.ndarray, measured: np.ndarray) -> np.ndarray:
     """Per joint RMS of the error over the RMS of the measured torque, (n,)."""
-    return rms_error(predicted, measured) / np.sqrt(np.mean(measured ** 2, axis=0))
+    return rms_error(predicted, measured) / np.sqrt(np.mean(measured**2, axis=0))
 
 
 def total_relative_error(predicted: np.ndarray, measured: np.ndarray) -> float:
@@ -103,7 +104,7 @@ class Identification:
     def torque_offset(self) -> np.ndarray | None:
         """(n,) the identified torque offsets, or None when they were not identified."""
         n = self.robot.ndof
-        return self.consistent.phi[14 * n:] if self.consistent.phi.size > 14 * n else None
+        return self.consistent.phi[14 * n :] if self.consistent.phi.size > 14 * n else None
 
     def inseparable_report(self) -> list[str]:
         """One line per inseparable drive parameter: which, why, and what was done."""
@@ -111,15 +112,25 @@ class Identification:
         prior = standard_parameters(self.prior)
         out = []
         for k, groups in self.inseparable.items():
-            kind = {"Ia": "armature", "Fv": "viscous friction", "Fc+": "Coulomb friction Tc+",
-                    "Fc-": "Coulomb friction Tc-", "offset": "torque offset"}[names[k].rsplit("_", 1)[0]]
+            kind = {
+                "Ia": "armature",
+                "Fv": "viscous friction",
+                "Fc+": "Coulomb friction Tc+",
+                "Fc-": "Coulomb friction Tc-",
+                "offset": "torque offset",
+            }[names[k].rsplit("_", 1)[0]]
             joint = names[k].rsplit("_", 1)[1]
             seen = "; ".join(groups) if groups else "nothing (it never acts)"
             kept = self.kept_prior and k < prior.size
-            done = (f"left at the input file's value {prior[k]:.4g} (--keep-prior)" if kept
-                    else "regrouped: set to 0, the combination is carried by the parameters it is grouped with")
-            out.append(f"joint {joint}: the {kind} ({names[k]}) cannot be separated by any data: it acts only "
-                       f"through {seen}; {done}")
+            done = (
+                f"left at the input file's value {prior[k]:.4g} (--keep-prior)"
+                if kept
+                else "regrouped: set to 0, the combination is carried by the parameters it is grouped with"
+            )
+            out.append(
+                f"joint {joint}: the {kind} ({names[k]}) cannot be separated by any data: it acts only "
+                f"through {seen}; {done}"
+            )
         return out
 
     @property
@@ -161,9 +172,15 @@ def _regrouped(prior: np.ndarray, base: baseparams.BaseParameters, indices: list
 
 
 @threadpool_limits.wrap(limits=1, user_api="blas")  # tall-thin least squares: BLAS threads only cost
-def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: list[Measurement] = (),
-             progress: Callable[[str], None] = lambda _: None, torque_offset: bool = False,
-             keep_prior: bool = False) -> Identification:
+def identify(
+    robot: Robot,
+    data: list[Measurement],
+    cutoff: float,
+    validate: list[Measurement] = (),
+    progress: Callable[[str], None] = lambda _: None,
+    torque_offset: bool = False,
+    keep_prior: bool = False,
+) -> Identification:
     """``torque_offset``: the measured torques carry a constant offset per joint (motor currents
     times the drive gains usually do), identified with the other parameters (``offset_i``, last in
     phi, unconstrained); it is not part of the identified robot. Without it an offset can only
@@ -182,9 +199,11 @@ def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: lis
     w, y, joint = _rows(reg, samples, torque_offset)
     w_b = w[:, base.independent]
     if w_b.shape[0] < 2 * base.rank:
-        raise HinfgenError(f"{samples.count} samples give {w_b.shape[0]} regression rows, too few for the "
-                           f"{base.rank} base parameters of {robot.name} (at least {2 * base.rank} rows are "
-                           "needed; record a longer experiment)")
+        raise HinfgenError(
+            f"{samples.count} samples give {w_b.shape[0]} regression rows, too few for the "
+            f"{base.rank} base parameters of {robot.name} (at least {2 * base.rank} rows are "
+            "needed; record a longer experiment)"
+        )
     progress(f"least squares: {w_b.shape[0]} rows, {base.rank} base parameters")
     ls = estimation.least_squares(w_b, y, joint, n, base.scale)
     weight = ls.joint_weight[joint]
@@ -194,7 +213,7 @@ def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: lis
     if not keep_prior:
         prior = _regrouped(prior, base, list(inseparable))
     sdp = estimation.consistent(w_b * weight[:, None], y * weight, base, n, prior)
-    identified = robot_with_parameters(robot, sdp.phi[:14 * n])
+    identified = robot_with_parameters(robot, sdp.phi[: 14 * n])
     fitted = _rows_of(reg, samples, torque_offset) @ sdp.phi
     residual = fitted - samples.tau
     theta_ls = np.where(ls.excited, ls.theta, base.K @ prior)
@@ -203,7 +222,21 @@ def identify(robot: Robot, data: list[Measurement], cutoff: float, validate: lis
     for m, s in checks:
         rows = _rows_of(reg, s, torque_offset)
         validations.append(Validation(m.file, m.sha256, s.tau, rows @ sdp.phi, rows[:, :, base.independent] @ theta_ls))
-    return Identification(identified, robot, base, ls, sdp, [(m.file, m.sha256) for m in data], w_b.shape[0],
-                          np.sqrt(np.mean(residual ** 2, axis=0)), samples.tau, fitted, fitted_ls, validations,
-                          samples.notes + tuple(n for _, s in checks for n in s.notes),
-                          time.perf_counter() - start, inseparable, keep_prior)
+    return Identification(
+        identified,
+        robot,
+        base,
+        ls,
+        sdp,
+        [(m.file, m.sha256) for m in data],
+        w_b.shape[0],
+        np.sqrt(np.mean(residual**2, axis=0)),
+        samples.tau,
+        fitted,
+        fitted_ls,
+        validations,
+        samples.notes + tuple(n for _, s in checks for n in s.notes),
+        time.perf_counter() - start,
+        inseparable,
+        keep_prior,
+    )

@@ -4,6 +4,7 @@ The figure: measured against predicted torque per joint on the validation data (
 ``--validate``, on the identification data), and the histogram of the residuals. Matplotlib's
 object API with the Agg canvas, like ``plots.py``.
 """
+
 from __future__ import annotations
 
 import io
@@ -27,13 +28,19 @@ def table(result: Identification) -> str:
         short = label if len(label) <= 58 else label[:55] + "..."
         lines.append(f"{short:<58} {theta:>12.5g} {r:>9.3g} {c:>12.5g}{flag}")
     lines.append(f"cond(W_b) = {ls.condition_number:.4g} with unit-norm columns, on {result.rows} rows")
-    lines.append(f"residual RMS per joint: consistent {_joints(result.residual_rms, '.3g')}; "
-                 f"{ls.method} {_joints(result.residual_rms_ls, '.3g')}")
+    lines.append(
+        f"residual RMS per joint: consistent {_joints(result.residual_rms, '.3g')}; "
+        f"{ls.method} {_joints(result.residual_rms_ls, '.3g')}"
+    )
     for v in result.validations:
-        lines.append(f"validation {v.file}, relative RMS per joint: consistent {_percent(v.relative_rms)}; "
-                     f"{ls.method} {_percent(v.relative_rms_ls)}")
-        lines.append(f"  all joints: consistent {100 * v.total_relative:.3f} %, {ls.method} (unconstrained) "
-                     f"{100 * v.total_relative_ls:.3f} %: consistency costs x {v.cost_of_consistency:.4f}")
+        lines.append(
+            f"validation {v.file}, relative RMS per joint: consistent {_percent(v.relative_rms)}; "
+            f"{ls.method} {_percent(v.relative_rms_ls)}"
+        )
+        lines.append(
+            f"  all joints: consistent {100 * v.total_relative:.3f} %, {ls.method} (unconstrained) "
+            f"{100 * v.total_relative_ls:.3f} %: consistency costs x {v.cost_of_consistency:.4f}"
+        )
     return "\n".join(lines)
 
 
@@ -71,7 +78,7 @@ def figure(result: Identification, measured: np.ndarray, predicted: np.ndarray, 
         if i == 0:
             ax.legend(fontsize=7)
     ax = fig.add_subplot(rows, 1, rows)
-    residual = (predicted - measured) / np.maximum(np.sqrt(np.mean(measured ** 2, axis=0)), 1e-300)
+    residual = (predicted - measured) / np.maximum(np.sqrt(np.mean(measured**2, axis=0)), 1e-300)
     ax.hist(residual.reshape(-1), bins=60, color="#2e8b57")
     ax.set_xlabel("residual / RMS torque of its joint", fontsize=8)
     ax.set_ylabel("samples", fontsize=8)

@@ -18,6 +18,7 @@ moving joint of the chain between ``--base`` and ``--tip`` (``robot/urdf.py``):
   block of the YAML file (``identfile.record``), and a date-free comment before ``<robot>`` says
   what was replaced.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -41,9 +42,21 @@ def _inertial(etree, mass: float, com, inertia) -> object:
     inertial = etree.Element("inertial")
     etree.SubElement(inertial, "origin", xyz=" ".join(_number(v) for v in com), rpy="0 0 0")
     etree.SubElement(inertial, "mass", value=_number(mass))
-    etree.SubElement(inertial, "inertia", {name: _number(inertia[i][j]) for name, (i, j) in
-                                           (("ixx", (0, 0)), ("ixy", (0, 1)), ("ixz", (0, 2)),
-                                            ("iyy", (1, 1)), ("iyz", (1, 2)), ("izz", (2, 2)))})
+    etree.SubElement(
+        inertial,
+        "inertia",
+        {
+            name: _number(inertia[i][j])
+            for name, (i, j) in (
+                ("ixx", (0, 0)),
+                ("ixy", (0, 1)),
+                ("ixz", (0, 2)),
+                ("iyy", (1, 1)),
+                ("iyz", (1, 2)),
+                ("izz", (2, 2)),
+            )
+        },
+    )
     return inertial
 
 
@@ -73,8 +86,7 @@ def _in_comment(name: str) -> str:
     return name.replace("--", "- -")  # an XML comment must not hold "--"
 
 
-def identified_urdf(path: str | Path, base: str | None, tip: str | None, result: Identification,
-                    method: str) -> bytes:
+def identified_urdf(path: str | Path, base: str | None, tip: str | None, result: Identification, method: str) -> bytes:
     from lxml import etree
 
     chain = read_chain(path, base, tip)
@@ -99,8 +111,10 @@ def identified_urdf(path: str | Path, base: str | None, tip: str | None, result:
             _replace(element, "dynamics", dynamics)
         dynamics.set("damping", _number(values["viscous"]))
         dynamics.set("friction", _number((tc_plus - tc_minus) / 2))
-        for tag, attributes in (("armature", {"value": _number(values["armature"])}),
-                                ("coulomb", {"positive": _number(tc_plus), "negative": _number(tc_minus)})):
+        for tag, attributes in (
+            ("armature", {"value": _number(values["armature"])}),
+            ("coulomb", {"positive": _number(tc_plus), "negative": _number(tc_minus)}),
+        ):
             new = etree.Element(ns + tag, attributes, nsmap={"hinfgen": EXTENSION_NS})
             _replace(element, ns + tag, new)
     block = etree.Element(ns + "identification", {"format": "yaml"}, nsmap={"hinfgen": EXTENSION_NS})
@@ -114,9 +128,13 @@ def identified_urdf(path: str | Path, base: str | None, tip: str | None, result:
         "friction> are the physically consistent estimate (links fixed to a moving link carry a zero "
         "<inertial>: the whole body is on the moving link); <hinfgen:armature> and <hinfgen:coulomb> "
         "(the Coulomb pair; friction= is its mean) and <hinfgen:identification> (data hashes, method, "
-        "base parameters, RMS) are hinfgen's extension elements (docs/urdf.md). ")
+        "base parameters, RMS) are hinfgen's extension elements (docs/urdf.md). "
+    )
     # the comments before <robot> are kept, except the header of an earlier identification
-    before = [e for e in reversed(list(root.itersiblings(preceding=True)))
-              if not (isinstance(e, etree._Comment) and (e.text or "").startswith(HEADER))]
+    before = [
+        e
+        for e in reversed(list(root.itersiblings(preceding=True)))
+        if not (isinstance(e, etree._Comment) and (e.text or "").startswith(HEADER))
+    ]
     parts = [b'<?xml version="1.0" encoding="utf-8"?>'] + [etree.tostring(e).strip() for e in before + [header]]
     return b"\n".join(parts + [etree.tostring(root, encoding="utf-8")]) + b"\n"

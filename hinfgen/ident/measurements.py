@@ -7,6 +7,7 @@ other columns are ignored. A real controller's log jitters, so ``uniform`` resam
 file onto the uniform grid of its median step (linear interpolation) and says so.
 Every problem names the file, the line and the column.
 """
+
 from __future__ import annotations
 
 import csv
@@ -51,13 +52,22 @@ def _columns(header: list[str], file: str, ndof: int) -> dict[str, int]:
     index = {name.strip(): k for k, name in enumerate(header)}
     joints = {int(m.group(1)) for name in index for m in [re.fullmatch(r"q(\d+)", name)] if m}
     if joints and max(joints) != ndof and "q1" in index:
-        _fail(file, 1, "", f"has q1..q{max(joints)}: a log of a robot with {max(joints)} joints, "
-              f"but this robot has {ndof}")
+        _fail(
+            file,
+            1,
+            "",
+            f"has q1..q{max(joints)}: a log of a robot with {max(joints)} joints, but this robot has {ndof}",
+        )
     needed = ["time"] + [f"q{i}" for i in range(1, ndof + 1)] + [f"tau{i}" for i in range(1, ndof + 1)]
     missing = [name for name in needed if name not in index]
     if missing:
-        _fail(file, 1, "", f"missing column(s) {', '.join(missing)}; a measurement file needs time, "
-              f"q1..q{ndof}, tau1..tau{ndof} (optional qd1..qd{ndof}, qdd1..qdd{ndof})")
+        _fail(
+            file,
+            1,
+            "",
+            f"missing column(s) {', '.join(missing)}; a measurement file needs time, "
+            f"q1..q{ndof}, tau1..tau{ndof} (optional qd1..qd{ndof}, qdd1..qdd{ndof})",
+        )
     for prefix in ("qd", "qdd"):
         present = [f"{prefix}{i}" for i in range(1, ndof + 1) if f"{prefix}{i}" in index]
         if present and len(present) != ndof:
@@ -101,8 +111,9 @@ def read_measurement(path: str | Path, ndof: int) -> Measurement:
         names = [f"{prefix}{i}" for i in range(1, ndof + 1)]
         return np.stack([block[n] for n in names], axis=1) if names[0] in block else None
 
-    return Measurement(file, hashlib.sha256(raw).hexdigest(), time, joints("q"), joints("tau"),
-                       joints("qd"), joints("qdd"))
+    return Measurement(
+        file, hashlib.sha256(raw).hexdigest(), time, joints("q"), joints("tau"), joints("qd"), joints("qdd")
+    )
 
 
 def uniform(measurement: Measurement) -> Measurement:
@@ -120,10 +131,19 @@ def uniform(measurement: Measurement) -> Measurement:
             return None
         return np.stack([np.interp(grid, measurement.time, values[:, i]) for i in range(values.shape[1])], axis=1)
 
-    note = (f"resampled onto a uniform {1e3 * step:.4g} ms grid (time steps varied from "
-            f"{1e3 * steps.min():.4g} to {1e3 * steps.max():.4g} ms)")
-    return dataclasses.replace(measurement, time=grid, q=resample(measurement.q), tau=resample(measurement.tau),
-                               qd=resample(measurement.qd), qdd=resample(measurement.qdd), note=note)
+    note = (
+        f"resampled onto a uniform {1e3 * step:.4g} ms grid (time steps varied from "
+        f"{1e3 * steps.min():.4g} to {1e3 * steps.max():.4g} ms)"
+    )
+    return dataclasses.replace(
+        measurement,
+        time=grid,
+        q=resample(measurement.q),
+        tau=resample(measurement.tau),
+        qd=resample(measurement.qd),
+        qdd=resample(measurement.qdd),
+        note=note,
+    )
 
 
 def held_torque_at_samples(tau: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ regressor columns are computed from the filtered states, not filtered themselves
 harmonics (a nonlinear arm's reach several times the excitation's highest frequency) must lie
 well below the cut-off, or the filter's gain there (1 - (f/fc)^8 for this filter) biases the fit.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -48,8 +49,10 @@ class Samples:
 
     @staticmethod
     def join(parts: list["Samples"]) -> "Samples":
-        return Samples(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("q", "qd", "qdd", "tau", "coulomb")),
-                       notes=tuple(n for p in parts for n in p.notes))
+        return Samples(
+            *(np.concatenate([getattr(p, f) for p in parts]) for f in ("q", "qd", "qdd", "tau", "coulomb")),
+            notes=tuple(n for p in parts for n in p.notes),
+        )
 
 
 def _derivative(values: np.ndarray, step: float) -> np.ndarray:
@@ -65,13 +68,17 @@ def prepare(measurement: Measurement, cutoff: float) -> Samples:
     step = float(m.time[1] - m.time[0])
     nyquist = 0.5 / step
     if not 0 < cutoff < nyquist:
-        raise HinfgenError(f"{m.file}: the filter cut-off {cutoff:g} Hz must be below the Nyquist frequency "
-                           f"{nyquist:.4g} Hz of its {1e3 * step:.4g} ms sampling; choose a lower --cutoff")
+        raise HinfgenError(
+            f"{m.file}: the filter cut-off {cutoff:g} Hz must be below the Nyquist frequency "
+            f"{nyquist:.4g} Hz of its {1e3 * step:.4g} ms sampling; choose a lower --cutoff"
+        )
     b, a = scipy.signal.butter(ORDER, cutoff / nyquist)
     trim = int(np.ceil(TRIM_PERIODS / (cutoff * step)))
     if m.samples <= 2 * trim + 4:
-        raise HinfgenError(f"{m.file}: {m.samples} samples over {m.time[-1] - m.time[0]:.4g} s is too short "
-                           f"for a {cutoff:g} Hz filter (it needs more than {2 * trim + 4})")
+        raise HinfgenError(
+            f"{m.file}: {m.samples} samples over {m.time[-1] - m.time[0]:.4g} s is too short "
+            f"for a {cutoff:g} Hz filter (it needs more than {2 * trim + 4})"
+        )
 
     def smooth(values):
         return scipy.signal.filtfilt(b, a, values, axis=0, padlen=min(m.samples - 1, 2 * trim))

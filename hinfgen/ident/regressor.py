@@ -19,6 +19,7 @@ symbols, the unit parameters are numbers that fold away, and one CasADi function
 the n x 10n block (upper block-triangular: joint i sees links j >= i only) at many states.
 Static friction, the Stribeck curve and a dead zone are not in the model (not linear).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -29,7 +30,7 @@ import numpy as np
 
 from ..dynamics import kinematics
 from ..dynamics.inertia import LinkInertia
-from ..robot.model import Friction, Joint, Robot
+from ..robot.model import Friction, Robot
 
 LINK_PARAMETERS = ("m", "mx", "my", "mz", "Jxx", "Jyy", "Jzz", "Jxy", "Jxz", "Jyz")
 DRIVE_PARAMETERS = ("Ia", "Fv", "Fc+", "Fc-")
@@ -39,8 +40,9 @@ _INERTIA_ENTRIES = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 def parameter_names(robot: Robot) -> list[str]:
     """Names of the standard parameters, e.g. ``Jzz_3`` (link 3), ``Fc+_2`` (joint 2), 1-based."""
     n = robot.ndof
-    return ([f"{p}_{j + 1}" for j in range(n) for p in LINK_PARAMETERS]
-            + [f"{p}_{i + 1}" for i in range(n) for p in DRIVE_PARAMETERS])
+    return [f"{p}_{j + 1}" for j in range(n) for p in LINK_PARAMETERS] + [
+        f"{p}_{i + 1}" for i in range(n) for p in DRIVE_PARAMETERS
+    ]
 
 
 def _link_vector(mass: float, first_moment, inertia) -> list[float]:
@@ -63,7 +65,7 @@ def standard_parameters(robot: Robot) -> np.ndarray:
 
 def split_link(phi: np.ndarray, j: int) -> tuple[float, np.ndarray, np.ndarray]:
     """(m, h, J_O) of link j from phi."""
-    v = np.asarray(phi[10 * j:10 * j + 10], float)
+    v = np.asarray(phi[10 * j : 10 * j + 10], float)
     inertia = np.zeros((3, 3))
     for value, (a, b) in zip(v[4:], _INERTIA_ENTRIES):
         inertia[a, b] = inertia[b, a] = value
@@ -78,23 +80,33 @@ def robot_with_parameters(robot: Robot, phi: np.ndarray) -> Robot:
     armature, viscous and Coulomb friction taken from phi (static friction, Stribeck and
     dead zone kept)."""
     n = robot.ndof
-    drive = np.asarray(phi[10 * n:], float).reshape(n, 4)
+    drive = np.asarray(phi[10 * n :], float).reshape(n, 4)
     joints = []
     for j, joint in enumerate(robot.joints):
         m, h, j_origin = split_link(phi, j)
         c = h / m if m > MASS_FLOOR else np.zeros(3)
         inertia_com = j_origin - m * (float(c @ c) * np.eye(3) - np.outer(c, c))
-        friction = dataclasses.replace(joint.friction, viscous=float(drive[j, 1]),
-                                       coulomb=(float(drive[j, 2]), float(drive[j, 3])))
-        joints.append(dataclasses.replace(joint, mass=m, com=c, inertia=(inertia_com + inertia_com.T) / 2,
-                                          armature=float(drive[j, 0]), friction=friction))
+        friction = dataclasses.replace(
+            joint.friction, viscous=float(drive[j, 1]), coulomb=(float(drive[j, 2]), float(drive[j, 3]))
+        )
+        joints.append(
+            dataclasses.replace(
+                joint,
+                mass=m,
+                com=c,
+                inertia=(inertia_com + inertia_com.T) / 2,
+                armature=float(drive[j, 0]),
+                friction=friction,
+            )
+        )
     return dataclasses.replace(robot, joints=tuple(joints))
 
 
 def without_drives(robot: Robot) -> Robot:
     """The rigid bodies alone: zero armature and friction (the drive columns are separate)."""
-    return dataclasses.replace(robot, joints=tuple(
-        dataclasses.replace(j, armature=0.0, friction=Friction()) for j in robot.joints))
+    return dataclasses.replace(
+        robot, joints=tuple(dataclasses.replace(j, armature=0.0, friction=Friction()) for j in robot.joints)
+    )
 
 
 def _unit_links(ndof: int, j: int, k: int) -> list[LinkInertia]:
@@ -160,7 +172,7 @@ def drive_columns(qd: np.ndarray, qdd: np.ndarray, coulomb=None) -> np.ndarray:
     coulomb = coulomb_columns(qd) if coulomb is None else coulomb
     out = np.zeros((count, n, 4 * n))
     for i in range(n):
-        out[:, i, 4 * i:4 * i + 4] = np.stack([qdd[:, i], qd[:, i], coulomb[:, i, 0], coulomb[:, i, 1]], axis=1)
+        out[:, i, 4 * i : 4 * i + 4] = np.stack([qdd[:, i], qd[:, i], coulomb[:, i, 0], coulomb[:, i, 1]], axis=1)
     return out
 
 

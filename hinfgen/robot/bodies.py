@@ -6,6 +6,7 @@ rounding made exact); ``move_inertia`` (a COM and inertia moved to another frame
 the generated C must not depend on BLAS or libm. ``C_IDENTIFIER``: what a robot's name (its C
 prefix) may be.
 """
+
 from __future__ import annotations
 
 import re
@@ -38,6 +39,7 @@ def trans(x, y, z) -> list:
 def snap(matrix) -> list:
     """Make entries that are 0 or +-1 up to rounding (cos(pi/2) = 6e-17) exact, so that the
     symbolic derivation folds them away (a vector or a matrix, exact values returned)."""
+
     def one(v):
         v = exact.rational(v)
         for target in (0, 1, -1):

@@ -14,6 +14,7 @@ mass and inertia about the centre of mass are given in the link frame. The
 rigid-body equations of motion are those of the paper's eq. (6):
 ``M(q) qdd + V(q, qd) + G(q) = tau``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -79,8 +80,7 @@ class Friction:
 
     @property
     def is_zero(self) -> bool:
-        return (self.viscous == 0.0 and self.coulomb == (0.0, 0.0) and not self.static
-                and self.dead_zone == 0.0)
+        return self.viscous == 0.0 and self.coulomb == (0.0, 0.0) and not self.static and self.dead_zone == 0.0
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -153,6 +153,7 @@ class Robot:
 
     def to_dict(self) -> dict:
         """Plain, JSON-serialisable content of the model (sorted, exact floats)."""
+
         def joint_dict(j: Joint) -> dict:
             return {
                 "name": j.name,

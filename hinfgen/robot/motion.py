@@ -17,6 +17,7 @@ after the last it holds the last. Its peak velocity is ``15/8 |Δq|/T`` at mid-s
 is the paper's move where it fits the robot's limits, else a move of the same shape fitted inside
 them; :func:`limit_problems` names every joint, waypoint and value outside a limit.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -73,7 +74,7 @@ class Motion:
         return self.duration if self.duration is not None else max(default, self.end_time + 1.0)
 
     def same_as(self, other: "Motion") -> bool:
-        return (self.times == other.times and self.points == other.points and self.duration == other.duration)
+        return self.times == other.times and self.points == other.points and self.duration == other.duration
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q_r, q̇_r, q̈_r at time ``t`` (s from the start), each (n,): a ``Scenario.reference``."""
@@ -104,8 +105,7 @@ class Motion:
 def paper_motion(n: int) -> Motion:
     """The paper's experiment: from rest at 0 to ``PAPER_QF`` (first n entries, zeros beyond) in ``PAPER_T`` s."""
     qf = tuple(PAPER_QF[i] if i < len(PAPER_QF) else 0.0 for i in range(n))
-    return Motion((0.0, PAPER_T), ((0.0,) * n, qf), None,
-                  f"the paper's motion: 0 -> {list(qf)} in {PAPER_T:g} s")
+    return Motion((0.0, PAPER_T), ((0.0,) * n, qf), None, f"the paper's motion: 0 -> {list(qf)} in {PAPER_T:g} s")
 
 
 def _unit(robot: Robot, i: int) -> str:
@@ -125,8 +125,10 @@ def limit_problems(robot: Robot, motion: Motion) -> list[str]:
             position = robot.joints[i].limits.position
             if position is not None and not position[0] <= value <= position[1]:
                 u = _unit(robot, i)
-                out.append(f"waypoint {k + 1} (t = {t:g} s): {_joint(robot, i)}: q = {value:g} {u} is outside its "
-                           f"range [{position[0]:g}, {position[1]:g}] {u}")
+                out.append(
+                    f"waypoint {k + 1} (t = {t:g} s): {_joint(robot, i)}: q = {value:g} {u} is outside its "
+                    f"range [{position[0]:g}, {position[1]:g}] {u}"
+                )
     points = np.array(motion.points)
     for k in range(len(motion.times) - 1):
         T = motion.times[k + 1] - motion.times[k]
@@ -135,9 +137,11 @@ def limit_problems(robot: Robot, motion: Motion) -> list[str]:
             peak = PEAK_VELOCITY * abs(points[k + 1, i] - points[k, i]) / T
             if limit is not None and peak > limit:
                 u = _unit(robot, i)
-                out.append(f"waypoints {k + 1}-{k + 2}: {_joint(robot, i)}: the quintic reaches |qd| = {peak:.4g} "
-                           f"{u}/s, above its velocity limit {limit:g} {u}/s (give the segment at least "
-                           f"{PEAK_VELOCITY * abs(points[k + 1, i] - points[k, i]) / limit:.3g} s)")
+                out.append(
+                    f"waypoints {k + 1}-{k + 2}: {_joint(robot, i)}: the quintic reaches |qd| = {peak:.4g} "
+                    f"{u}/s, above its velocity limit {limit:g} {u}/s (give the segment at least "
+                    f"{PEAK_VELOCITY * abs(points[k + 1, i] - points[k, i]) / limit:.3g} s)"
+                )
     return out
 
 
@@ -153,14 +157,18 @@ def sampled_problems(robot: Robot, times, q, qd) -> list[str]:
             bad = np.flatnonzero((q[:, i] < position[0]) | (q[:, i] > position[1]))
             if len(bad):
                 k = bad[0]
-                out.append(f"t = {times[k]:.4g} s: {_joint(robot, i)}: q = {q[k, i]:.6g} {u} is outside its range "
-                           f"[{position[0]:g}, {position[1]:g}] {u}")
+                out.append(
+                    f"t = {times[k]:.4g} s: {_joint(robot, i)}: q = {q[k, i]:.6g} {u} is outside its range "
+                    f"[{position[0]:g}, {position[1]:g}] {u}"
+                )
         if velocity is not None:
             bad = np.flatnonzero(np.abs(qd[:, i]) > velocity)
             if len(bad):
                 k = bad[0]
-                out.append(f"t = {times[k]:.4g} s: {_joint(robot, i)}: |qd| = {abs(qd[k, i]):.4g} {u}/s is above its "
-                           f"velocity limit {velocity:g} {u}/s")
+                out.append(
+                    f"t = {times[k]:.4g} s: {_joint(robot, i)}: |qd| = {abs(qd[k, i]):.4g} {u}/s is above its "
+                    f"velocity limit {velocity:g} {u}/s"
+                )
     return out
 
 
@@ -207,11 +215,15 @@ def default_motion(robot: Robot) -> Motion:
             T = max(T, PEAK_VELOCITY * abs(target[i] - start[i]) / (DEFAULT_VELOCITY_FRACTION * joint.limits.velocity))
     T = math.ceil(T * 10) / 10
     why = misfit[0].split(": ", 1)[1]
-    return Motion((0.0, T), (tuple(start), tuple(target)), None,
-                  f"the default motion for {robot.name}: {[round(v, 4) for v in start]} -> "
-                  f"{[round(v, 4) for v in target]} in {T:g} s (the paper's move does not fit: {why}; its "
-                  f"displacements clipped to the middle {100 * (1 - 2 * DEFAULT_MARGIN):.0f} % of each range, peak "
-                  f"velocity at most {100 * DEFAULT_VELOCITY_FRACTION:.0f} % of each limit)")
+    return Motion(
+        (0.0, T),
+        (tuple(start), tuple(target)),
+        None,
+        f"the default motion for {robot.name}: {[round(v, 4) for v in start]} -> "
+        f"{[round(v, 4) for v in target]} in {T:g} s (the paper's move does not fit: {why}; its "
+        f"displacements clipped to the middle {100 * (1 - 2 * DEFAULT_MARGIN):.0f} % of each range, peak "
+        f"velocity at most {100 * DEFAULT_VELOCITY_FRACTION:.0f} % of each limit)",
+    )
 
 
 def is_motion_file(path: Path) -> bool:
@@ -234,8 +246,14 @@ def read_motion(path: Path, ndof: int) -> Motion:
         problems.append(doc.problem(field, message))
 
     if not isinstance(data, dict):
-        raise InputFileError([doc.problem("", "must be a mapping with 'waypoints' (a list of {time: s, q: [...]}) "
-                                              "and optionally 'duration' (s)")])
+        raise InputFileError(
+            [
+                doc.problem(
+                    "",
+                    "must be a mapping with 'waypoints' (a list of {time: s, q: [...]}) and optionally 'duration' (s)",
+                )
+            ]
+        )
     for key in data:
         if key not in FILE_KEYS:
             bad(str(key), f"unknown key; allowed: {', '.join(FILE_KEYS)}")
@@ -243,8 +261,7 @@ def read_motion(path: Path, ndof: int) -> Motion:
     if "waypoints" not in data:
         bad("", "missing required field 'waypoints' (a list of {time: s, q: [...]})")
     elif not isinstance(waypoints, list) or len(waypoints) < 2:
-        bad("waypoints", "must be a list of at least 2 waypoints {time: s, q: [n values]}, got "
-                         f"{waypoints!r}")
+        bad("waypoints", f"must be a list of at least 2 waypoints {{time: s, q: [n values]}}, got {waypoints!r}")
         waypoints = []
     times, points = [], []
     for k, point in enumerate(waypoints or []):
@@ -268,10 +285,16 @@ def read_motion(path: Path, ndof: int) -> Motion:
         times.append(None if t is None else float(t))
         q = point.get("q")
         if "q" in point:
-            if (not isinstance(q, list) or len(q) != ndof
-                    or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in q)):
-                bad(f"{where}.q", f"must be a list of {ndof} finite numbers, one per joint (rad for a revolute joint, "
-                                  f"m for a prismatic one), got {q!r}")
+            if (
+                not isinstance(q, list)
+                or len(q) != ndof
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in q)
+            ):
+                bad(
+                    f"{where}.q",
+                    f"must be a list of {ndof} finite numbers, one per joint (rad for a revolute joint, "
+                    f"m for a prismatic one), got {q!r}",
+                )
                 q = None
         points.append(None if q is None else tuple(float(v) for v in q))
     duration = data.get("duration")
@@ -288,8 +311,7 @@ def read_motion(path: Path, ndof: int) -> Motion:
 
 def motion_text(motion: Motion) -> str:
     """The motion file of ``motion`` (what :func:`read_motion` reads back to the same values)."""
-    lines = ["# joint positions in rad (revolute) or m (prismatic), times in s from the start of the run",
-             "waypoints:"]
+    lines = ["# joint positions in rad (revolute) or m (prismatic), times in s from the start of the run", "waypoints:"]
     for t, q in zip(motion.times, motion.points):
         lines.append(f"  - {{time: {float(t)!r}, q: [{', '.join(repr(float(v)) for v in q)}]}}")
     if motion.duration is not None:

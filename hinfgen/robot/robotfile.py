@@ -12,6 +12,7 @@ transforms and joint axes of ``model.py``:
 Every problem in a file is collected and reported together, each with its
 line and field (``links[2].inertia``) and what is allowed.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -23,17 +24,40 @@ import numpy as np
 
 from ..util import exact
 from ..util.errors import InputFileError, Problem
+from ..util.yamlsource import LocatedYaml
 from .bodies import C_IDENTIFIER, combine_bodies, move_inertia, rot_x, rot_z, snap, trans
 from .model import Drive, Friction, Joint, Limits, Robot
 from .units import unit_warning
 from .urdf import load_urdf
-from ..util.yamlsource import LocatedYaml
 
 BUILTIN_ALIASES = {"rm10_diagonal": ("rm10", "diagonal")}
-TOP_KEYS = {"name", "description", "source", "convention", "gravity", "links", "payload",
-            "model_reduction", "assumed", "identification"}  # identification: written by hinfgen identify
-LINK_KEYS = {"joint", "alpha", "a", "d", "theta", "mass", "com", "inertia", "limits", "drive", "armature",
-             "friction", "name"}
+TOP_KEYS = {
+    "name",
+    "description",
+    "source",
+    "convention",
+    "gravity",
+    "links",
+    "payload",
+    "model_reduction",
+    "assumed",
+    "identification",
+}  # identification: written by hinfgen identify
+LINK_KEYS = {
+    "joint",
+    "alpha",
+    "a",
+    "d",
+    "theta",
+    "mass",
+    "com",
+    "inertia",
+    "limits",
+    "drive",
+    "armature",
+    "friction",
+    "name",
+}
 LIMIT_KEYS = {"position", "velocity", "torque"}
 DRIVE_KEYS = {"encoder_lines", "gear_ratio", "torque_full_scale", "rotor_inertia"}
 FRICTION_KEYS = {"viscous", "coulomb", "static", "stribeck_velocity", "dead_zone"}
@@ -60,8 +84,17 @@ def load_robot(spec: str | Path, *, base: str | None = None, tip: str | None = N
         return load_urdf(path, base=base, tip=tip)
     if base is not None or tip is not None:
         given = " and ".join(f"--{name} {value}" for name, value in (("base", base), ("tip", tip)) if value is not None)
-        raise InputFileError([Problem(text_spec, None, "", f"{given}: only a URDF robot has links to choose a chain "
-                                      "between; this is a DH robot (YAML), a chain already; leave out --base/--tip")])
+        raise InputFileError(
+            [
+                Problem(
+                    text_spec,
+                    None,
+                    "",
+                    f"{given}: only a URDF robot has links to choose a chain "
+                    "between; this is a DH robot (YAML), a chain already; leave out --base/--tip",
+                )
+            ]
+        )
     if text_spec in BUILTIN_ALIASES:
         builtin, reduction = BUILTIN_ALIASES[text_spec]
         return load_robot(builtin).with_reduction(reduction)
@@ -71,8 +104,16 @@ def load_robot(spec: str | Path, *, base: str | None = None, tip: str | None = N
         resource = importlib.resources.files("hinfgen.robot.builtin") / f"{text_spec}.yaml"
         if not resource.is_file():
             what = "a directory, not a robot file" if path.is_dir() else "no such file"
-            raise InputFileError([Problem(text_spec, None, "", f"{what}, and not a built-in model "
-                                          f"(built-ins: {', '.join(builtin_names())})")])
+            raise InputFileError(
+                [
+                    Problem(
+                        text_spec,
+                        None,
+                        "",
+                        f"{what}, and not a built-in model (built-ins: {', '.join(builtin_names())})",
+                    )
+                ]
+            )
         return parse_robot(resource.read_text(), f"<built-in {text_spec}>")
     if not path.is_file():
         raise InputFileError([Problem(text_spec, None, "", "no such file")])
@@ -80,6 +121,7 @@ def load_robot(spec: str | Path, *, base: str | None = None, tip: str | None = N
 
 
 # --------------------------------------------------------------------------- validation
+
 
 class _Checker:
     """Collects problems while reading values out of a ``LocatedYaml``."""
@@ -101,8 +143,9 @@ class _Checker:
             return False
         for key in mapping:
             if key not in allowed:
-                self.error(f"{path}.{key}" if path else str(key),
-                           f"unknown key; allowed here: {', '.join(sorted(allowed))}")
+                self.error(
+                    f"{path}.{key}" if path else str(key), f"unknown key; allowed here: {', '.join(sorted(allowed))}"
+                )
         for key in sorted(required - set(mapping)):
             self.error(path or "(top level)", f"missing required field '{key}'")
         return True
@@ -161,8 +204,11 @@ class _Checker:
             return None
         p = np.sort(eig)
         if p[0] + p[1] < p[2] - 1e-9 * scale:
-            self.warn(path, "principal moments violate the triangle inequality "
-                      f"({p[0]:.4g} + {p[1]:.4g} < {p[2]:.4g}): not a physical rigid body")
+            self.warn(
+                path,
+                "principal moments violate the triangle inequality "
+                f"({p[0]:.4g} + {p[1]:.4g} < {p[2]:.4g}): not a physical rigid body",
+            )
         return tensor
 
 
@@ -209,9 +255,13 @@ def parse_robot(text: str, filename: str) -> Robot:
         raise InputFileError(check.problems)
 
     robot = _build_chain(name, convention, gravity, parsed_links, payload)
-    return dataclasses.replace(robot, description=data.get("description", ""),
-                               source=data.get("source", ""), model_reduction=reduction,
-                               warnings=tuple(check.warnings))
+    return dataclasses.replace(
+        robot,
+        description=data.get("description", ""),
+        source=data.get("source", ""),
+        model_reduction=reduction,
+        warnings=tuple(check.warnings),
+    )
 
 
 def _parse_link(check: _Checker, link, path: str) -> dict | None:
@@ -256,25 +306,38 @@ def _parse_limits(check: _Checker, limits, path: str, kind: str = "revolute") ->
             position = (float(pair[0]), float(pair[1]))
             check.plausible(f"{path}.position", "position", pair, kind)
     speed = "m/s" if prismatic else "rad/s"
-    velocity = (check.number(limits["velocity"], f"{path}.velocity", positive=True, unit=speed)
-                if "velocity" in limits else None)
+    velocity = (
+        check.number(limits["velocity"], f"{path}.velocity", positive=True, unit=speed)
+        if "velocity" in limits
+        else None
+    )
     if velocity is not None:
         check.plausible(f"{path}.velocity", "velocity", velocity, kind)
-    torque = (check.number(limits["torque"], f"{path}.torque", positive=True, unit="N" if prismatic else "N m")
-              if "torque" in limits else None)
+    torque = (
+        check.number(limits["torque"], f"{path}.torque", positive=True, unit="N" if prismatic else "N m")
+        if "torque" in limits
+        else None
+    )
     return Limits(position=position, velocity=velocity, torque=torque)
 
 
 def _parse_drive(check: _Checker, drive, path: str) -> Drive:
     if not check.keys(drive, path, DRIVE_KEYS, set()):
         return Drive()
-    units = {"encoder_lines": "lines per motor revolution", "gear_ratio": "motor revolutions per joint revolution",
-             "torque_full_scale": "N m (N) at the DAC's full scale"}
-    values = {k: check.number(drive[k], f"{path}.{k}", positive=True, unit=units[k])
-              for k in sorted(DRIVE_KEYS - {"rotor_inertia"}) if k in drive}
+    units = {
+        "encoder_lines": "lines per motor revolution",
+        "gear_ratio": "motor revolutions per joint revolution",
+        "torque_full_scale": "N m (N) at the DAC's full scale",
+    }
+    values = {
+        k: check.number(drive[k], f"{path}.{k}", positive=True, unit=units[k])
+        for k in sorted(DRIVE_KEYS - {"rotor_inertia"})
+        if k in drive
+    }
     if "rotor_inertia" in drive:
-        values["rotor_inertia"] = check.number(drive["rotor_inertia"], f"{path}.rotor_inertia", nonnegative=True,
-                                               unit="kg m^2, motor side")
+        values["rotor_inertia"] = check.number(
+            drive["rotor_inertia"], f"{path}.rotor_inertia", nonnegative=True, unit="kg m^2, motor side"
+        )
     return Drive(**{k: v for k, v in values.items() if v is not None})
 
 
@@ -283,8 +346,11 @@ def _parse_armature(check: _Checker, link: dict, drive: Drive, path: str, prisma
     unit = "kg" if prismatic else "kg m^2"
     if "armature" in link:
         if drive.rotor_inertia is not None:
-            check.error(f"{path}.armature", "give either armature (link side) or drive.rotor_inertia (motor side, "
-                        "armature = rotor_inertia * gear_ratio^2), not both")
+            check.error(
+                f"{path}.armature",
+                "give either armature (link side) or drive.rotor_inertia (motor side, "
+                "armature = rotor_inertia * gear_ratio^2), not both",
+            )
             return 0.0
         value = check.number(link["armature"], f"{path}.armature", nonnegative=True, unit=f"{unit}, link side")
         return 0.0 if value is None else value
@@ -299,27 +365,47 @@ def _parse_friction(check: _Checker, friction, path: str, prismatic: bool) -> Fr
         return Friction()
     force = "N" if prismatic else "N m"
     speed = "m/s" if prismatic else "rad/s"
-    units = {"viscous": "N s/m" if prismatic else "N m s/rad", "static": force, "dead_zone": force,
-             "stribeck_velocity": speed}
-    values = {key: check.number(friction[key], f"{path}.{key}", nonnegative=key != "stribeck_velocity",
-                                positive=key == "stribeck_velocity", unit=units[key])
-              for key in sorted(units) if key in friction}
+    units = {
+        "viscous": "N s/m" if prismatic else "N m s/rad",
+        "static": force,
+        "dead_zone": force,
+        "stribeck_velocity": speed,
+    }
+    values = {
+        key: check.number(
+            friction[key],
+            f"{path}.{key}",
+            nonnegative=key != "stribeck_velocity",
+            positive=key == "stribeck_velocity",
+            unit=units[key],
+        )
+        for key in sorted(units)
+        if key in friction
+    }
     if "coulomb" in friction:
         pair = check.vector(friction["coulomb"], f"{path}.coulomb", 2)
         if pair is not None and (pair[0] < 0 or pair[1] > 0):
-            check.error(f"{path}.coulomb", f"must be [Tc+, Tc-] with Tc+ >= 0 >= Tc- ({force}: the friction while "
-                        f"moving in the positive and in the negative direction), got {pair.tolist()}")
+            check.error(
+                f"{path}.coulomb",
+                f"must be [Tc+, Tc-] with Tc+ >= 0 >= Tc- ({force}: the friction while "
+                f"moving in the positive and in the negative direction), got {pair.tolist()}",
+            )
             pair = None
         values["coulomb"] = None if pair is None else (float(pair[0]), float(pair[1]))
     if any(v is None for v in values.values()):
         return Friction()
     result = Friction(**values)
     if result.static is not None and result.static < max(result.coulomb[0], -result.coulomb[1]):
-        check.error(f"{path}.static", f"the static (break-away) friction {result.static:g} {force} must be at "
-                    f"least the Coulomb friction {max(result.coulomb[0], -result.coulomb[1]):g} {force}")
+        check.error(
+            f"{path}.static",
+            f"the static (break-away) friction {result.static:g} {force} must be at "
+            f"least the Coulomb friction {max(result.coulomb[0], -result.coulomb[1]):g} {force}",
+        )
     if result.stribeck_velocity is not None and result.static is None:
-        check.error(f"{path}.stribeck_velocity", "needs friction.static (the Stribeck curve decays from the static "
-                    "to the Coulomb friction)")
+        check.error(
+            f"{path}.stribeck_velocity",
+            "needs friction.static (the Stribeck curve decays from the static to the Coulomb friction)",
+        )
     return result
 
 
@@ -341,17 +427,30 @@ def _build_chain(name, convention, gravity, links, payload) -> Robot:
             origin = exact.matmul(exact.matmul(previous_post, rot_z(link["theta"])), trans(0, 0, link["d"]))
             post = exact.matmul(trans(link["a"], 0, 0), rot_x(link["alpha"]))
         else:
-            origin = exact.matmul(exact.matmul(rot_x(link["alpha"]), trans(link["a"], 0, 0)),
-                                  exact.matmul(rot_z(link["theta"]), trans(0, 0, link["d"])))
+            origin = exact.matmul(
+                exact.matmul(rot_x(link["alpha"]), trans(link["a"], 0, 0)),
+                exact.matmul(rot_z(link["theta"]), trans(0, 0, link["d"])),
+            )
             post = exact.identity(4)
         com, inertia = move_inertia(snap(post), link["com"], link["inertia"])
         mass = exact.rational(link["mass"])
         if payload is not None and i == len(links) - 1 and payload["mass"] > 0:
             p_com, p_inertia = move_inertia(snap(post), payload["com"], payload["inertia"])
             mass, com, inertia = combine_bodies(mass, com, inertia, payload["mass"], p_com, p_inertia)
-        joints.append(Joint(name=link["name"], kind="prismatic" if prismatic else "revolute",
-                            origin=exact.to_array(snap(origin)), axis=(0.0, 0.0, 1.0), mass=exact.to_float(mass),
-                            com=exact.to_array(com), inertia=exact.to_array(inertia), limits=link["limits"],
-                            drive=link["drive"], armature=link["armature"], friction=link["friction"]))
+        joints.append(
+            Joint(
+                name=link["name"],
+                kind="prismatic" if prismatic else "revolute",
+                origin=exact.to_array(snap(origin)),
+                axis=(0.0, 0.0, 1.0),
+                mass=exact.to_float(mass),
+                com=exact.to_array(com),
+                inertia=exact.to_array(inertia),
+                limits=link["limits"],
+                drive=link["drive"],
+                armature=link["armature"],
+                friction=link["friction"],
+            )
+        )
         previous_post = post
     return Robot(name=name, joints=tuple(joints), gravity=gravity, tool=exact.to_array(snap(previous_post)))

@@ -6,15 +6,26 @@ A value that a manipulator would only have in degrees, millimetres or grams — 
 a link length of 400, a link mass of 8000 — is almost always a unit slip: :func:`unit_warning`
 says which unit the field is read in and what the value would be in SI from the likely unit.
 """
+
 from __future__ import annotations
 
 import math
 
 #: Field -> its unit (revolute, prismatic joint where they differ).
 UNITS = {
-    "alpha": "rad", "theta": "rad", "a": "m", "d": "m", "mass": "kg", "com": "m", "inertia": "kg m^2",
-    "gravity": "m/s^2", "position": ("rad", "m"), "velocity": ("rad/s", "m/s"), "torque": ("N m", "N"),
-    "armature": ("kg m^2", "kg"), "origin": "m",
+    "alpha": "rad",
+    "theta": "rad",
+    "a": "m",
+    "d": "m",
+    "mass": "kg",
+    "com": "m",
+    "inertia": "kg m^2",
+    "gravity": "m/s^2",
+    "position": ("rad", "m"),
+    "velocity": ("rad/s", "m/s"),
+    "torque": ("N m", "N"),
+    "armature": ("kg m^2", "kg"),
+    "origin": "m",
 }
 #: Angles above this (rad) look like degrees: 2π, one turn.
 MAX_ANGLE = 2 * math.pi
@@ -33,8 +44,10 @@ MAX_VELOCITY = 20 * math.pi
 def _angle(value: float, field: str, limit: float) -> str | None:
     if abs(value) <= limit:
         return None
-    return (f"{field} = {value:g} rad is beyond ±{limit:.4g} rad: {field} is in rad (degrees? {value:g}° = "
-            f"{math.radians(value):.6g} rad)")
+    return (
+        f"{field} = {value:g} rad is beyond ±{limit:.4g} rad: {field} is in rad (degrees? {value:g}° = "
+        f"{math.radians(value):.6g} rad)"
+    )
 
 
 def unit_warning(field: str, value: float, kind: str = "revolute", mass: float | None = None) -> str | None:
@@ -45,28 +58,36 @@ def unit_warning(field: str, value: float, kind: str = "revolute", mass: float |
     if field in ("a", "d", "com", "origin") or (field == "position" and kind == "prismatic"):
         if abs(value) <= MAX_LENGTH:
             return None
-        return (f"{field} = {value:g} m is above {MAX_LENGTH:g} m: lengths are in m (millimetres? {value:g} mm = "
-                f"{value / 1000:g} m)")
+        return (
+            f"{field} = {value:g} m is above {MAX_LENGTH:g} m: lengths are in m (millimetres? {value:g} mm = "
+            f"{value / 1000:g} m)"
+        )
     if field == "position":
         return _angle(value, "a position limit", MAX_TURNS * MAX_ANGLE)
     if field == "mass":
         if value <= MAX_MASS:
             return None
-        return (f"mass = {value:g} kg is above a tonne: masses are in kg (grams? {value:g} g = {value / 1000:g} kg)")
+        return f"mass = {value:g} kg is above a tonne: masses are in kg (grams? {value:g} g = {value / 1000:g} kg)"
     if field == "gravity":
         if abs(value) <= MAX_GRAVITY:
             return None
-        return (f"gravity {value:g} m/s^2 is above {MAX_GRAVITY:g} m/s^2: gravity is in m/s^2 (mm/s^2? "
-                f"{value:g} mm/s^2 = {value / 1000:g} m/s^2)")
+        return (
+            f"gravity {value:g} m/s^2 is above {MAX_GRAVITY:g} m/s^2: gravity is in m/s^2 (mm/s^2? "
+            f"{value:g} mm/s^2 = {value / 1000:g} m/s^2)"
+        )
     if field == "velocity" and kind == "revolute":
         if value <= MAX_VELOCITY:
             return None
-        return (f"velocity limit {value:g} rad/s is above {MAX_VELOCITY:.4g} rad/s (ten turns a second): joint "
-                f"velocities are in rad/s (deg/s? {value:g} deg/s = {math.radians(value):.4g} rad/s)")
+        return (
+            f"velocity limit {value:g} rad/s is above {MAX_VELOCITY:.4g} rad/s (ten turns a second): joint "
+            f"velocities are in rad/s (deg/s? {value:g} deg/s = {math.radians(value):.4g} rad/s)"
+        )
     if field == "inertia" and mass is not None and mass > 0:
         if value <= mass * MAX_LENGTH**2:
             return None
-        return (f"a principal moment of inertia {value:g} kg m^2 is above mass x ({MAX_LENGTH:g} m)^2 = "
-                f"{mass * MAX_LENGTH**2:g} kg m^2: inertias are in kg m^2 about the COM (kg mm^2? {value:g} kg mm^2 "
-                f"= {value * 1e-6:g} kg m^2)")
+        return (
+            f"a principal moment of inertia {value:g} kg m^2 is above mass x ({MAX_LENGTH:g} m)^2 = "
+            f"{mass * MAX_LENGTH**2:g} kg m^2: inertias are in kg m^2 about the COM (kg mm^2? {value:g} kg mm^2 "
+            f"= {value * 1e-6:g} kg m^2)"
+        )
     return None

@@ -34,28 +34,30 @@ Every moving link needs an ``<inertial>`` on itself or on a link fixed to it
 move nothing and ``M(q)`` would be singular, so a missing one is an error even
 on the last link of the chain.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import difflib
-from fractions import Fraction
 import math
 import re
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 
 from ..util import exact
 from ..util.errors import InputFileError, Problem
-from .model import Friction, Joint, Limits, Robot
 from .bodies import C_IDENTIFIER, combine_bodies, move_inertia, snap
-from .urdfxml import XmlIndex
+from .model import Friction, Joint, Limits, Robot
 from .units import unit_warning
+from .urdfxml import XmlIndex
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
 
 # --------------------------------------------------------------------------- public API
+
 
 @dataclasses.dataclass(frozen=True)
 class ChainJoint:
@@ -84,8 +86,10 @@ class UrdfChain:
 
     def describe(self) -> str:
         """A few lines for a human: each moving joint, what was merged, what was left out."""
-        lines = [f"URDF robot '{self.robot_name}': chain {self.base} -> {self.tip}, "
-                 f"{len(self.joints)} moving joint{'s' if len(self.joints) != 1 else ''}"]
+        lines = [
+            f"URDF robot '{self.robot_name}': chain {self.base} -> {self.tip}, "
+            f"{len(self.joints)} moving joint{'s' if len(self.joints) != 1 else ''}"
+        ]
         width = max(len(j.name) for j in self.joints)
         for i, joint in enumerate(self.joints):
             line = f"  q{i + 1}  {joint.name:<{width}}  {joint.type:<10}  {joint.parent} -> {joint.link}"
@@ -102,8 +106,7 @@ class UrdfChain:
         return "\n".join(lines)
 
 
-def load_urdf(path: str | Path, base: str | None = None, tip: str | None = None,
-              name: str | None = None) -> Robot:
+def load_urdf(path: str | Path, base: str | None = None, tip: str | None = None, name: str | None = None) -> Robot:
     """The serial chain of a URDF file from link ``base`` to link ``tip`` as a ``Robot``.
 
     ``name`` overrides the robot name (by default ``<robot name>`` made into a C
@@ -132,8 +135,8 @@ def robot_identifier(text: str) -> str:
     return f"robot_{ident}" if ident[0].isdigit() else ident
 
 
-
 # --------------------------------------------------------------------------- extraction
+
 
 @dataclasses.dataclass
 class _Body:
@@ -147,8 +150,7 @@ class _Body:
 
     def add(self, mass, com, inertia):
         if mass + self.mass > 0:
-            self.mass, self.com, self.inertia = combine_bodies(self.mass, self.com, self.inertia,
-                                                               mass, com, inertia)
+            self.mass, self.com, self.inertia = combine_bodies(self.mass, self.com, self.inertia, mass, com, inertia)
         else:  # massless bodies: rotational inertia only, nothing to shift
             self.inertia = exact.add(self.inertia, inertia)
         self.has_inertial = True
@@ -163,10 +165,12 @@ def _origin(element) -> list:
     x, y, z = (exact.rational(float(v)) for v in element.get("xyz", "0 0 0").split())
     roll, pitch, yaw = (exact.rational(float(v)) for v in element.get("rpy", "0 0 0").split())
     cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (exact.cos, exact.sin))
-    return [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, x],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, y],
-            [-sp, cp * sr, cp * cr, z],
-            exact.vector((0, 0, 0, 1))]
+    return [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, x],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, y],
+        [-sp, cp * sr, cp * cr, z],
+        exact.vector((0, 0, 0, 1)),
+    ]
 
 
 class _Extraction:
@@ -194,8 +198,13 @@ class _Extraction:
         import yourdfpy
 
         try:
-            return yourdfpy.URDF.load(self.file, build_scene_graph=False, build_collision_scene_graph=False,
-                                      load_meshes=False, load_collision_meshes=False)
+            return yourdfpy.URDF.load(
+                self.file,
+                build_scene_graph=False,
+                build_collision_scene_graph=False,
+                load_meshes=False,
+                load_collision_meshes=False,
+            )
         except (ValueError, TypeError, KeyError, AttributeError) as err:
             raise InputFileError([Problem(self.file, None, "", f"cannot read the URDF: {err}")]) from None
 
@@ -215,10 +224,15 @@ class _Extraction:
         for joint in self.urdf.robot.joints:
             if joint.child in self.parent_joint:
                 other = self.parent_joint[joint.child].name
-                problems.append(Problem(self.file, self.xml.line("joint", joint.name, "child"),
-                                        f"joint[name={joint.name}].child",
-                                        f"link {joint.child!r} is already the child of joint {other!r}; "
-                                        "a URDF is a tree (closed chains are not supported)"))
+                problems.append(
+                    Problem(
+                        self.file,
+                        self.xml.line("joint", joint.name, "child"),
+                        f"joint[name={joint.name}].child",
+                        f"link {joint.child!r} is already the child of joint {other!r}; "
+                        "a URDF is a tree (closed chains are not supported)",
+                    )
+                )
                 continue
             self.parent_joint[joint.child] = joint
             self.child_joints[joint.parent].append(joint)
@@ -229,8 +243,9 @@ class _Extraction:
 
     def _unknown_link(self, option: str, name: str) -> InputFileError:
         close = difflib.get_close_matches(name, list(self.links), n=3)
-        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else \
-            f"; links: {', '.join(self.links)}"
+        hint = (
+            f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else f"; links: {', '.join(self.links)}"
+        )
         return InputFileError([Problem(self.file, None, option, f"no link named {name!r} in the URDF{hint}")])
 
     def _root_of(self, link: str) -> str:
@@ -238,8 +253,16 @@ class _Extraction:
         while link in self.parent_joint:
             link = self.parent_joint[link].parent
             if link in seen:
-                raise InputFileError([Problem(self.file, self.xml.line("link", link), f"link[name={link}]",
-                                              "the joints form a cycle through this link; a URDF is a tree")])
+                raise InputFileError(
+                    [
+                        Problem(
+                            self.file,
+                            self.xml.line("link", link),
+                            f"link[name={link}]",
+                            "the joints form a cycle through this link; a URDF is a tree",
+                        )
+                    ]
+                )
             seen.add(link)
         return link
 
@@ -254,8 +277,9 @@ class _Extraction:
                 roots = [name for name in self.links if name not in self.parent_joint]
                 if len(roots) != 1:
                     what = f"several root links ({', '.join(roots)})" if roots else "no root link"
-                    raise InputFileError([Problem(self.file, None, "--base",
-                                                  f"the URDF has {what}; name the base link with --base")])
+                    raise InputFileError(
+                        [Problem(self.file, None, "--base", f"the URDF has {what}; name the base link with --base")]
+                    )
                 base = roots[0]
         else:
             self._root_of(base)  # cycle check above the base
@@ -268,17 +292,32 @@ class _Extraction:
                 if len(children) != 1:
                     leaves = self._leaves(base)
                     branches = ", ".join(f"{j.name} -> {j.child}" for j in self.child_joints[tip])
-                    raise InputFileError([Problem(
-                        self.file, self.xml.line("link", tip), f"link[name={tip}]",
-                        f"the chain branches here ({branches}); choose its end with --tip "
-                        f"(leaf links below {base}: {', '.join(leaves)})")])
+                    raise InputFileError(
+                        [
+                            Problem(
+                                self.file,
+                                self.xml.line("link", tip),
+                                f"link[name={tip}]",
+                                f"the chain branches here ({branches}); choose its end with --tip "
+                                f"(leaf links below {base}: {', '.join(leaves)})",
+                            )
+                        ]
+                    )
                 tip = children[0].child
         path, link = [], tip
         while link != base:
             if link not in self.parent_joint:
-                raise InputFileError([Problem(self.file, None, "--base",
-                                              f"link {base!r} is not on the way from the root to the tip "
-                                              f"{tip!r} (the tip's root is {link!r})")])
+                raise InputFileError(
+                    [
+                        Problem(
+                            self.file,
+                            None,
+                            "--base",
+                            f"link {base!r} is not on the way from the root to the tip "
+                            f"{tip!r} (the tip's root is {link!r})",
+                        )
+                    ]
+                )
             joint = self.parent_joint[link]
             path.append(joint)
             link = joint.parent
@@ -336,41 +375,73 @@ class _Extraction:
                 continue
             self._check_moving(joint)
             body = _Body()
-            self.moving.append({"joint": joint, "origin": exact.matmul(pending, self._joint_origin(joint)),
-                                "fixed_before": tuple(fixed_since), "body": body})
+            self.moving.append(
+                {
+                    "joint": joint,
+                    "origin": exact.matmul(pending, self._joint_origin(joint)),
+                    "fixed_before": tuple(fixed_since),
+                    "body": body,
+                }
+            )
             pending, fixed_since = exact.identity(4), []
             attach(joint.child, exact.identity(4))
         self.tool = pending
         self.tool_joints = tuple(fixed_since) if self.moving else ()
         if not self.moving:
-            self.problems.append(Problem(self.file, None, "",
-                                         f"no revolute, continuous or prismatic joint between {self.base!r} "
-                                         f"and {self.tip!r}"))
+            self.problems.append(
+                Problem(
+                    self.file,
+                    None,
+                    "",
+                    f"no revolute, continuous or prismatic joint between {self.base!r} and {self.tip!r}",
+                )
+            )
         for entry in self.moving:
             body, joint = entry["body"], entry["joint"]
             if not body.has_inertial:
                 fixed = f" nor the links fixed to it ({', '.join(body.merged)})" if body.merged else ""
-                self.error("link", joint.child, ("inertial",),
-                           f"missing: link {joint.child!r} is moved by joint {joint.name!r}, and neither it"
-                           f"{fixed} gives an <inertial>; every moving link needs mass data (otherwise the "
-                           f"joint moves nothing and M(q) is singular); write one, <mass value=\"0\"/> "
-                           "with a zero <inertia> is accepted")
+                self.error(
+                    "link",
+                    joint.child,
+                    ("inertial",),
+                    f"missing: link {joint.child!r} is moved by joint {joint.name!r}, and neither it"
+                    f"{fixed} gives an <inertial>; every moving link needs mass data (otherwise the "
+                    f'joint moves nothing and M(q) is singular); write one, <mass value="0"/> '
+                    "with a zero <inertia> is accepted",
+                )
         self.chain = UrdfChain(
-            file=self.file, robot_name=self.urdf.robot.name, base=self.base, tip=self.tip,
-            joints=tuple(ChainJoint(name=e["joint"].name, type=e["joint"].type, parent=e["joint"].parent,
-                                    link=e["joint"].child, merged=tuple(e["body"].merged),
-                                    fixed_before=e["fixed_before"]) for e in self.moving),
-            tool_joints=self.tool_joints, on_base=tuple(self.on_base), ignored=tuple(self.ignored))
+            file=self.file,
+            robot_name=self.urdf.robot.name,
+            base=self.base,
+            tip=self.tip,
+            joints=tuple(
+                ChainJoint(
+                    name=e["joint"].name,
+                    type=e["joint"].type,
+                    parent=e["joint"].parent,
+                    link=e["joint"].child,
+                    merged=tuple(e["body"].merged),
+                    fixed_before=e["fixed_before"],
+                )
+                for e in self.moving
+            ),
+            tool_joints=self.tool_joints,
+            on_base=tuple(self.on_base),
+            ignored=tuple(self.ignored),
+        )
 
     def _leave_out(self, joint):
         """A subtree hanging off the chain by a moving joint: not part of the model."""
         subtree = self._subtree(joint.child)
         self.ignored.extend(subtree)
-        mass = sum(self.links[name].inertial.mass or 0.0 for name in subtree
-                   if self.links[name].inertial is not None)
-        self.warn("joint", joint.name, (),
-                  f"{joint.type} joint off the chain: {', '.join(subtree)} "
-                  f"({mass:.6g} kg) left out of the model; pick a different --tip to include it")
+        mass = sum(self.links[name].inertial.mass or 0.0 for name in subtree if self.links[name].inertial is not None)
+        self.warn(
+            "joint",
+            joint.name,
+            (),
+            f"{joint.type} joint off the chain: {', '.join(subtree)} "
+            f"({mass:.6g} kg) left out of the model; pick a different --tip to include it",
+        )
 
     def _subtree(self, link: str) -> list[str]:
         out = [link]
@@ -380,13 +451,20 @@ class _Extraction:
 
     def _check_moving(self, joint):
         if joint.type in ("floating", "planar"):
-            self.error("joint", joint.name, ("type",),
-                       f"a {joint.type} joint cannot be part of the chain (only revolute, continuous, "
-                       "prismatic and fixed joints can); choose --base below it")
+            self.error(
+                "joint",
+                joint.name,
+                ("type",),
+                f"a {joint.type} joint cannot be part of the chain (only revolute, continuous, "
+                "prismatic and fixed joints can); choose --base below it",
+            )
         if joint.mimic is not None:
-            self.error("joint", joint.name, ("mimic",),
-                       f"mimics joint {joint.mimic.joint!r}; coupled (mimic) joints are not supported "
-                       "in the chain")
+            self.error(
+                "joint",
+                joint.name,
+                ("mimic",),
+                f"mimics joint {joint.mimic.joint!r}; coupled (mimic) joints are not supported in the chain",
+            )
 
     def _merge_inertial(self, body: _Body, link_name: str, transform: list):
         inertial = self.links[link_name].inertial
@@ -396,7 +474,7 @@ class _Extraction:
         ok = True
         mass = inertial.mass
         if mass is None:
-            self.error("link", link_name, where + ("mass",), "missing <mass value=\"...\"/>")
+            self.error("link", link_name, where + ("mass",), 'missing <mass value="..."/>')
             ok = False
         elif not math.isfinite(mass) or mass < 0:
             self.error("link", link_name, where + ("mass",), f"must be a finite number >= 0 (kg), got {mass!r}")
@@ -405,8 +483,12 @@ class _Extraction:
             self.warn("link", link_name, where + ("mass",), unit_warning("mass", mass))
         tensor = inertial.inertia
         if tensor is None:
-            self.error("link", link_name, where + ("inertia",),
-                       "missing <inertia ixx=... ixy=... ixz=... iyy=... iyz=... izz=.../>")
+            self.error(
+                "link",
+                link_name,
+                where + ("inertia",),
+                "missing <inertia ixx=... ixy=... ixz=... iyy=... iyz=... izz=.../>",
+            )
             ok = False
         elif not np.all(np.isfinite(tensor)):
             self.error("link", link_name, where + ("inertia",), "must be finite")
@@ -415,13 +497,21 @@ class _Extraction:
             scale = max(1.0, float(np.max(np.abs(tensor))))
             eig = np.linalg.eigvalsh(tensor)
             if eig[0] < -1e-12 * scale:
-                self.error("link", link_name, where + ("inertia",),
-                           f"must be positive semidefinite; its eigenvalues are {eig.tolist()}")
+                self.error(
+                    "link",
+                    link_name,
+                    where + ("inertia",),
+                    f"must be positive semidefinite; its eigenvalues are {eig.tolist()}",
+                )
                 ok = False
             elif eig[0] + eig[1] < eig[2] - 1e-9 * scale:
-                self.warn("link", link_name, where + ("inertia",),
-                          "principal moments violate the triangle inequality "
-                          f"({eig[0]:.4g} + {eig[1]:.4g} < {eig[2]:.4g}): not a physical rigid body")
+                self.warn(
+                    "link",
+                    link_name,
+                    where + ("inertia",),
+                    "principal moments violate the triangle inequality "
+                    f"({eig[0]:.4g} + {eig[1]:.4g} < {eig[2]:.4g}): not a physical rigid body",
+                )
         if not ok:
             body.has_inertial = True  # reported already; do not also call it missing
             return
@@ -461,11 +551,9 @@ class _Extraction:
             lower = 0.0 if limit.lower is None else limit.lower
             upper = 0.0 if limit.upper is None else limit.upper
             if lower > upper:
-                self.error("joint", joint.name, where,
-                           f"lower ({lower:g}) must not be above upper ({upper:g})")
+                self.error("joint", joint.name, where, f"lower ({lower:g}) must not be above upper ({upper:g})")
             elif lower == upper:
-                self.warn("joint", joint.name, where,
-                          f"lower = upper = {lower:g}: read as 'no position limits'")
+                self.warn("joint", joint.name, where, f"lower = upper = {lower:g}: read as 'no position limits'")
             else:
                 position = (float(lower), float(upper))
                 kind = "prismatic" if joint.type == "prismatic" else "revolute"
@@ -479,8 +567,9 @@ class _Extraction:
                 continue
             if not math.isfinite(value) or value < 0:
                 unit = {"torque": "N m or N", "velocity": "rad/s or m/s"}[key]
-                self.error("joint", joint.name, where,
-                           f"{attribute} must be a finite number >= 0 ({unit}), got {value!r}")
+                self.error(
+                    "joint", joint.name, where, f"{attribute} must be a finite number >= 0 ({unit}), got {value!r}"
+                )
             elif value == 0:
                 self.warn("joint", joint.name, where, f"{attribute} = 0: read as 'no {key} limit'")
             else:
@@ -492,8 +581,10 @@ class _Extraction:
         ``<hinfgen:coulomb positive=... negative=...>`` gives an asymmetric pair instead."""
         dynamics = joint.dynamics
         values = {}
-        for attribute, unit in (("damping", "N s/m" if joint.type == "prismatic" else "N m s/rad"),
-                                ("friction", "N" if joint.type == "prismatic" else "N m")):
+        for attribute, unit in (
+            ("damping", "N s/m" if joint.type == "prismatic" else "N m s/rad"),
+            ("friction", "N" if joint.type == "prismatic" else "N m"),
+        ):
             text = None if dynamics is None else getattr(dynamics, attribute, None)
             if text is None:
                 continue
@@ -502,16 +593,22 @@ class _Extraction:
             except ValueError:
                 value = float("nan")
             if not math.isfinite(value) or value < 0:
-                self.error("joint", joint.name, ("dynamics",),
-                           f"{attribute} must be a finite number >= 0 ({unit}), got {text!r}")
+                self.error(
+                    "joint",
+                    joint.name,
+                    ("dynamics",),
+                    f"{attribute} must be a finite number >= 0 ({unit}), got {text!r}",
+                )
             else:
                 values[attribute] = float(value)
         coulomb = values.get("friction", 0.0)
         coulomb = (coulomb, -coulomb)
         pair = self.xml.extension(joint.name, "coulomb")
         if pair is not None:  # asymmetric Coulomb friction (Tc+, Tc-): replaces the symmetric value
-            coulomb = (self._extension_number(joint, "coulomb", "positive", 1.0),
-                       self._extension_number(joint, "coulomb", "negative", -1.0))
+            coulomb = (
+                self._extension_number(joint, "coulomb", "positive", 1.0),
+                self._extension_number(joint, "coulomb", "negative", -1.0),
+            )
         return Friction(viscous=values.get("damping", 0.0), coulomb=coulomb)
 
     def _extension_number(self, joint, tag: str, attribute: str, sign: float = 1.0) -> float:
@@ -523,9 +620,14 @@ class _Extraction:
         except (TypeError, ValueError):
             value = float("nan")
         if not math.isfinite(value) or sign * value < 0:
-            self.problems.append(Problem(self.file, element.sourceline, f"joint[name={joint.name}].hinfgen:{tag}",
-                                         f"{attribute} must be a finite number {'>=' if sign > 0 else '<='} 0, "
-                                         f"got {text!r}"))
+            self.problems.append(
+                Problem(
+                    self.file,
+                    element.sourceline,
+                    f"joint[name={joint.name}].hinfgen:{tag}",
+                    f"{attribute} must be a finite number {'>=' if sign > 0 else '<='} 0, got {text!r}",
+                )
+            )
             return 0.0
         return value
 
@@ -545,8 +647,12 @@ class _Extraction:
                 moving.append(joint.name)
             link = joint.parent
         if moving:
-            self.warn("link", self.base, (), f"the base hangs below moving joints ({', '.join(moving)}); "
-                      "gravity is taken with them at q = 0")
+            self.warn(
+                "link",
+                self.base,
+                (),
+                f"the base hangs below moving joints ({', '.join(moving)}); gravity is taken with them at q = 0",
+            )
         rotation = [row[:3] for row in transform[:3]]
         return exact.to_array(snap(exact.matvec(exact.transpose(rotation), exact.vector(GRAVITY))))
 
@@ -554,9 +660,14 @@ class _Extraction:
         if name is None:
             name = robot_identifier(self.urdf.robot.name)
         elif not C_IDENTIFIER.match(name):
-            self.problems.append(Problem(self.file, None, "name",
-                                         f"must be a C identifier (letters, digits, _; not starting with a "
-                                         f"digit), got {name!r}"))
+            self.problems.append(
+                Problem(
+                    self.file,
+                    None,
+                    "name",
+                    f"must be a C identifier (letters, digits, _; not starting with a digit), got {name!r}",
+                )
+            )
         joints = []
         for entry in self.moving:
             joint, body = entry["joint"], entry["body"]
@@ -564,15 +675,31 @@ class _Extraction:
             limits = self._limits(joint)
             if axis is None:
                 continue
-            joints.append(Joint(name=joint.name, kind="prismatic" if joint.type == "prismatic" else "revolute",
-                                origin=exact.to_array(snap(entry["origin"])), axis=axis,
-                                mass=exact.to_float(body.mass), com=exact.to_array(body.com),
-                                inertia=exact.to_array(exact.scale(Fraction(1, 2), exact.add(
-                                    body.inertia, exact.transpose(body.inertia)))), limits=limits,
-                                friction=self._friction(joint), armature=self._armature(joint)))
+            joints.append(
+                Joint(
+                    name=joint.name,
+                    kind="prismatic" if joint.type == "prismatic" else "revolute",
+                    origin=exact.to_array(snap(entry["origin"])),
+                    axis=axis,
+                    mass=exact.to_float(body.mass),
+                    com=exact.to_array(body.com),
+                    inertia=exact.to_array(
+                        exact.scale(Fraction(1, 2), exact.add(body.inertia, exact.transpose(body.inertia)))
+                    ),
+                    limits=limits,
+                    friction=self._friction(joint),
+                    armature=self._armature(joint),
+                )
+            )
         gravity = self._gravity()
         if self.problems:
             raise InputFileError(self.problems)
-        return Robot(name=name, joints=tuple(joints), gravity=gravity, tool=exact.to_array(snap(self.tool)),
-                     description=f"{self.urdf.robot.name} (URDF), chain {self.base} -> {self.tip}",
-                     source=self.file, warnings=tuple(self.warnings))
+        return Robot(
+            name=name,
+            joints=tuple(joints),
+            gravity=gravity,
+            tool=exact.to_array(snap(self.tool)),
+            description=f"{self.urdf.robot.name} (URDF), chain {self.base} -> {self.tip}",
+            source=self.file,
+            warnings=tuple(self.warnings),
+        )

@@ -4,6 +4,7 @@
 the line of every link and joint, missing names, links or attributes (which yourdfpy would turn
 into a ``KeyError`` or a silent default) and unknown joint types.
 """
+
 from __future__ import annotations
 
 import math
@@ -36,8 +37,9 @@ class XmlIndex:
             raise InputFileError([Problem(self.file, None, "", f"cannot read the file: {err}")]) from None
         problems: list[Problem] = []
         if etree.QName(root).localname != "robot":
-            raise InputFileError([Problem(self.file, root.sourceline, "",
-                                          f"the root element is <{root.tag}>, a URDF file has <robot>")])
+            raise InputFileError(
+                [Problem(self.file, root.sourceline, "", f"the root element is <{root.tag}>, a URDF file has <robot>")]
+            )
         if not root.get("name"):
             problems.append(Problem(self.file, root.sourceline, "robot.name", "missing the 'name' attribute"))
         self.links: dict[str, object] = {}
@@ -47,20 +49,30 @@ class XmlIndex:
             if not link_name:
                 problems.append(Problem(self.file, element.sourceline, "link", "missing the 'name' attribute"))
             elif link_name in self.links:
-                problems.append(Problem(self.file, element.sourceline, f"link[name={link_name}]",
-                                        f"a second link of this name (the first is on line "
-                                        f"{self.links[link_name].sourceline})"))
+                problems.append(
+                    Problem(
+                        self.file,
+                        element.sourceline,
+                        f"link[name={link_name}]",
+                        f"a second link of this name (the first is on line {self.links[link_name].sourceline})",
+                    )
+                )
             else:
                 self.links[link_name] = element
                 inertia = element.find("inertial/inertia")
                 if inertia is not None:
                     missing = [a for a in INERTIA_ATTRIBUTES if inertia.get(a) is None]
                     if missing:
-                        problems.append(Problem(self.file, inertia.sourceline,
-                                                f"link[name={link_name}].inertial.inertia",
-                                                f"missing attribute{'s' if len(missing) > 1 else ''} "
-                                                f"{', '.join(missing)}; URDF needs all of "
-                                                f"{', '.join(INERTIA_ATTRIBUTES)}"))
+                        problems.append(
+                            Problem(
+                                self.file,
+                                inertia.sourceline,
+                                f"link[name={link_name}].inertial.inertia",
+                                f"missing attribute{'s' if len(missing) > 1 else ''} "
+                                f"{', '.join(missing)}; URDF needs all of "
+                                f"{', '.join(INERTIA_ATTRIBUTES)}",
+                            )
+                        )
         link_names = {e.get("name") for e in root.findall("link")}
         for element in root.findall("joint"):
             joint_name = element.get("name")
@@ -68,25 +80,38 @@ class XmlIndex:
                 problems.append(Problem(self.file, element.sourceline, "joint", "missing the 'name' attribute"))
                 continue
             if joint_name in self.joints:
-                problems.append(Problem(self.file, element.sourceline, f"joint[name={joint_name}]",
-                                        f"a second joint of this name (the first is on line "
-                                        f"{self.joints[joint_name].sourceline})"))
+                problems.append(
+                    Problem(
+                        self.file,
+                        element.sourceline,
+                        f"joint[name={joint_name}]",
+                        f"a second joint of this name (the first is on line {self.joints[joint_name].sourceline})",
+                    )
+                )
                 continue
             self.joints[joint_name] = element
             field = f"joint[name={joint_name}]"
             kind = element.get("type")
             if kind not in URDF_TYPES:
-                problems.append(Problem(self.file, element.sourceline, f"{field}.type",
-                                        f"{'missing' if kind is None else f'unknown joint type {kind!r}'}; "
-                                        f"URDF joint types: {', '.join(URDF_TYPES)}"))
+                problems.append(
+                    Problem(
+                        self.file,
+                        element.sourceline,
+                        f"{field}.type",
+                        f"{'missing' if kind is None else f'unknown joint type {kind!r}'}; "
+                        f"URDF joint types: {', '.join(URDF_TYPES)}",
+                    )
+                )
             for tag in ("parent", "child"):
                 sub = element.find(tag)
                 if sub is None or not sub.get("link"):
-                    problems.append(Problem(self.file, element.sourceline, f"{field}.{tag}",
-                                            f"missing <{tag} link=\"...\"/>"))
+                    problems.append(
+                        Problem(self.file, element.sourceline, f"{field}.{tag}", f'missing <{tag} link="..."/>')
+                    )
                 elif sub.get("link") not in link_names:
-                    problems.append(Problem(self.file, sub.sourceline, f"{field}.{tag}",
-                                            f"no link named {sub.get('link')!r}"))
+                    problems.append(
+                        Problem(self.file, sub.sourceline, f"{field}.{tag}", f"no link named {sub.get('link')!r}")
+                    )
         for element in root.findall("joint/origin") + root.findall("link/inertial/origin"):
             problems += self._origin_problems(element)
         if problems:
@@ -105,8 +130,14 @@ class XmlIndex:
             except ValueError:
                 values = []
             if len(values) != 3 or not all(math.isfinite(v) for v in values):
-                out.append(Problem(self.file, element.sourceline, f"{field}.{attribute}",
-                                   f"must be three finite numbers, got {text!r}"))
+                out.append(
+                    Problem(
+                        self.file,
+                        element.sourceline,
+                        f"{field}.{attribute}",
+                        f"must be three finite numbers, got {text!r}",
+                    )
+                )
         return out
 
     def extension(self, joint: str, tag: str):

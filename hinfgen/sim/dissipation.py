@@ -5,6 +5,7 @@ evaluated at every RK4 stage (continuous time, no hold), the integral state and 
 inside the RK4; :func:`dissipation` checks ``∫|z|² ≤ γ² ∫|d|² + 2V(x0) − 2V(x(T))`` with the storage
 ``V = ½ xᵀ Σ(q) x`` of eq. (14), :func:`dissipation_rate` the same pointwise.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -60,6 +61,7 @@ def worst_case_disturbance(design, gamma: float | None = None) -> Callable:
 
     def worst(t, x):
         return (T @ x) / (rho * g2)
+
     worst.__name__ = f"worst_case_gamma_{d.gamma:g}"
     return worst
 
@@ -73,10 +75,21 @@ def _at_gamma(design, gamma: float):
     return particular_design(design.n, w["w1"], w["w2"], w["w3"], w["wu"], gamma)
 
 
-def run_continuous(robot: Robot, design, controller, *, duration: float, h: float = 1e-3,
-                   disturbance: Callable | None = None, initial_error=None, q0=None, qf=None,
-                   transition: float = PAPER_TRANSITION, backend: str = "casadi",
-                   record_every: int = 10) -> ContinuousRun:
+def run_continuous(
+    robot: Robot,
+    design,
+    controller,
+    *,
+    duration: float,
+    h: float = 1e-3,
+    disturbance: Callable | None = None,
+    initial_error=None,
+    q0=None,
+    qf=None,
+    transition: float = PAPER_TRANSITION,
+    backend: str = "casadi",
+    record_every: int = 10,
+) -> ContinuousRun:
     """Notes §5 set-up: exact model, the generated C law at every RK4 stage, quadratures in the RK4.
 
     The plant is ``robot`` itself (the controller's model: the test of the
@@ -95,6 +108,7 @@ def run_continuous(robot: Robot, design, controller, *, duration: float, h: floa
     if dtype == np.float64:
         law = controller.control_law
     else:
+
         def law(*args):
             return controller.control_law(*(np.ascontiguousarray(v, dtype=dtype) for v in args)).astype(float)
 
@@ -132,8 +146,9 @@ def run_continuous(robot: Robot, design, controller, *, duration: float, h: floa
         Jxx = Jxx + h / 6 * (X1 + 2 * X2 + 2 * X3 + X4)
         Jd = Jd + h / 6 * (D1 + 2 * D2 + 2 * D3 + D4)
     arrays = {k: np.array(v) for k, v in keep.items()}
-    return ContinuousRun(**arrays, Jxx=Jxx, Jd=Jd, x0=x0, xT=xT, q0=q_start, qT=q,
-                         wall_time=time.perf_counter() - start)
+    return ContinuousRun(
+        **arrays, Jxx=Jxx, Jd=Jd, x0=x0, xT=xT, q0=q_start, qT=q, wall_time=time.perf_counter() - start
+    )
 
 
 def _z_matrix(d) -> np.ndarray:
@@ -172,8 +187,17 @@ def dissipation(design, run: ContinuousRun, robot: Robot, gamma: float | None = 
     V0 = _storage(d, robot, run.q0, run.x0[:m])
     VT = _storage(d, robot, run.qT, run.xT[:m])
     rhs = d.gamma**2 * d2 + 2 * V0 - 2 * VT
-    return {"gamma": d.gamma, "rho": d.rho, "z2": z2, "d2": d2, "V0": V0, "VT": VT, "rhs": rhs,
-            "margin": rhs - z2, "ratio": math.sqrt(z2 / d2) if d2 > 0 else math.inf}
+    return {
+        "gamma": d.gamma,
+        "rho": d.rho,
+        "z2": z2,
+        "d2": d2,
+        "V0": V0,
+        "VT": VT,
+        "rhs": rhs,
+        "margin": rhs - z2,
+        "ratio": math.sqrt(z2 / d2) if d2 > 0 else math.inf,
+    }
 
 
 def dissipation_rate(design, robot: Robot, q, qd, qdd, qr, qdr, qddr, ei, d_tau) -> tuple[float, float]:

@@ -1,4 +1,5 @@
 """The paper's experiment (section 5): every law on one scenario, with the predictions beside the figures."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -61,15 +62,22 @@ def holding_warnings(robot: Robot, truth: Robot, scenario: Scenario, samples: in
         return []
     path = scenario.reference_path(robot.ndof, samples)
     need = np.max(np.abs([reference.gravity(truth, q) for q in path]), axis=0)
-    return [f"joint {i + 1}: the gravity torque on the reference path reaches {need[i]:.4g} N m but its torque "
-            f"limit is {limits[i]:.4g} N m: the arm cannot hold itself there and every law saturates "
-            f"(the robot file's limits may be assumed; --no-torque-limits simulates unlimited actuators)"
-            for i in np.flatnonzero(need > limits)]
+    return [
+        f"joint {i + 1}: the gravity torque on the reference path reaches {need[i]:.4g} N m but its torque "
+        f"limit is {limits[i]:.4g} N m: the arm cannot hold itself there and every law saturates "
+        f"(the robot file's limits may be assumed; --no-torque-limits simulates unlimited actuators)"
+        for i in np.flatnonzero(need > limits)
+    ]
 
 
-def simulate(robot: Robot, designs: dict, scenario: Scenario, *,
-             progress: Callable[[str, int, int], None] | None = None,
-             warn: Callable[[str], None] | None = None) -> Simulation:
+def simulate(
+    robot: Robot,
+    designs: dict,
+    scenario: Scenario,
+    *,
+    progress: Callable[[str, int, int], None] | None = None,
+    warn: Callable[[str], None] | None = None,
+) -> Simulation:
     """Run every law of ``designs`` (law -> design) on the same plant and scenario.
 
     ``progress(law, k, total)`` is called during each run; ``warn(message)``
@@ -85,8 +93,9 @@ def simulate(robot: Robot, designs: dict, scenario: Scenario, *,
             warnings.append(message)
             if warn is not None:
                 warn(message)
+
     note(holding_warnings(robot, truth, scenario))
-    for law, design in designs.items():
+    for design in designs.values():
         note(dt_warnings(truth, design, scenario.dt, scenario.delay))
     runs = {}
     for law, design in designs.items():
@@ -94,5 +103,6 @@ def simulate(robot: Robot, designs: dict, scenario: Scenario, *,
         runs[law] = run_law(robot, design, scenario, law=law, plant=plant, progress=callback)
         if runs[law].failed:
             note([f"{LAW_TITLES.get(law, law)}: the run FAILED: {runs[law].verdict.failure.message}"])
-    return Simulation(robot=robot, plant=truth, scenario=scenario, runs=runs, warnings=warnings,
-                      wall_time=time.perf_counter() - start)
+    return Simulation(
+        robot=robot, plant=truth, scenario=scenario, runs=runs, warnings=warnings, wall_time=time.perf_counter() - start
+    )

@@ -15,6 +15,7 @@ measurement delay, ``<p>_step``, the drives' dead zone, a zero-order hold, RK4 s
 Karnopp stick/slip logic of ``plant.Integrator``); the tests check it against ``hinfgen simulate``.
 A :class:`FastLoop` is picklable: it carries its C sources and compiles (cached) where it is used.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -72,13 +73,15 @@ class FastRun:
 
 
 def _glue(prefix: str, n: int, sz_iw: int, sz_w: int) -> str:
-    return (f'#include "{prefix}_hinf.h"\n#include "{prefix}_traj.h"\n#include "hfl_plant.h"\n#define HFL_N {n}\n'
-            f"#define HFL_SZ_IW {sz_iw}\n#define HFL_SZ_W {sz_w}\n#define HFL_MAX_SUBSTEPS {MAX_SUBSTEPS}\n"
-            f"#define HFL_STRIBECK_RANGE {STRIBECK_RANGE!r}\n"
-            f"typedef {prefix}_real hfl_real;\ntypedef {prefix}_state hfl_state;\n"
-            f"#define hfl_ctrl_init {prefix}_init\n#define hfl_ctrl_step {prefix}_step\n"
-            f"#define hfl_control_law {prefix}_control_law\ntypedef {prefix}_traj hfl_traj;\n"
-            f"#define hfl_traj_init {prefix}_traj_init\n#define hfl_traj_eval {prefix}_traj_eval\n")
+    return (
+        f'#include "{prefix}_hinf.h"\n#include "{prefix}_traj.h"\n#include "hfl_plant.h"\n#define HFL_N {n}\n'
+        f"#define HFL_SZ_IW {sz_iw}\n#define HFL_SZ_W {sz_w}\n#define HFL_MAX_SUBSTEPS {MAX_SUBSTEPS}\n"
+        f"#define HFL_STRIBECK_RANGE {STRIBECK_RANGE!r}\n"
+        f"typedef {prefix}_real hfl_real;\ntypedef {prefix}_state hfl_state;\n"
+        f"#define hfl_ctrl_init {prefix}_init\n#define hfl_ctrl_step {prefix}_step\n"
+        f"#define hfl_control_law {prefix}_control_law\ntypedef {prefix}_traj hfl_traj;\n"
+        f"#define hfl_traj_init {prefix}_traj_init\n#define hfl_traj_eval {prefix}_traj_eval\n"
+    )
 
 
 class FastLoop:
@@ -99,10 +102,18 @@ class FastLoop:
         finally:
             shutil.rmtree(work, ignore_errors=True)
         loop_c = resources.files("hinfgen.sim").joinpath("fastloop.c").read_text()
-        self.sources = {name: controller_files[name] for name in
-                        (f"{prefix}_hinf.h", f"{prefix}_hinf.c", f"{prefix}_traj.h", f"{prefix}_traj.c")}
-        self.sources.update({"hfl_plant.c": plant_c, "hfl_plant.h": plant_h, "fastloop.c": loop_c,
-                             "hfl_glue.h": _glue(prefix, self.n, terms.sz_iw(), terms.sz_w())})
+        self.sources = {
+            name: controller_files[name]
+            for name in (f"{prefix}_hinf.h", f"{prefix}_hinf.c", f"{prefix}_traj.h", f"{prefix}_traj.c")
+        }
+        self.sources.update(
+            {
+                "hfl_plant.c": plant_c,
+                "hfl_plant.h": plant_h,
+                "fastloop.c": loop_c,
+                "hfl_glue.h": _glue(prefix, self.n, terms.sz_iw(), terms.sz_w()),
+            }
+        )
         digest = hashlib.sha256(" ".join(CFLAGS).encode())
         for name in sorted(self.sources):
             digest.update(name.encode() + b"\0" + self.sources[name].encode() + b"\0")
@@ -151,9 +162,19 @@ class FastLoop:
         return self._ffi, self._lib
 
     # -- running -----------------------------------------------------------------------------
-    def run(self, plant: Robot, friction: Friction | None, reference: np.ndarray, *, dt: float, substeps: int,
-            q0=None, noise: np.ndarray | None = None, delay: int = 0,
-            external: np.ndarray | None = None) -> FastRun:
+    def run(
+        self,
+        plant: Robot,
+        friction: Friction | None,
+        reference: np.ndarray,
+        *,
+        dt: float,
+        substeps: int,
+        q0=None,
+        noise: np.ndarray | None = None,
+        delay: int = 0,
+        external: np.ndarray | None = None,
+    ) -> FastRun:
         """One run: ``plant`` (same geometry) from rest at ``q0`` (default ``reference``'s first q_r),
         ``reference`` (steps + 1, 3n) the samples of (q_r, q̇_r, q̈_r); ``noise`` (steps + 1, n) is added
         to the measured q; the controller sees the measurement of ``delay`` samples earlier (the first
@@ -182,11 +203,14 @@ class FastLoop:
         inp.steps, inp.substeps, inp.delay, inp.friction = rows - 1, int(substeps), int(delay), int(f is not None)
         inp.dt, inp.v_stick = float(dt), float(f.v_stick) if f is not None else 1.0
         inp.phi = buf(paramplant.parameters(plant), (paramplant.parameter_count(n),))
-        for name, value in (("fv", None if f is None else f.viscous), ("fc_pos", None if f is None else f.coulomb),
-                            ("fc_neg", None if f is None else f.coulomb_negative),
-                            ("fs", None if f is None else f.static),
-                            ("vs", None if f is None else f.stribeck_velocity),
-                            ("dead", None if f is None else f.dead_zone)):
+        for name, value in (
+            ("fv", None if f is None else f.viscous),
+            ("fc_pos", None if f is None else f.coulomb),
+            ("fc_neg", None if f is None else f.coulomb_negative),
+            ("fs", None if f is None else f.static),
+            ("vs", None if f is None else f.stribeck_velocity),
+            ("dead", None if f is None else f.dead_zone),
+        ):
             setattr(inp, name, buf(zeros if value is None else value, (n,)))
         inp.q0 = buf(start, (n,))
         inp.ref = buf(reference)
@@ -201,19 +225,38 @@ class FastLoop:
         if lib.hfl_run(inp, out) != 0:
             raise HinfgenError(f"the campaign loop refused its input (substeps 1..{MAX_SUBSTEPS}, delay >= 0)")
         m = out.rows
-        return FastRun(q=q[:m], qd=qd[:m], tau=tau[:m], code=code[:m].astype(int), held=held[:m].astype(bool),
-                       diverged=bool(out.diverged), refined_samples=int(out.refined))
+        return FastRun(
+            q=q[:m],
+            qd=qd[:m],
+            tau=tau[:m],
+            code=code[:m].astype(int),
+            held=held[:m].astype(bool),
+            diverged=bool(out.diverged),
+            refined_samples=int(out.refined),
+        )
 
-    def run_continuous(self, plant: Robot, Z: np.ndarray, pieces: np.ndarray, *, steps_per_piece: int, h: float,
-                       steps: int, q_start, q_end, traj_time: float) -> tuple[float, float, bool]:
+    def run_continuous(
+        self,
+        plant: Robot,
+        Z: np.ndarray,
+        pieces: np.ndarray,
+        *,
+        steps_per_piece: int,
+        h: float,
+        steps: int,
+        q_start,
+        q_end,
+        traj_time: float,
+    ) -> tuple[float, float, bool]:
         """The certificate's set-up (docs/theory.md §5) in C: the generated ``<p>_control_law`` at every RK4
         stage of length ``h`` on ``plant`` from rest at ``q_start`` (x0 = 0), the quintic reference to
         ``q_end`` in ``traj_time``, ``d_τ`` = row j of ``pieces`` during steps ``[j·steps_per_piece,
         (j+1)·steps_per_piece)`` and 0 after. Returns ``(∫|z|², ∫|d_τ|², diverged)`` with ``|z|² = xᵀ Z x``."""
         ffi, lib = self._library()
         n = self.n
-        arrays = [np.ascontiguousarray(a, dtype=float) for a in
-                  (paramplant.parameters(plant), q_start, q_end, Z, pieces)]
+        arrays = [
+            np.ascontiguousarray(a, dtype=float) for a in (paramplant.parameters(plant), q_start, q_end, Z, pieces)
+        ]
         if arrays[3].shape != (3 * n, 3 * n) or arrays[4].ndim != 2 or arrays[4].shape[1] != n:
             raise HinfgenError(f"Z must be {3 * n}x{3 * n} and the pieces (k, {n})")
         inp = ffi.new("hfl_cont_input *")

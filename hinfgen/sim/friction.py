@@ -22,6 +22,7 @@ per joint (link side, N m or N):
 the robot file's ``friction:`` data (``'robot'``) or from the assumed presets
 (fractions of the torque limits). ``plant.Integrator`` does the stick-slip logic.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -29,8 +30,8 @@ import math
 
 import numpy as np
 
-from ..util.errors import HinfgenError, shown
 from ..robot.model import Robot
+from ..util.errors import HinfgenError, shown
 
 __all__ = ["Friction", "FRICTION_KINDS", "FRICTION_FRACTIONS", "friction_model", "from_robot"]
 
@@ -49,8 +50,9 @@ def _vector(value, name: str, n: int | None = None) -> np.ndarray:
     if not np.all(np.isfinite(out)) or np.any(out < 0):
         raise HinfgenError(f"friction {name} must be finite and >= 0, got {out.tolist()}")
     if n is not None and out.shape != (n,):
-        raise HinfgenError("friction coulomb, static, viscous, stribeck_velocity and dead_zone need one value "
-                           "per joint")
+        raise HinfgenError(
+            "friction coulomb, static, viscous, stribeck_velocity and dead_zone need one value per joint"
+        )
     out.setflags(write=False)
     return out
 
@@ -83,8 +85,10 @@ class Friction:
             value = getattr(self, name)
             object.__setattr__(self, name, _vector(default if value is None else value, name, n))
         if np.any(self.static < np.maximum(self.coulomb, self.coulomb_negative)):
-            raise HinfgenError(f"static friction {self.static.tolist()} must be >= Coulomb friction "
-                               f"{np.maximum(self.coulomb, self.coulomb_negative).tolist()}")
+            raise HinfgenError(
+                f"static friction {self.static.tolist()} must be >= Coulomb friction "
+                f"{np.maximum(self.coulomb, self.coulomb_negative).tolist()}"
+            )
         if not (self.v_stick > 0 and math.isfinite(self.v_stick)):
             raise HinfgenError(f"friction v_stick must be a positive velocity, got {shown(self.v_stick)}")
 
@@ -109,7 +113,7 @@ class Friction:
         stribeck = self.stribeck_velocity > 0
         if stribeck.any():
             with np.errstate(divide="ignore", invalid="ignore"):
-                decay = np.where(stribeck, np.exp(-(qd / np.where(stribeck, self.stribeck_velocity, 1.0)) ** 2), 0.0)
+                decay = np.where(stribeck, np.exp(-((qd / np.where(stribeck, self.stribeck_velocity, 1.0)) ** 2)), 0.0)
             level = level + (self.static - level) * decay
         return -level * signs
 
@@ -124,17 +128,27 @@ class Friction:
         return np.sign(command) * np.maximum(np.abs(command) - self.dead_zone, 0.0)
 
     def to_dict(self) -> dict:
-        return {"coulomb": self.coulomb.tolist(), "coulomb_negative": self.coulomb_negative.tolist(),
-                "static": self.static.tolist(), "viscous": self.viscous.tolist(),
-                "stribeck_velocity": self.stribeck_velocity.tolist(), "dead_zone": self.dead_zone.tolist(),
-                "v_stick": self.v_stick, "source": self.source}
+        return {
+            "coulomb": self.coulomb.tolist(),
+            "coulomb_negative": self.coulomb_negative.tolist(),
+            "static": self.static.tolist(),
+            "viscous": self.viscous.tolist(),
+            "stribeck_velocity": self.stribeck_velocity.tolist(),
+            "dead_zone": self.dead_zone.tolist(),
+            "v_stick": self.v_stick,
+            "source": self.source,
+        }
 
     def describe(self) -> str:
         """One line for summaries (link side, N m and rad/s for a revolute joint)."""
+
         def r(v):
             return np.round(v, 4).tolist()
-        text = (f"friction ({self.source}) Tc+ = {r(self.coulomb)}, Tc- = {r(-self.coulomb_negative)}, "
-                f"Fs = {r(self.static)} N m, Fv = {r(self.viscous)} N m s/rad")
+
+        text = (
+            f"friction ({self.source}) Tc+ = {r(self.coulomb)}, Tc- = {r(-self.coulomb_negative)}, "
+            f"Fs = {r(self.static)} N m, Fv = {r(self.viscous)} N m s/rad"
+        )
         if np.any(self.stribeck_velocity > 0):
             text += f", Stribeck velocity {r(self.stribeck_velocity)} rad/s"
         else:
@@ -153,10 +167,17 @@ def from_robot(robot: Robot, scale: float = 1.0, v_stick: float = 1e-4) -> Frict
     negative = np.array([-f.coulomb[1] for f in rows])
     static = np.array([max(f.coulomb[0], -f.coulomb[1]) if f.static is None else f.static for f in rows])
     stribeck = np.array([f.stribeck_velocity or 0.0 for f in rows])
-    return Friction(coulomb=scale * coulomb, static=scale * static, viscous=scale * np.array([f.viscous for f in rows]),
-                    v_stick=v_stick, coulomb_negative=scale * negative, stribeck_velocity=stribeck,
-                    dead_zone=scale * np.array([f.dead_zone for f in rows]),
-                    source=f"robot file of {robot.name}" + (f", x {scale:g}" if scale != 1 else ""), robot_file=True)
+    return Friction(
+        coulomb=scale * coulomb,
+        static=scale * static,
+        viscous=scale * np.array([f.viscous for f in rows]),
+        v_stick=v_stick,
+        coulomb_negative=scale * negative,
+        stribeck_velocity=stribeck,
+        dead_zone=scale * np.array([f.dead_zone for f in rows]),
+        source=f"robot file of {robot.name}" + (f", x {scale:g}" if scale != 1 else ""),
+        robot_file=True,
+    )
 
 
 def friction_model(robot: Robot, kind: str, scale: float = 1.0, v_stick: float = 1e-4) -> Friction | None:
@@ -176,8 +197,10 @@ def friction_model(robot: Robot, kind: str, scale: float = 1.0, v_stick: float =
         raise HinfgenError(f"the friction scale must be >= 0, got {shown(scale)}")
     if kind == "robot":
         if all(j.friction.is_zero for j in robot.joints):
-            raise HinfgenError(f"--friction robot: the robot file of {robot.name} gives no friction (add "
-                               "friction: {viscous, coulomb, static, stribeck_velocity, dead_zone} to its links)")
+            raise HinfgenError(
+                f"--friction robot: the robot file of {robot.name} gives no friction (add "
+                "friction: {viscous, coulomb, static, stribeck_velocity, dead_zone} to its links)"
+            )
         return from_robot(robot, scale, v_stick)
     limits = robot.torque_limits
     if limits is None:
@@ -185,5 +208,10 @@ def friction_model(robot: Robot, kind: str, scale: float = 1.0, v_stick: float =
     f = {k: scale * v * limits for k, v in FRICTION_FRACTIONS.items()}
     if kind == "viscous":
         f["coulomb"] = f["static"] = np.zeros(robot.ndof)
-    return Friction(f["coulomb"], f["static"], f["viscous"], v_stick=v_stick,
-                    source=f"preset {kind}" + (f", x {scale:g}" if scale != 1 else ""))
+    return Friction(
+        f["coulomb"],
+        f["static"],
+        f["viscous"],
+        v_stick=v_stick,
+        source=f"preset {kind}" + (f", x {scale:g}" if scale != 1 else ""),
+    )

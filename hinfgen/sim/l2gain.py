@@ -7,6 +7,7 @@ reads it. :func:`sampled_ratio` is the ratio of a run sampled every ``dt``: ``x 
 ∫e]`` at the samples (∫e by the trapezoid rule), ``|z|² = xᵀ Z x`` (``dissipation._z_matrix``) integrated
 by the trapezoid rule, over ``‖d_τ‖²`` of the file up to the run's end.
 """
+
 from __future__ import annotations
 
 import csv
@@ -42,7 +43,9 @@ def read_disturbance(path, n: int) -> PiecewiseDisturbance:
     try:
         rows = list(csv.reader(path.read_text().splitlines()))
     except OSError as err:
-        raise InputFileError([Problem(str(path), None, "", f"cannot read the disturbance file: {err.strerror}")])
+        raise InputFileError(
+            [Problem(str(path), None, "", f"cannot read the disturbance file: {err.strerror}")]
+        ) from err
     expected = ["time"] + [f"tau{i + 1}" for i in range(n)]
     if not rows or [c.strip() for c in rows[0]] != expected:
         raise InputFileError([Problem(str(path), 1, "header", f"the header must be {','.join(expected)}")])
@@ -53,11 +56,13 @@ def read_disturbance(path, n: int) -> PiecewiseDisturbance:
         except ValueError:
             numbers = []
         if len(numbers) != n + 1 or not all(math.isfinite(v) for v in numbers):
-            raise InputFileError([Problem(str(path), line, "row", f"{n + 1} finite numbers (time, {n} torques) "
-                                          f"are needed, got {row!r}")])
+            raise InputFileError(
+                [Problem(str(path), line, "row", f"{n + 1} finite numbers (time, {n} torques) are needed, got {row!r}")]
+            )
         if (not times and numbers[0] != 0.0) or (times and numbers[0] <= times[-1]):
-            raise InputFileError([Problem(str(path), line, "time", "times must start at 0 and increase strictly, "
-                                          f"got {numbers[0]!r}")])
+            raise InputFileError(
+                [Problem(str(path), line, "time", f"times must start at 0 and increase strictly, got {numbers[0]!r}")]
+            )
         times.append(numbers[0])
         values.append(numbers[1:])
     if not times:

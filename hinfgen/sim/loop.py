@@ -7,6 +7,7 @@ re-implemented in Python; torque saturation and conditional integration are the 
 :func:`make_design` and :func:`build_controller` make the law's design and its C;
 :func:`dt_limit` is the zero-order-hold bound of docs/theory.md §9 (``design.sampling``).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -21,22 +22,30 @@ import numpy as np
 
 from ..codegen import render as codegen
 from ..codegen.spec import ControllerSpec
+from ..design.baseline import ComputedTorqueDesign, computed_torque_design
 from ..design.synthesis import design_of_weights
 from ..design.weights import ParticularWeights
-from ..design.baseline import ComputedTorqueDesign, computed_torque_design
 from ..robot.model import Robot
 from ..util.errors import HinfgenError
 from .plant import Plant, default_substeps, make_plant
-from .scenario import LAWS, LAW_TITLES, Scenario, joint_vector, plant_robot
+from .scenario import LAW_TITLES, LAWS, Scenario, joint_vector, plant_robot
 from .verdict import Verdict, judge
-
 
 #: |q| or |q̇| above this counts as a diverged simulation.
 DIVERGED = 1e4
 
 
-def make_design(law: str, n: int, *, w1: float = 0.5, w2: float = 1.0, w3: float = 3.0, wu: float = 0.4,
-                gamma: float | None = None, ct_bandwidth: float | None = None):
+def make_design(
+    law: str,
+    n: int,
+    *,
+    w1: float = 0.5,
+    w2: float = 1.0,
+    w3: float = 3.0,
+    wu: float = 0.4,
+    gamma: float | None = None,
+    ct_bandwidth: float | None = None,
+):
     """The design of one law from particular-case weights (defaults: the paper's Table 2).
 
     ``'pid'``, ``'pd'`` (``w3`` unused): ``synthesis.design_of_weights``, without the
@@ -96,8 +105,10 @@ def dt_warnings(robot: Robot, design, dt: float, delay: bool = False) -> list[st
     name = LAW_TITLES.get(design.law, design.law)
     what = "sampled-data stability limit" + (" with the one-sample delay" if delay else "")
     if dt >= limit:
-        return [f"{name}: dt = {dt:g} s is above the {what} {limit:.3g} s (docs/theory.md §9): the sampled "
-                f"closed loop is unstable; a shorter dt, a larger wu or the drives' armature fixes it"]
+        return [
+            f"{name}: dt = {dt:g} s is above the {what} {limit:.3g} s (docs/theory.md §9): the sampled "
+            f"closed loop is unstable; a shorter dt, a larger wu or the drives' armature fixes it"
+        ]
     if dt > 0.5 * limit:
         return [f"{name}: dt = {dt:g} s is more than half the {what} {limit:.3g} s"]
     return []
@@ -173,8 +184,16 @@ def run_law(robot: Robot, design, scenario: Scenario, **options) -> LawRun:
     return run
 
 
-def simulate_law(robot: Robot, design, scenario: Scenario, *, law: str | None = None, plant: Plant | None = None,
-                 controller=None, progress: Callable[[int, int], None] | None = None) -> LawRun:
+def simulate_law(
+    robot: Robot,
+    design,
+    scenario: Scenario,
+    *,
+    law: str | None = None,
+    plant: Plant | None = None,
+    controller=None,
+    progress: Callable[[int, int], None] | None = None,
+) -> LawRun:
     """Simulate one law: generated C controller (ZOH at ``dt``) against the true plant.
 
     ``robot`` is the controller's (nominal) model; the plant is
@@ -191,8 +210,10 @@ def simulate_law(robot: Robot, design, scenario: Scenario, *, law: str | None = 
     if controller is None:
         controller, digest = build_controller(robot, design, scenario.dt, scenario.precision, scenario.compensation)
     if plant is None:
-        plant = make_plant(plant_robot(scenario.plant_base(robot), scenario.payload, scenario.payload_offset, scenario.mismatch),
-                           scenario.plant)
+        plant = make_plant(
+            plant_robot(scenario.plant_base(robot), scenario.payload, scenario.payload_offset, scenario.mismatch),
+            scenario.plant,
+        )
     substeps = scenario.substeps or default_substeps(scenario.dt, plant, scenario.friction)
     integrator = plant.integrator(scenario.friction, scenario.dt, substeps)
     dtype = controller.dtype
@@ -209,8 +230,9 @@ def simulate_law(robot: Robot, design, scenario: Scenario, *, law: str | None = 
     held = np.zeros((rows, n), dtype=bool)
     code = np.zeros(rows, dtype=int)
     step_time = np.zeros(rows)
-    q = q0 + (np.zeros(n) if scenario.initial_error is None else joint_vector(scenario.initial_error, n,
-                                                                               "initial_error"))
+    q = q0 + (
+        np.zeros(n) if scenario.initial_error is None else joint_vector(scenario.initial_error, n, "initial_error")
+    )
     qd = np.zeros(n)
     previous = None
     measured = []  # every sample's measurement: the controller reads the one measurement_delay samples earlier
@@ -240,20 +262,41 @@ def simulate_law(robot: Robot, design, scenario: Scenario, *, law: str | None = 
             break
         drive = np.tile(applied if scenario.friction is None else scenario.friction.actuator(applied), (substeps, 1))
         if scenario.external is not None:
-            drive = drive + np.array([np.asarray(scenario.external(tk + (j + 0.5) * h), dtype=float)
-                                      for j in range(substeps)])
+            drive = drive + np.array(
+                [np.asarray(scenario.external(tk + (j + 0.5) * h), dtype=float) for j in range(substeps)]
+            )
         q, qd = integrator.advance(q, qd, drive)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.max(np.abs(q)) < DIVERGED
-                and np.max(np.abs(qd)) < DIVERGED):
+        if not (
+            np.all(np.isfinite(q))
+            and np.all(np.isfinite(qd))
+            and np.max(np.abs(q)) < DIVERGED
+            and np.max(np.abs(qd)) < DIVERGED
+        ):
             diverged_at = float(t[k + 1])
             last = k + 1
             break
     if progress is not None:
         progress(rows, rows)
     cut = slice(0, last)
-    return LawRun(law=law, design=design, t=t[cut], q=rec["q"][cut], qd=rec["qd"][cut], qr=rec["qr"][cut],
-                  qdr=rec["qdr"][cut], tau=rec["tau"][cut], tau_cmd=rec["tau_cmd"][cut], code=code[cut],
-                  step_time=step_time[cut], torque_limits=robot.torque_limits, dt=scenario.dt,
-                  substeps=substeps, wall_time=time.perf_counter() - start, digest=digest,
-                  dt_limit=dt_limit(plant.robot, design, scenario.delay), diverged_at=diverged_at,
-                  refined_samples=integrator.refined_samples, held=held[cut])
+    return LawRun(
+        law=law,
+        design=design,
+        t=t[cut],
+        q=rec["q"][cut],
+        qd=rec["qd"][cut],
+        qr=rec["qr"][cut],
+        qdr=rec["qdr"][cut],
+        tau=rec["tau"][cut],
+        tau_cmd=rec["tau_cmd"][cut],
+        code=code[cut],
+        step_time=step_time[cut],
+        torque_limits=robot.torque_limits,
+        dt=scenario.dt,
+        substeps=substeps,
+        wall_time=time.perf_counter() - start,
+        digest=digest,
+        dt_limit=dt_limit(plant.robot, design, scenario.delay),
+        diverged_at=diverged_at,
+        refined_samples=integrator.refined_samples,
+        held=held[cut],
+    )

@@ -1,4 +1,5 @@
 """Figures of one run and what the theory predicts: errors, torques, saturation, faults; eq. (6)'s ``d_τ`` at rest and the steady state (docs/theory.md §4, §7)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -69,6 +70,6 @@ def predicted_steady_state(design, d_tau) -> np.ndarray | None:
         return np.zeros(n) if design.ki > 0 else None  # without KI: M(q)⁻¹ d_τ / KP, posture-dependent
     a3 = np.asarray(design.a3)
     ku = np.asarray(design.ku)
-    if np.any(a3) or np.any(ku[:, 2 * n:]):
+    if np.any(a3) or np.any(ku[:, 2 * n :]):
         return np.zeros(n)
-    return np.linalg.solve(ku[:, n:2 * n], d_tau)
+    return np.linalg.solve(ku[:, n : 2 * n], d_tau)

@@ -13,6 +13,7 @@ composite-rigid-body algorithm for M), written here for symbolic parameters
 (``kinematics.newton_euler`` folds numeric ones); the tests check them against the independent
 NumPy reference.
 """
+
 from __future__ import annotations
 
 import casadi as ca
@@ -96,9 +97,16 @@ def _to_parent(m, s, J, rotation, position):
     rs = kin.matvec(rotation, s)
     rj = kin.matmul(kin.matmul(rotation, J), [list(col) for col in zip(*rotation)])
     pp, ps = kin.dot(position, position), kin.dot(position, rs)
-    J2 = [[rj[a][b] + m * ((pp if a == b else 0.0) - position[a] * position[b])
-           + ((2 * ps) if a == b else 0.0) - (position[a] * rs[b] + rs[a] * position[b])
-           for b in range(3)] for a in range(3)]
+    J2 = [
+        [
+            rj[a][b]
+            + m * ((pp if a == b else 0.0) - position[a] * position[b])
+            + ((2 * ps) if a == b else 0.0)
+            - (position[a] * rs[b] + rs[a] * position[b])
+            for b in range(3)
+        ]
+        for a in range(3)
+    ]
     return m, kin.vadd(rs, kin.vscale(position, m)), J2
 
 

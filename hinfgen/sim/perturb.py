@@ -23,6 +23,7 @@ consistent: masses stay positive (``mass < 1``), each inertia about its COM is t
 times the mass factor (positive definite, triangle inequalities kept), and a point payload is
 merged by the parallel-axis theorem.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -56,9 +57,17 @@ class Perturbation:
     source: str = ""
 
     def to_dict(self) -> dict:
-        return {"seed": self.seed, "mass": self.mass, "com": self.com, "payload": list(self.payload),
-                "friction": self.friction, "encoder_noise": self.encoder_noise, "delay": list(self.delay),
-                "motion": self.motion, "pass": {"max_error": self.max_error, "final_error": self.final_error}}
+        return {
+            "seed": self.seed,
+            "mass": self.mass,
+            "com": self.com,
+            "payload": list(self.payload),
+            "friction": self.friction,
+            "encoder_noise": self.encoder_noise,
+            "delay": list(self.delay),
+            "motion": self.motion,
+            "pass": {"max_error": self.max_error, "final_error": self.final_error},
+        }
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,11 +123,17 @@ def parse_perturbation(text: str, filename: str) -> Perturbation:
 
     def interval(key, value, integer: bool):
         kind = "whole numbers" if integer else "numbers"
-        ok = (isinstance(value, list) and len(value) == 2 and all(_is_number(v) for v in value)
-              and (not integer or all(isinstance(v, int) for v in value)) and 0 <= value[0] <= value[1])
+        ok = (
+            isinstance(value, list)
+            and len(value) == 2
+            and all(_is_number(v) for v in value)
+            and (not integer or all(isinstance(v, int) for v in value))
+            and 0 <= value[0] <= value[1]
+        )
         if not ok:
-            problems.append(doc.problem(key, f"{key} must be [low, high], two {kind} with 0 <= low <= high, "
-                                             f"got {value!r}"))
+            problems.append(
+                doc.problem(key, f"{key} must be [low, high], two {kind} with 0 <= low <= high, got {value!r}")
+            )
             return None
         return tuple(int(v) if integer else float(v) for v in value)
 
@@ -145,7 +160,9 @@ def parse_perturbation(text: str, filename: str) -> Perturbation:
         if isinstance(motion, str) and motion:
             values["motion"] = motion if motion == "paper" else str(Path(filename).parent / motion)
         else:
-            problems.append(doc.problem("motion", f"motion must be 'paper' or the path of a motion file, got {motion!r}"))
+            problems.append(
+                doc.problem("motion", f"motion must be 'paper' or the path of a motion file, got {motion!r}")
+            )
     if "pass" in data:
         criteria = data["pass"]
         if not isinstance(criteria, dict):
@@ -169,7 +186,9 @@ def read_perturbation(path) -> Perturbation:
     try:
         text = path.read_text()
     except OSError as err:
-        raise InputFileError([Problem(str(path), None, "", f"cannot read the perturbation file: {err.strerror}")])
+        raise InputFileError(
+            [Problem(str(path), None, "", f"cannot read the perturbation file: {err.strerror}")]
+        ) from err
     return parse_perturbation(text, str(path))
 
 
@@ -183,8 +202,17 @@ def draw(perturbation: Perturbation, n: int, k: int) -> Draw:
     viscous, dry, dead = (rng.uniform(1 - p.friction, 1 + p.friction, n) for _ in range(3))
     payload = float(rng.uniform(*p.payload))
     delay = int(rng.integers(p.delay[0], p.delay[1] + 1))
-    return Draw(index=k, mass=mass, com=com, viscous=viscous, dry=dry, dead_zone=dead, payload=payload,
-                delay=delay, noise_seed=noise_seed)
+    return Draw(
+        index=k,
+        mass=mass,
+        com=com,
+        viscous=viscous,
+        dry=dry,
+        dead_zone=dead,
+        payload=payload,
+        delay=delay,
+        noise_seed=noise_seed,
+    )
 
 
 def perturbed_robot(nominal: Robot, d: Draw) -> Robot:
@@ -199,10 +227,21 @@ def perturbed_robot(nominal: Robot, d: Draw) -> Robot:
     for i, j in enumerate(robot.joints):
         f = j.friction
         friction = dataclasses.replace(
-            f, viscous=f.viscous * d.viscous[i], coulomb=(f.coulomb[0] * d.dry[i], f.coulomb[1] * d.dry[i]),
-            static=None if f.static is None else f.static * d.dry[i], dead_zone=f.dead_zone * d.dead_zone[i])
-        joints.append(dataclasses.replace(j, mass=j.mass * d.mass[i], inertia=np.asarray(j.inertia) * d.mass[i],
-                                          com=np.asarray(j.com) + d.com[i], friction=friction))
+            f,
+            viscous=f.viscous * d.viscous[i],
+            coulomb=(f.coulomb[0] * d.dry[i], f.coulomb[1] * d.dry[i]),
+            static=None if f.static is None else f.static * d.dry[i],
+            dead_zone=f.dead_zone * d.dead_zone[i],
+        )
+        joints.append(
+            dataclasses.replace(
+                j,
+                mass=j.mass * d.mass[i],
+                inertia=np.asarray(j.inertia) * d.mass[i],
+                com=np.asarray(j.com) + d.com[i],
+                friction=friction,
+            )
+        )
     return plant_robot(dataclasses.replace(robot, joints=tuple(joints)), d.payload)
 
 

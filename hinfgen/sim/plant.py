@@ -15,6 +15,7 @@ controller uses), integrated by classical RK4 (:func:`rk4_step`, :class:`Integra
 
 The third, ``'mujoco'``, is ``plant_mujoco.MujocoPlant`` (optional).
 """
+
 from __future__ import annotations
 
 import math
@@ -27,7 +28,6 @@ from ..dynamics import reference
 from ..robot.model import Robot
 from ..util.errors import HinfgenError, shown
 from .friction import Friction
-
 
 #: Largest RK4 sub-step chosen by :func:`default_substeps` (s).
 MAX_SUBSTEP = 2.5e-4
@@ -118,8 +118,7 @@ class ReferencePlant(Plant):
     """The plant evaluated by ``hinfgen.dynamics.reference`` (CRBA + recursive Newton-Euler in NumPy)."""
 
     def terms(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
-        return (reference.mass_matrix(self.robot, q, full=True),
-                reference.rnea(self.robot, q, qd, np.zeros(self.n)))
+        return (reference.mass_matrix(self.robot, q, full=True), reference.rnea(self.robot, q, qd, np.zeros(self.n)))
 
     def accel(self, q, qd, u, fv=None, mask=None) -> np.ndarray:
         n = self.n
@@ -198,7 +197,7 @@ class CasadiPlant(Plant):
 
     def rk4(self, q, qd, u, fv, mask, h) -> tuple[np.ndarray, np.ndarray]:
         x = self._step(np.concatenate([q, qd]), u, fv, mask, h)[0]
-        return x[:self.n].copy(), x[self.n:].copy()
+        return x[: self.n].copy(), x[self.n :].copy()
 
 
 #: The plants ``hinfgen simulate --plant`` can name, besides ``mujoco`` (``plant_mujoco``, optional).

@@ -28,16 +28,17 @@ frictionless, as the CasADi plant. The actuators' dead zone is the drive's, an
 input nonlinearity, and reaches every plant (``loop.run_law`` applies it
 to the command before the plant).
 """
+
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
 
-from ..util.errors import HinfgenError
+from ..dynamics.reference import full_model
 from ..export.mjcf import TIMESTEP, import_mujoco, load_model, write_mjcf
 from ..robot.model import Robot
-from ..dynamics.reference import full_model
+from ..util.errors import HinfgenError
 
 
 class MujocoPlant:
@@ -53,8 +54,17 @@ class MujocoPlant:
         self.data = self.mujoco.MjData(self.model)
 
     def _compile(self, damping, frictionloss, h):
-        return load_model(write_mjcf(self.robot, damping=damping, frictionloss=frictionloss, joint_limits=False,
-                                     actuators=False, timestep=h, integrator="RK4").text)
+        return load_model(
+            write_mjcf(
+                self.robot,
+                damping=damping,
+                frictionloss=frictionloss,
+                joint_limits=False,
+                actuators=False,
+                timestep=h,
+                integrator="RK4",
+            ).text
+        )
 
     def terms(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
         """``(M(q), V(q, q̇) + G(q))`` from MuJoCo: ``mj_fullM`` (armature included) and ``qfrc_bias``."""
@@ -122,13 +132,17 @@ def no_friction(n: int) -> MujocoFriction:
 #: A frictionloss force this close (relative) to its level counts as sliding (MuJoCo clamps it to the level).
 HELD_MARGIN = 1e-9
 
-STICTION = ("the MuJoCo plant cannot express Karnopp stiction: {what} (MuJoCo's frictionloss is one level for "
-            "sticking and sliding); use --plant casadi for stiction, or friction without it (--friction robot "
-            "takes the robot file's friction at its Coulomb levels, with notes on what is left out)")
+STICTION = (
+    "the MuJoCo plant cannot express Karnopp stiction: {what} (MuJoCo's frictionloss is one level for "
+    "sticking and sliding); use --plant casadi for stiction, or friction without it (--friction robot "
+    "takes the robot file's friction at its Coulomb levels, with notes on what is left out)"
+)
 
 #: What every note on a frictionloss plant ends with (measured in docs/mujoco.md).
-SOFT_CONSTRAINT = ("MuJoCo's frictionloss is a soft constraint: a joint held by friction creeps slowly instead of "
-                   "standing still (q̇ = 0 exactly in the CasADi plant's Karnopp model)")
+SOFT_CONSTRAINT = (
+    "MuJoCo's frictionloss is a soft constraint: a joint held by friction creeps slowly instead of "
+    "standing still (q̇ = 0 exactly in the CasADi plant's Karnopp model)"
+)
 
 
 def mujoco_friction(friction, n: int) -> MujocoFriction:
@@ -156,22 +170,34 @@ def mujoco_friction(friction, n: int) -> MujocoFriction:
     stribeck = friction.stribeck_velocity > 0
     if not friction.robot_file:
         if np.any(static_above):
+
             def r(v):
                 return np.round(v, 6).tolist()
-            raise HinfgenError(STICTION.format(what=f"static friction {r(friction.static)} above the Coulomb "
-                                                    f"friction Tc+ {r(plus)}, |Tc-| {r(minus)}"))
+
+            raise HinfgenError(
+                STICTION.format(
+                    what=f"static friction {r(friction.static)} above the Coulomb "
+                    f"friction Tc+ {r(plus)}, |Tc-| {r(minus)}"
+                )
+            )
         if np.any(stribeck):
-            raise HinfgenError("the MuJoCo plant has no Stribeck friction (stribeck_velocity "
-                               f"{friction.stribeck_velocity.tolist()}); use --plant casadi")
+            raise HinfgenError(
+                "the MuJoCo plant has no Stribeck friction (stribeck_velocity "
+                f"{friction.stribeck_velocity.tolist()}); use --plant casadi"
+            )
     notes = []
     for i in range(n):
         lost = []
         if static_above[i]:
-            lost.append(f"static friction Fs = {friction.static[i]:g} (the joint breaks away at Tc+ = {plus[i]:g} "
-                        f"forwards and |Tc-| = {minus[i]:g} backwards, not at Fs)")
+            lost.append(
+                f"static friction Fs = {friction.static[i]:g} (the joint breaks away at Tc+ = {plus[i]:g} "
+                f"forwards and |Tc-| = {minus[i]:g} backwards, not at Fs)"
+            )
         if stribeck[i]:
-            lost.append(f"the Stribeck curve (v_s = {friction.stribeck_velocity[i]:g}: the sliding friction is Tc "
-                        f"from rest on, not Fs falling to Tc)")
+            lost.append(
+                f"the Stribeck curve (v_s = {friction.stribeck_velocity[i]:g}: the sliding friction is Tc "
+                f"from rest on, not Fs falling to Tc)"
+            )
         if lost:
             notes.append(f"joint {i + 1} (link side, N m or N): MuJoCo does not model " + " nor ".join(lost))
     if friction.dry.any():

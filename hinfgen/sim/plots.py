@@ -4,6 +4,7 @@ One subplot per joint, one line per law. Matplotlib's object API with the
 Agg canvas only (no pyplot, no global backend switch), so it works headless
 and does not disturb a caller's own matplotlib state.
 """
+
 from __future__ import annotations
 
 import math
@@ -13,8 +14,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .scenario import LAW_TITLES
 from .experiment import Simulation
+from .scenario import LAW_TITLES
 
 #: (file name, figure number in the paper, title, unit, quantity)
 FIGURES = (
@@ -72,8 +73,7 @@ def figure(sim: Simulation, quantity: str) -> Figure:
         for law, run in sim.runs.items():
             values = getattr(run, quantity)[:, i]
             peak = max(peak, float(np.max(np.abs(values))) if len(values) else 0.0)
-            ax.plot(run.t, values, STYLES.get(law, "-"), color=COLORS.get(law), lw=1.2,
-                    label=LAW_TITLES.get(law, law))
+            ax.plot(run.t, values, STYLES.get(law, "-"), color=COLORS.get(law), lw=1.2, label=LAW_TITLES.get(law, law))
         if quantity == "tau" and limits is not None and peak > 0.5 * limits[i]:
             for sign in (1, -1):
                 ax.axhline(sign * limits[i], color="0.4", lw=0.8, ls=":")
@@ -87,8 +87,9 @@ def figure(sim: Simulation, quantity: str) -> Figure:
             ax.set_xlabel("time (s)")
             ax.tick_params(labelbottom=True)
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.suptitle(f"Fig. {number} — {title} in the {n} axes of the {sim.robot.name} "
-                 f"(simulation: {_subtitle(sim)})", fontsize=11)
+    fig.suptitle(
+        f"Fig. {number} — {title} in the {n} axes of the {sim.robot.name} (simulation: {_subtitle(sim)})", fontsize=11
+    )
     fig.legend(handles, labels, loc="outside lower center", ncol=max(1, len(labels)), frameon=False)
     return fig
 

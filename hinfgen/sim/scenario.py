@@ -7,6 +7,7 @@ keeps the nominal model, eq. 6's ``d_τ``), joint friction and actuator dead zon
 Gaussian measurement noise (seeded), encoder quantisation, a one-sample computation delay and an
 extra joint torque ``d_τ(t)``; :func:`plant_robot` is the robot the plant integrates.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -23,12 +24,10 @@ from ..robot.model import Robot
 from ..util.errors import HinfgenError, shown
 from .friction import Friction
 
-
 LAWS = ("pid", "pd", "ct")
 
 
-LAW_TITLES = {"pid": "H∞ PID (this paper)", "pd": "H∞ PD (Feng–Postlethwaite)",
-              "ct": "computed torque + PID"}
+LAW_TITLES = {"pid": "H∞ PID (this paper)", "pd": "H∞ PD (Feng–Postlethwaite)", "ct": "computed torque + PID"}
 
 
 PAPER_TRANSITION = codegen.PAPER_T
@@ -90,10 +89,15 @@ class Scenario:
 
     def __post_init__(self):
         def positive(name, value, upper=None):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0
-                    and (upper is None or value < upper)):
+            if not (
+                isinstance(value, (int, float))
+                and math.isfinite(value)
+                and value > 0
+                and (upper is None or value < upper)
+            ):
                 bound = f" and below {upper:g}" if upper is not None else ""
                 raise HinfgenError(f"{name} must be a positive number{bound}, got {shown(value)}")
+
         positive("dt", self.dt, 1.0)
         positive("duration", self.duration)
         positive("transition", self.transition)
@@ -108,7 +112,9 @@ class Scenario:
         if not (math.isfinite(self.mismatch) and self.mismatch > -1):
             raise HinfgenError(f"mismatch must be > -1 (plant masses x (1 + mismatch)), got {shown(self.mismatch)}")
         if not (isinstance(self.measurement_delay, int) and self.measurement_delay >= 0):
-            raise HinfgenError(f"measurement_delay must be a whole number of samples >= 0, got {self.measurement_delay!r}")
+            raise HinfgenError(
+                f"measurement_delay must be a whole number of samples >= 0, got {self.measurement_delay!r}"
+            )
         if self.precision not in ("double", "float"):
             raise HinfgenError(f"precision must be double or float, got {self.precision!r}")
 
@@ -123,8 +129,10 @@ class Scenario:
         if self.plant_model is None:
             return robot
         if self.plant_model.ndof != robot.ndof:
-            raise HinfgenError(f"the plant robot {self.plant_model.name} has {self.plant_model.ndof} joints, the "
-                               f"controller's {robot.name} {robot.ndof}")
+            raise HinfgenError(
+                f"the plant robot {self.plant_model.name} has {self.plant_model.ndof} joints, the "
+                f"controller's {robot.name} {robot.ndof}"
+            )
         return self.plant_model
 
     def reference_postures(self, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -163,13 +171,13 @@ class Scenario:
 def joint_vector(values, n: int, name: str) -> np.ndarray:
     out = np.asarray(values, dtype=float).reshape(-1)
     if out.shape != (n,) or not np.all(np.isfinite(out)):
-        raise HinfgenError(f"{name} needs {n} finite values (one per joint), got "
-                           f"{[float(v) for v in np.ravel(values)]}")
+        raise HinfgenError(
+            f"{name} needs {n} finite values (one per joint), got {[float(v) for v in np.ravel(values)]}"
+        )
     return out
 
 
-def plant_robot(robot: Robot, payload: float = 0.0, payload_offset=(0.0, 0.0, 0.0),
-                mismatch: float = 0.0) -> Robot:
+def plant_robot(robot: Robot, payload: float = 0.0, payload_offset=(0.0, 0.0, 0.0), mismatch: float = 0.0) -> Robot:
     """The true robot: full physics, link masses and inertias x (1 + mismatch), payload at the flange.
 
     The payload is a point mass at ``tool @ payload_offset`` (the flange frame's
@@ -179,13 +187,16 @@ def plant_robot(robot: Robot, payload: float = 0.0, payload_offset=(0.0, 0.0, 0.
     robot = reference.full_model(robot)
     joints = list(robot.joints)
     if mismatch:
-        joints = [dataclasses.replace(j, mass=j.mass * (1 + mismatch), inertia=j.inertia * (1 + mismatch))
-                  for j in joints]
+        joints = [
+            dataclasses.replace(j, mass=j.mass * (1 + mismatch), inertia=j.inertia * (1 + mismatch)) for j in joints
+        ]
     if payload > 0:
         last = joints[-1]
         point = (robot.tool @ np.append(np.asarray(payload_offset, dtype=float), 1.0))[:3]
-        mass, com, inertia = combine_bodies(last.mass, np.asarray(last.com), np.asarray(last.inertia),
-                                            float(payload), point, np.zeros((3, 3)))
-        joints[-1] = dataclasses.replace(last, mass=float(mass), com=np.array(com, float),
-                                         inertia=np.array(inertia, float))
+        mass, com, inertia = combine_bodies(
+            last.mass, np.asarray(last.com), np.asarray(last.inertia), float(payload), point, np.zeros((3, 3))
+        )
+        joints[-1] = dataclasses.replace(
+            last, mass=float(mass), com=np.array(com, float), inertia=np.array(inertia, float)
+        )
     return dataclasses.replace(robot, joints=tuple(joints))

@@ -22,6 +22,7 @@ friction holds it (``LawRun.held``): the CasADi plant's Karnopp logic holds it e
 (``plant_mujoco.MujocoIntegrator.held``), so there "moves at end" means slides, and the drift column
 shows the creep.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -60,17 +61,19 @@ def joint_claims(run, travel: np.ndarray, transition: float, window: float = END
         last = releases[-1] if releases else None
         ramp_interval = last or (intervals[-1] if intervals else None)
         ramp = None if ramp_interval is None else _ramp(t[slice(*ramp_interval)], tau[slice(*ramp_interval), i])
-        out.append({
-            "max_abs_e": float(np.max(np.abs(e[:, i]))),
-            "travel_share": float(np.max(np.abs(e[:, i])) / travel[i]) if travel[i] > 0 else None,
-            "final_abs_e": float(abs(e[-1, i])),
-            "end_drift": float(np.max(e[end, i]) - np.min(e[end, i])),
-            "moves_at_end": bool(not np.all(stuck[end])),
-            "stuck_at_end": bool(stuck[-1]),
-            "breakaways": len(releases),
-            "last_breakaway": None if last is None else float(t[last[1]]),
-            "ramp": ramp,
-        })
+        out.append(
+            {
+                "max_abs_e": float(np.max(np.abs(e[:, i]))),
+                "travel_share": float(np.max(np.abs(e[:, i])) / travel[i]) if travel[i] > 0 else None,
+                "final_abs_e": float(abs(e[-1, i])),
+                "end_drift": float(np.max(e[end, i]) - np.min(e[end, i])),
+                "moves_at_end": bool(not np.all(stuck[end])),
+                "stuck_at_end": bool(stuck[-1]),
+                "breakaways": len(releases),
+                "last_breakaway": None if last is None else float(t[last[1]]),
+                "ramp": ramp,
+            }
+        )
     return out
 
 
@@ -84,9 +87,11 @@ def claims(run, scenario, friction) -> dict:
     ramps = [j["ramp"] for j in joints]
     return {
         "joints": joints,
-        "a_max_abs_e": joints[worst_a]["max_abs_e"], "a_worst_joint": worst_a + 1,
+        "a_max_abs_e": joints[worst_a]["max_abs_e"],
+        "a_worst_joint": worst_a + 1,
         "a_max_travel_share": max(j["travel_share"] or 0.0 for j in joints),
-        "b_final_abs_e": max(final), "b_worst_joint": int(np.argmax(final)) + 1,
+        "b_final_abs_e": max(final),
+        "b_worst_joint": int(np.argmax(final)) + 1,
         "b_joints_stuck_at_end": [i + 1 for i, j in enumerate(joints) if j["stuck_at_end"]],
         "c_joints_with_breakaway": [i + 1 for i, j in enumerate(joints) if j["breakaways"]],
         "c_max_ramp": max((abs(r) for r in ramps if r is not None), default=None),
@@ -106,35 +111,52 @@ def _fmt(v, spec=".3g") -> str:
 def markdown(result: dict, t_end: float) -> list[str]:
     """The "Section 5, claim by claim" section of summary.md."""
     j = result["joints"]
-    out = ["## Section 5, claim by claim", "",
-           "Controller: the H∞ PID designed on the diagonal model (section 5); plant: the full model with the drives' "
-           "friction and actuator dead zones (not compensated).", "",
-           "| joint | max \\|e\\| (rad) | of travel | \\|e(end)\\| (rad) | drift in last 1 s (rad) | moves at end "
-           "| break-aways after the reference stops | last break-away (s) | torque ramp before it (N m/s) "
-           "| dead zone + static (N m) |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+    out = [
+        "## Section 5, claim by claim",
+        "",
+        "Controller: the H∞ PID designed on the diagonal model (section 5); plant: the full model with the drives' "
+        "friction and actuator dead zones (not compensated).",
+        "",
+        "| joint | max \\|e\\| (rad) | of travel | \\|e(end)\\| (rad) | drift in last 1 s (rad) | moves at end "
+        "| break-aways after the reference stops | last break-away (s) | torque ramp before it (N m/s) "
+        "| dead zone + static (N m) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for i, row in enumerate(j):
         share = "–" if row["travel_share"] is None else f"{100 * row['travel_share']:.2g} %"
-        out.append(f"| {i + 1} | {_fmt(row['max_abs_e'])} | {share} | {_fmt(row['final_abs_e'])} | "
-                   f"{_fmt(row['end_drift'])} | {'yes' if row['moves_at_end'] else 'no (stuck)'} | "
-                   f"{row['breakaways']} | {_fmt(row['last_breakaway'], '.4g')} | {_fmt(row['ramp'])} | "
-                   f"{result['dead_zone'][i] + result['static'][i]:.3g} |")
+        out.append(
+            f"| {i + 1} | {_fmt(row['max_abs_e'])} | {share} | {_fmt(row['final_abs_e'])} | "
+            f"{_fmt(row['end_drift'])} | {'yes' if row['moves_at_end'] else 'no (stuck)'} | "
+            f"{row['breakaways']} | {_fmt(row['last_breakaway'], '.4g')} | {_fmt(row['ramp'])} | "
+            f"{result['dead_zone'][i] + result['static'][i]:.3g} |"
+        )
     stuck = result["b_joints_stuck_at_end"]
     broke = result["c_joints_with_breakaway"]
-    out += ["",
-            f"- (a) paper: \"small errors\" on all axes. Measured: the largest |e| is {result['a_max_abs_e']:.3g} rad (joint "
-            f"{result['a_worst_joint']}), at most {100 * result['a_max_travel_share']:.2g} % of a joint's travel.",
-            f"- (b) paper: the position error \"does not tend to zero despite of the integral action\". Measured: at t = {t_end:g} s the largest |e| is {result['b_final_abs_e']:.3g} "
-            f"rad (joint {result['b_worst_joint']}); "
-            + (f"{_joints(stuck)} {'is' if len(stuck) == 1 else 'are'} stuck there (|e| from "
-               f"{min(j[i - 1]['final_abs_e'] for i in stuck):.2g} to {max(j[i - 1]['final_abs_e'] for i in stuck):.2g} "
-               "rad), held by friction and the dead zone while the integral charges."
-               if stuck else "no joint is stuck at the end."),
-            "- (c) paper: control signals \"increase until their respective actuators leave their dead zones\". Measured: "
-            + (f"{_joints(broke)} broke away after the reference stopped, the command ramping at up "
-               f"to {result['c_max_ramp']:.3g} N m/s while stuck." if broke else
-               "no joint broke away after the reference stopped"
-               + (f" (the command ramps at up to {result['c_max_ramp']:.3g} N m/s on the stuck joints)."
-                  if result["c_max_ramp"] is not None else ".")),
-            ""]
+    out += [
+        "",
+        f'- (a) paper: "small errors" on all axes. Measured: the largest |e| is {result["a_max_abs_e"]:.3g} rad (joint '
+        f"{result['a_worst_joint']}), at most {100 * result['a_max_travel_share']:.2g} % of a joint's travel.",
+        f'- (b) paper: the position error "does not tend to zero despite of the integral action". Measured: at t = {t_end:g} s the largest |e| is {result["b_final_abs_e"]:.3g} '
+        f"rad (joint {result['b_worst_joint']}); "
+        + (
+            f"{_joints(stuck)} {'is' if len(stuck) == 1 else 'are'} stuck there (|e| from "
+            f"{min(j[i - 1]['final_abs_e'] for i in stuck):.2g} to {max(j[i - 1]['final_abs_e'] for i in stuck):.2g} "
+            "rad), held by friction and the dead zone while the integral charges."
+            if stuck
+            else "no joint is stuck at the end."
+        ),
+        '- (c) paper: control signals "increase until their respective actuators leave their dead zones". Measured: '
+        + (
+            f"{_joints(broke)} broke away after the reference stopped, the command ramping at up "
+            f"to {result['c_max_ramp']:.3g} N m/s while stuck."
+            if broke
+            else "no joint broke away after the reference stopped"
+            + (
+                f" (the command ramps at up to {result['c_max_ramp']:.3g} N m/s on the stuck joints)."
+                if result["c_max_ramp"] is not None
+                else "."
+            )
+        ),
+        "",
+    ]
     return out

@@ -19,6 +19,7 @@ than :data:`SATURATION_FRACTION` of the samples (the joint named is the one satu
 ``diverged_at`` is the time of the first sample past a divergence bound (the first three), or
 ``None``: a run can fail (leaving its range, saturating) without diverging.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -71,11 +72,13 @@ class Bounds:
                 error.append(cap)
                 lo.append(-math.inf)
                 hi.append(math.inf)
-            velocity.append(VELOCITY_FACTOR * limits.velocity if limits.velocity is not None
-                            else VELOCITY_CAP[joint.kind])
+            velocity.append(
+                VELOCITY_FACTOR * limits.velocity if limits.velocity is not None else VELOCITY_CAP[joint.kind]
+            )
             units.append("rad" if joint.kind == "revolute" else "m")
-        return cls(tuple(error), tuple(velocity), tuple(lo), tuple(hi), tuple(units),
-                   tuple(j.name for j in robot.joints))
+        return cls(
+            tuple(error), tuple(velocity), tuple(lo), tuple(hi), tuple(units), tuple(j.name for j in robot.joints)
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,9 +110,12 @@ class Verdict:
         return self.failure is not None
 
     def to_dict(self) -> dict:
-        return {"failed": self.failed, "diverged_at": self.diverged_at,
-                "saturated_fraction": self.saturated_fraction,
-                "failure": None if self.failure is None else self.failure.to_dict()}
+        return {
+            "failed": self.failed,
+            "diverged_at": self.diverged_at,
+            "saturated_fraction": self.saturated_fraction,
+            "failure": None if self.failure is None else self.failure.to_dict(),
+        }
 
 
 def _first(mask: np.ndarray):
@@ -138,9 +144,15 @@ def judge(t, q, qd, qr, saturated, robot: Robot, *, stopped_at: float | None = N
         joint = None if i is None else i + 1
         where = "" if i is None else robot.joint_label(i)
         at = "" if when is None else f" at t = {when:.4g} s"
-        return Failure(reason, joint, None if i is None else names[i], when,
-                       None if value is None else float(value), None if bound is None else float(bound),
-                       f"{where}: {text}{at}" if where else f"{text}{at}")
+        return Failure(
+            reason,
+            joint,
+            None if i is None else names[i],
+            when,
+            None if value is None else float(value),
+            None if bound is None else float(bound),
+            f"{where}: {text}{at}" if where else f"{text}{at}",
+        )
 
     candidates = []  # (sample, failure, divergence?)
     finite = np.isfinite(q) & np.isfinite(qd)
@@ -150,20 +162,50 @@ def judge(t, q, qd, qr, saturated, robot: Robot, *, stopped_at: float | None = N
         candidates.append((k, failure("non-finite", k, i, None, None, "non-finite state"), True))
     elif stopped_at is not None:
         k = len(t) - 1
-        candidates.append((k + 1, Failure("non-finite", None, None, float(stopped_at), None, None,
-                                          f"the state left |q|, |qd| < 1e4 (or became non-finite) at t = "
-                                          f"{stopped_at:.4g} s"), True))
+        candidates.append(
+            (
+                k + 1,
+                Failure(
+                    "non-finite",
+                    None,
+                    None,
+                    float(stopped_at),
+                    None,
+                    None,
+                    f"the state left |q|, |qd| < 1e4 (or became non-finite) at t = {stopped_at:.4g} s",
+                ),
+                True,
+            )
+        )
     with np.errstate(invalid="ignore"):
         e = np.abs(np.where(finite, q - qr, 0.0))
         v = np.abs(np.where(finite, qd, 0.0))
         qq = np.where(finite, q, 0.0)
         checks = (
-            ("tracking error", e > np.array(b.error), e, b.error, "|e| = {value:.4g} {unit} above {bound:.4g} {unit}",
-             True),
-            ("velocity", v > np.array(b.velocity), v, b.velocity,
-             "|qd| = {value:.4g} {unit}/s above {bound:.4g} {unit}/s", True),
-            ("position range", (qq < np.array(b.q_min)) | (qq > np.array(b.q_max)), qq, None,
-             "q = {value:.4g} {unit} outside its range [{low:.4g}, {high:.4g}] {unit}", False),
+            (
+                "tracking error",
+                e > np.array(b.error),
+                e,
+                b.error,
+                "|e| = {value:.4g} {unit} above {bound:.4g} {unit}",
+                True,
+            ),
+            (
+                "velocity",
+                v > np.array(b.velocity),
+                v,
+                b.velocity,
+                "|qd| = {value:.4g} {unit}/s above {bound:.4g} {unit}/s",
+                True,
+            ),
+            (
+                "position range",
+                (qq < np.array(b.q_min)) | (qq > np.array(b.q_max)),
+                qq,
+                None,
+                "q = {value:.4g} {unit} outside its range [{low:.4g}, {high:.4g}] {unit}",
+                False,
+            ),
         )
     for reason, mask, values, bounds, text, divergence in checks:
         hit = _first(mask)
@@ -187,7 +229,13 @@ def judge(t, q, qd, qr, saturated, robot: Robot, *, stopped_at: float | None = N
         per_joint = np.mean(saturated, axis=0)
         i = int(np.argmax(per_joint))
         if per_joint[i] > SATURATION_FRACTION:
-            chosen = failure("saturated", None, i, per_joint[i], SATURATION_FRACTION,
-                             f"the command is at its torque limit in {100 * per_joint[i]:.0f} % of the run "
-                             f"(more than {100 * SATURATION_FRACTION:.0f} %)")
+            chosen = failure(
+                "saturated",
+                None,
+                i,
+                per_joint[i],
+                SATURATION_FRACTION,
+                f"the command is at its torque limit in {100 * per_joint[i]:.0f} % of the run "
+                f"(more than {100 * SATURATION_FRACTION:.0f} %)",
+            )
     return Verdict(chosen, diverged_at, any_saturated)

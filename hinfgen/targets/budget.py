@@ -15,6 +15,7 @@
   adapter) from ``-fstack-usage`` and the call graph (:mod:`hinfgen.targets.stack`).
 * Size: the code of ``<p>_step`` with its callees and the constants of ``<p>_hinf.c``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -64,15 +65,20 @@ def plugin() -> Path:
     return built
 
 
-def run_with_counter(core: cortexm.Core, executable: Path, work: Path, marker: str = "hinfgen_mark",
-                     timeout: float = 300.0) -> tuple[list[int], str]:
+def run_with_counter(
+    core: cortexm.Core, executable: Path, work: Path, marker: str = "hinfgen_mark", timeout: float = 300.0
+) -> tuple[list[int], str]:
     """Run ``executable`` on ``core`` under the plugin; (the count at each mark, its stdout)."""
     symbols = {s.name: s.value for s in elf.ElfFile.read(executable).symbols() if s.kind in ("FUNC", "NOTYPE")}
     if marker not in symbols:
         raise HinfgenError(f"{executable}: no symbol {marker}")
     counts = work / "counts.txt"
-    command = [*cortexm.qemu_command(core, "-plugin", f"{plugin()},marker={symbols[marker] & ~1:#x},out={counts}",
-                                     "-d", "plugin"), str(executable)]
+    command = [
+        *cortexm.qemu_command(
+            core, "-plugin", f"{plugin()},marker={symbols[marker] & ~1:#x},out={counts}", "-d", "plugin"
+        ),
+        str(executable),
+    ]
     result = subprocess.run(command, capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL)
     if result.returncode != 0 or not counts.exists():
         raise HinfgenError(f"{' '.join(command)}: exit status {result.returncode}\n{result.stderr[-3000:]}")
@@ -155,17 +161,30 @@ def count_instructions(directory: Path, p: str, core: cortexm.Core, work: Path) 
     if code != 0 or code_sat != 0 or sat_normal != 0:
         raise HinfgenError(f"stepbench: unexpected step results {match.group(0)}")
     mark = pairs[2]
-    return {"law": pairs[4] - mark, "step": pairs[5] - mark, "step_saturated": pairs[6] - mark,
-            "saturated_joints": sat_sat, "sincos": pairs[3] - mark if has_sincos else 0,
-            "sincos_calls": source.split(f"void {p}_control_law(", 1)[1].split("\n}\n", 1)[0].count(f"{p}_sincos(")}
+    return {
+        "law": pairs[4] - mark,
+        "step": pairs[5] - mark,
+        "step_saturated": pairs[6] - mark,
+        "saturated_joints": sat_sat,
+        "sincos": pairs[3] - mark if has_sincos else 0,
+        "sincos_calls": source.split(f"void {p}_control_law(", 1)[1].split("\n}\n", 1)[0].count(f"{p}_sincos("),
+    }
 
 
-EXAMPLE_SOURCES = ("{p}_hinf.c", "{p}_rt.c", "{p}_traj.c", "{p}_excite.c", "{p}_board_sil.c", "{p}_cortexm_main.c",
-                   "{p}_cortexm_startup.c")
+EXAMPLE_SOURCES = (
+    "{p}_hinf.c",
+    "{p}_rt.c",
+    "{p}_traj.c",
+    "{p}_excite.c",
+    "{p}_board_sil.c",
+    "{p}_cortexm_main.c",
+    "{p}_cortexm_startup.c",
+)
 
 
-def stack_bounds(directory: Path, p: str, core: cortexm.Core, work: Path,
-                 roots: tuple[str, ...] = ("step", "rt_cycle")) -> dict[str, stack.StackBound]:
+def stack_bounds(
+    directory: Path, p: str, core: cortexm.Core, work: Path, roots: tuple[str, ...] = ("step", "rt_cycle")
+) -> dict[str, stack.StackBound]:
     """Worst-case stacks of ``<p>_<root>`` in the example program of ``directory`` (module docstring)."""
     objects, su, ci = [], [], []
     for name in EXAMPLE_SOURCES:
@@ -173,8 +192,13 @@ def stack_bounds(directory: Path, p: str, core: cortexm.Core, work: Path,
         if not source.exists():
             continue  # only a build with --reference has <p>_excite.c
         obj = work / (source.stem + ".o")
-        _compile(core, source, obj, [directory], extra=("-fstack-usage", "-fcallgraph-info=su",
-                                                         f"-dumpbase", str(work / source.name)))
+        _compile(
+            core,
+            source,
+            obj,
+            [directory],
+            extra=("-fstack-usage", "-fcallgraph-info=su", "-dumpbase", str(work / source.name)),
+        )
         objects.append(obj)
         su.append(work / (source.name + ".su"))
         ci.append(work / (source.name + ".ci"))
@@ -201,10 +225,20 @@ def measure(directory, p: str, core: cortexm.Core, precision: str) -> Budget:
         sizes = elf.object_sizes(obj, core.toolchain())
     others = {f"{p}_{name}" for name in NOT_CALLED_BY_STEP}
     tc = core.toolchain()
-    return Budget(core.name, precision, compiler_version(tc.cc), tc.flags, core.clock_hz, **counts,
-                  stack_step=bounds["step"].bytes, stack_rt_cycle=bounds["rt_cycle"].bytes,
-                  stack_path_step=bounds["step"].path, stack_path_rt_cycle=bounds["rt_cycle"].path,
-                  code_step=sum(v for k, v in sizes.functions.items() if k not in others), constants=sizes.rodata)
+    return Budget(
+        core.name,
+        precision,
+        compiler_version(tc.cc),
+        tc.flags,
+        core.clock_hz,
+        **counts,
+        stack_step=bounds["step"].bytes,
+        stack_rt_cycle=bounds["rt_cycle"].bytes,
+        stack_path_step=bounds["step"].path,
+        stack_path_rt_cycle=bounds["rt_cycle"].path,
+        code_step=sum(v for k, v in sizes.functions.items() if k not in others),
+        constants=sizes.rodata,
+    )
 
 
 def compiler_version(cc: str) -> str:
@@ -237,12 +271,16 @@ class HeaderFigures:
 def header_figures(prefix: str, files: dict[str, str], core: cortexm.Core) -> HeaderFigures:
     """Stack bounds and sizes of the rendered ``files`` on ``core`` (cached by their text)."""
     if cortexm.missing_tools():
-        return HeaderFigures(missing=f"{cortexm.missing_tools()[0]} not found (apt-get install "
-                                     f"{' '.join(cortexm.APT_PACKAGES)})")
+        return HeaderFigures(
+            missing=f"{cortexm.missing_tools()[0]} not found (apt-get install {' '.join(cortexm.APT_PACKAGES)})"
+        )
     tc = core.toolchain()
     build = subprocess.run([tc.cc, "--version"], capture_output=True, text=True).stdout.splitlines()[:1]
-    key = hashlib.sha256("\0".join([HEADER_CACHE_FORMAT, core.name, *build, *tc.flags,
-                                    *(f"{k}\0{v}" for k, v in sorted(files.items()))]).encode()).hexdigest()
+    key = hashlib.sha256(
+        "\0".join(
+            [HEADER_CACHE_FORMAT, core.name, *build, *tc.flags, *(f"{k}\0{v}" for k, v in sorted(files.items()))]
+        ).encode()
+    ).hexdigest()
     cached = cache_root() / "cortexm" / f"{key}.json"
     if cached.exists():
         try:
@@ -261,9 +299,15 @@ def header_figures(prefix: str, files: dict[str, str], core: cortexm.Core) -> He
         sizes = elf.object_sizes(obj, tc)
     others = {f"{prefix}_{name}" for name in NOT_CALLED_BY_STEP}
     step = bounds["step"]
-    result = HeaderFigures(compiler_version(tc.cc), tc.flags, step.bytes, bounds["rt_cycle"].bytes,
-                           sum(b for name, b in step.path if not name.startswith(prefix)),
-                           sum(v for k, v in sizes.functions.items() if k not in others), sizes.rodata)
+    result = HeaderFigures(
+        compiler_version(tc.cc),
+        tc.flags,
+        step.bytes,
+        bounds["rt_cycle"].bytes,
+        sum(b for name, b in step.path if not name.startswith(prefix)),
+        sum(v for k, v in sizes.functions.items() if k not in others),
+        sizes.rodata,
+    )
     cached.parent.mkdir(parents=True, exist_ok=True)
     staging = cached.with_name(f"{key}.{os.getpid()}.tmp")
     staging.write_text(json.dumps(dataclasses.asdict(result), sort_keys=True))

@@ -11,6 +11,7 @@ QEMU, and the program's exit status becomes QEMU's.
 The clocks are those of typical parts (an STM32H7 M7 at 480 MHz, an STM32F4 M4F at 168 MHz); they
 turn instruction counts into a cycle estimate (:mod:`hinfgen.targets.budget`), nothing else.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -27,6 +28,7 @@ EM_ARM = 40
 #: The embedded flags in C99: ISO mode keeps ``-ffp-contract=off`` (no fused multiply-add), as C89.
 C99_FLAGS = tuple("-std=c99" if f == "-std=c89" else f for f in C_FLAGS)
 
+
 #: Files of a generated Cortex-M directory that a bare-metal program links besides its own code.
 def startup_file(prefix: str) -> str:
     return f"{prefix}_cortexm_startup.c"
@@ -34,7 +36,6 @@ def startup_file(prefix: str) -> str:
 
 def linker_script(prefix: str) -> str:
     return f"{prefix}_cortexm.ld"
-
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,15 +57,32 @@ class Core:
         """The embedded flags for this core (:data:`C_FLAGS`, C99 for the float functions ``sinf``,
         ``sqrtf``); its programs run under ``qemu-system-arm`` with semihosting (the executable
         follows ``-kernel``)."""
-        return Toolchain(self.name, "arm-none-eabi-gcc", (*self.cpu_flags, *C99_FLAGS),
-                         link_flags=("--specs=rdimon.specs", "-nostartfiles"),
-                         runner=qemu_command(self), machine=EM_ARM)
+        return Toolchain(
+            self.name,
+            "arm-none-eabi-gcc",
+            (*self.cpu_flags, *C99_FLAGS),
+            link_flags=("--specs=rdimon.specs", "-nostartfiles"),
+            runner=qemu_command(self),
+            machine=EM_ARM,
+        )
 
 
-CORTEX_M7 = Core("cortex-m7", ("-mcpu=cortex-m7", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv5-d16"),
-                 "mps2-an500", True, 480e6, "STM32H7")
-CORTEX_M4F = Core("cortex-m4f", ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"),
-                  "mps2-an386", False, 168e6, "STM32F4")
+CORTEX_M7 = Core(
+    "cortex-m7",
+    ("-mcpu=cortex-m7", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv5-d16"),
+    "mps2-an500",
+    True,
+    480e6,
+    "STM32H7",
+)
+CORTEX_M4F = Core(
+    "cortex-m4f",
+    ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"),
+    "mps2-an386",
+    False,
+    168e6,
+    "STM32F4",
+)
 CORES = {core.name: core for core in (CORTEX_M7, CORTEX_M4F)}
 
 
@@ -82,13 +100,26 @@ def check_precision(target: str, precision: str) -> None:
             f"--target {target} with --precision {precision}: the {target}'s FPU (FPv4-SP-D16) is single "
             "precision only, so every double operation would be a call into the software floating-point "
             "library, many times the instructions of the hardware operation; use --precision float, or "
-            "--target cortex-m7 (FPv5-D16, double in hardware)")
+            "--target cortex-m7 (FPv5-D16, double in hardware)"
+        )
 
 
 def qemu_command(target: Core, *extra: str) -> tuple[str, ...]:
     """``qemu-system-arm`` for ``target`` with semihosting; the ELF file follows."""
-    return ("qemu-system-arm", "-M", target.machine, "-nographic", "-monitor", "none", "-serial", "none",
-            "-semihosting-config", "enable=on,target=native", *extra, "-kernel")
+    return (
+        "qemu-system-arm",
+        "-M",
+        target.machine,
+        "-nographic",
+        "-monitor",
+        "none",
+        "-serial",
+        "none",
+        "-semihosting-config",
+        "enable=on,target=native",
+        *extra,
+        "-kernel",
+    )
 
 
 def missing_tools() -> list[str]:

@@ -13,6 +13,7 @@ only (``check.driver.build_driver``); the project's own objects (the controller 
 checked to contain no such word (:func:`find_isa3_mffs`), since code gcc compiles with
 ``-mcpu=750`` never does.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -22,8 +23,6 @@ from pathlib import Path
 
 from ..util.errors import HinfgenError
 from .toolchain import EM_PPC, Toolchain
-
-
 
 SHF_EXECINSTR = 0x4
 SHT_SYMTAB = 2
@@ -43,6 +42,7 @@ MFFS_RA_B_MASK = 0x3FF << 11
 
 
 # --------------------------------------------------------------------------- ELF
+
 
 @dataclasses.dataclass(frozen=True)
 class Section:
@@ -86,11 +86,13 @@ class ElfFile:
         self.endian = "<" if ei_data == 1 else ">"
         e = self.endian
         if self.bits == 32:
-            (self.type, self.machine, _, _, _, shoff, _, _, _, _, shentsize, shnum,
-             shstrndx) = struct.unpack_from(e + "HHIIIIIHHHHHH", data, 16)
+            (self.type, self.machine, _, _, _, shoff, _, _, _, _, shentsize, shnum, shstrndx) = struct.unpack_from(
+                e + "HHIIIIIHHHHHH", data, 16
+            )
         else:
-            (self.type, self.machine, _, _, _, shoff, _, _, _, _, shentsize, shnum,
-             shstrndx) = struct.unpack_from(e + "HHIQQQIHHHHHH", data, 16)
+            (self.type, self.machine, _, _, _, shoff, _, _, _, _, shentsize, shnum, shstrndx) = struct.unpack_from(
+                e + "HHIQQQIHHHHHH", data, 16
+            )
         raw = []
         if shoff:
             first = self._section_header(shoff, shentsize, 0)
@@ -102,7 +104,8 @@ class ElfFile:
         names = raw[shstrndx] if raw and shstrndx < len(raw) else None
         self.sections = tuple(
             Section(i, self._string(names[4], h[0]) if names else "", h[1], h[2], h[3], h[4], h[5], h[6], h[9])
-            for i, h in enumerate(raw))
+            for i, h in enumerate(raw)
+        )
 
     @classmethod
     def read(cls, path) -> "ElfFile":
@@ -121,7 +124,7 @@ class ElfFile:
     def section_bytes(self, section: Section) -> bytes:
         if section.type == SHT_NOBITS:
             return b""
-        return self.data[section.offset:section.offset + section.size]
+        return self.data[section.offset : section.offset + section.size]
 
     def symbols(self) -> list[Symbol]:
         out = []
@@ -135,12 +138,21 @@ class ElfFile:
                     name, value, size, info, _, shndx = struct.unpack_from(self.endian + "IIIBBH", self.data, offset)
                 else:
                     name, info, _, shndx, value, size = struct.unpack_from(self.endian + "IBBHQQ", self.data, offset)
-                out.append(Symbol(self._string(strtab, name), value, size, STT_NAMES.get(info & 0xF, str(info & 0xF)),
-                                  STB_NAMES.get(info >> 4, str(info >> 4)), shndx))
+                out.append(
+                    Symbol(
+                        self._string(strtab, name),
+                        value,
+                        size,
+                        STT_NAMES.get(info & 0xF, str(info & 0xF)),
+                        STB_NAMES.get(info >> 4, str(info >> 4)),
+                        shndx,
+                    )
+                )
         return out
 
 
 # --------------------------------------------------------------------------- the mffs patch
+
 
 def is_isa3_mffs(word: int) -> bool:
     """True for an ISA 3.0 form of mffs (mffsce, mffsl, mffscrn, ...), False for plain mffs."""
@@ -189,6 +201,7 @@ def patch_isa3_mffs(path) -> int:
 
 # --------------------------------------------------------------------------- sizes
 
+
 @dataclasses.dataclass(frozen=True)
 class ObjectSizes:
     """Code and data sizes (bytes) of one object file: per function (what ``nm -S`` shows) and
@@ -209,9 +222,16 @@ class ObjectSizes:
         return self.functions.get(name, 0)
 
     def to_dict(self) -> dict:
-        return {"bss": self.bss, "data": self.data, "flags": list(self.flags),
-                "functions": dict(sorted(self.functions.items())), "other": self.other, "rodata": self.rodata,
-                "text": self.text, "toolchain": self.toolchain}
+        return {
+            "bss": self.bss,
+            "data": self.data,
+            "flags": list(self.flags),
+            "functions": dict(sorted(self.functions.items())),
+            "other": self.other,
+            "rodata": self.rodata,
+            "text": self.text,
+            "toolchain": self.toolchain,
+        }
 
 
 SHF_WRITE = 0x1
@@ -248,5 +268,3 @@ def object_sizes(path, toolchain: Toolchain | str = "") -> ObjectSizes:
 
 
 # --------------------------------------------------------------------------- build and run
-
-

@@ -12,6 +12,7 @@ mandatory rule may be violated; a required rule that fires needs a deviation wit
 list, a mandatory violation, and a listed rule that no longer fires in any target (checked over
 all targets by the tests). :func:`markdown` writes the table of ``MISRA.md``.
 """
+
 from __future__ import annotations
 
 import collections
@@ -28,11 +29,62 @@ from pathlib import Path
 from ..util.cache import cache_root
 from ..util.errors import HinfgenError
 
-MANDATORY = frozenset({"9.1", "12.5", "13.6", "17.3", "17.4", "17.6", "19.1", "21.13", "21.17", "21.18", "21.19",
-                       "21.20", "22.2", "22.4", "22.5", "22.6"})
-ADVISORY = frozenset({"1.2", "2.3", "2.4", "2.5", "2.6", "2.7", "4.2", "5.9", "8.7", "8.9", "8.11", "8.13", "10.5",
-                      "11.4", "11.5", "12.1", "12.3", "12.4", "13.3", "13.4", "15.1", "15.4", "15.5", "17.5", "17.8",
-                      "18.4", "18.5", "19.2", "20.1", "20.5", "20.10", "21.12"})
+MANDATORY = frozenset(
+    {
+        "9.1",
+        "12.5",
+        "13.6",
+        "17.3",
+        "17.4",
+        "17.6",
+        "19.1",
+        "21.13",
+        "21.17",
+        "21.18",
+        "21.19",
+        "21.20",
+        "22.2",
+        "22.4",
+        "22.5",
+        "22.6",
+    }
+)
+ADVISORY = frozenset(
+    {
+        "1.2",
+        "2.3",
+        "2.4",
+        "2.5",
+        "2.6",
+        "2.7",
+        "4.2",
+        "5.9",
+        "8.7",
+        "8.9",
+        "8.11",
+        "8.13",
+        "10.5",
+        "11.4",
+        "11.5",
+        "12.1",
+        "12.3",
+        "12.4",
+        "13.3",
+        "13.4",
+        "15.1",
+        "15.4",
+        "15.5",
+        "17.5",
+        "17.8",
+        "18.4",
+        "18.5",
+        "19.2",
+        "20.1",
+        "20.5",
+        "20.10",
+        "21.12",
+    }
+)
 MAX_DEVIATIONS = 10
 
 
@@ -48,25 +100,37 @@ class Deviation:
 
 #: Required rules that fire, with the reason the generated code departs from them.
 DEVIATIONS = {
-    "8.4": Deviation("the DS1103 application's ControlDesk variables",
-                     "ControlDesk finds them by name in the linked map file; no other translation unit refers to "
-                     "them, so a declaration in a header would be read by nobody"),
-    "8.6": Deviation("main, <p>_sil_clock and the board adapter's functions",
-                     "the directory holds alternative programs (the host SIL program, the DS1103 application, the "
-                     "Cortex-M example) and alternative board adapters (<p>_board_ds1103.c, <p>_board_sil.c), each "
-                     "linked on its own with one definition; the analysis of the whole directory sees two"),
-    "10.3": Deviation("int variables assigned a relational or logical result",
-                      "the code is C89, which has no Boolean type: an effectively Boolean value is an int that is "
-                      "0 or 1, and only ever tested against 0"),
-    "21.6": Deviation("the host SIL program and the Cortex-M example",
-                      "their one job is to report a run (printf to the host, through semihosting on the target); "
-                      "the controller and the real-time step use no standard I/O"),
-    "21.8": Deviation("the Cortex-M start-up code",
-                      "exit(main()) hands the example's status to the semihosting host (QEMU's exit status); a "
-                      "controller on a real board never returns from main"),
-    "21.10": Deviation("the host SIL program",
-                       "clock() measures the host CPU time of <p>_rt_cycle for information (and the optional "
-                       "host clock of its overrun test); the controller does not use <time.h>"),
+    "8.4": Deviation(
+        "the DS1103 application's ControlDesk variables",
+        "ControlDesk finds them by name in the linked map file; no other translation unit refers to "
+        "them, so a declaration in a header would be read by nobody",
+    ),
+    "8.6": Deviation(
+        "main, <p>_sil_clock and the board adapter's functions",
+        "the directory holds alternative programs (the host SIL program, the DS1103 application, the "
+        "Cortex-M example) and alternative board adapters (<p>_board_ds1103.c, <p>_board_sil.c), each "
+        "linked on its own with one definition; the analysis of the whole directory sees two",
+    ),
+    "10.3": Deviation(
+        "int variables assigned a relational or logical result",
+        "the code is C89, which has no Boolean type: an effectively Boolean value is an int that is "
+        "0 or 1, and only ever tested against 0",
+    ),
+    "21.6": Deviation(
+        "the host SIL program and the Cortex-M example",
+        "their one job is to report a run (printf to the host, through semihosting on the target); "
+        "the controller and the real-time step use no standard I/O",
+    ),
+    "21.8": Deviation(
+        "the Cortex-M start-up code",
+        "exit(main()) hands the example's status to the semihosting host (QEMU's exit status); a "
+        "controller on a real board never returns from main",
+    ),
+    "21.10": Deviation(
+        "the host SIL program",
+        "clock() measures the host CPU time of <p>_rt_cycle for information (and the optional "
+        "host clock of its overrun test); the controller does not use <time.h>",
+    ),
 }
 
 #: Advisory rules not applied to generated code, with the reason.
@@ -78,11 +142,11 @@ DISAPPLIED = {
     "8.11": "the vector table's size is fixed by its initialiser in one place",
     "11.4": "memory-mapped Cortex-M registers (CPACR, SysTick) are accessed through their fixed addresses",
     "12.1": "expressions rely on C's precedence of * and / over + and -, and of comparisons over && and || "
-            "(the printed law would double in length with redundant brackets)",
+    "(the printed law would double in length with redundant brackets)",
     "12.3": "several variables declared in one declaration, as C89 code does",
     "13.3": "argv[++i] in the SIL program's option parser",
     "20.10": "the float build's literal suffix is pasted with ## (<P>_LIT(x) x##f): one literal text serves both "
-             "precisions",
+    "precisions",
     "15.5": "early returns for the fault paths keep the normal path flat",
 }
 
@@ -119,8 +183,9 @@ def analyse(files: dict[str, str], defines=("HINFGEN_HOST_CHECK",)) -> Analysis:
         return Analysis("", {}, {}, missing="cppcheck not found (apt-get install cppcheck)")
     version = cppcheck_version()
     sources = {name: text for name, text in files.items() if name.endswith((".c", ".h"))}
-    key = hashlib.sha256("\0".join([CACHE_FORMAT, version, *defines, *(f"{k}\0{v}" for k, v in
-                                                                       sorted(sources.items()))]).encode()).hexdigest()
+    key = hashlib.sha256(
+        "\0".join([CACHE_FORMAT, version, *defines, *(f"{k}\0{v}" for k, v in sorted(sources.items()))]).encode()
+    ).hexdigest()
     cached = cache_root() / "misra" / f"{key}.json"
     if cached.exists():
         try:
@@ -132,8 +197,16 @@ def analyse(files: dict[str, str], defines=("HINFGEN_HOST_CHECK",)) -> Analysis:
         for name, text in sources.items():
             (directory / name).write_text(text)
         (directory / "misra.json").write_text('{"script": "misra.py"}\n')
-        command = ["cppcheck", "--addon=misra.json", "--quiet", "--std=c99", "--template={file}:{line}:{id}",
-                   *(f"-D{d}" for d in defines), "-I.", *sorted(n for n in sources if n.endswith(".c"))]
+        command = [
+            "cppcheck",
+            "--addon=misra.json",
+            "--quiet",
+            "--std=c99",
+            "--template={file}:{line}:{id}",
+            *(f"-D{d}" for d in defines),
+            "-I.",
+            *sorted(n for n in sources if n.endswith(".c")),
+        ]
         result = subprocess.run(command, capture_output=True, text=True, cwd=directory)
         if result.returncode != 0:
             raise HinfgenError(f"{' '.join(command)} failed:\n{result.stderr[-3000:]}")
@@ -144,8 +217,9 @@ def analyse(files: dict[str, str], defines=("HINFGEN_HOST_CHECK",)) -> Analysis:
         if match:
             counts[match["rule"]] += 1
             per_file[match["rule"]][Path(match["file"]).name] += 1
-    analysis = Analysis(version, dict(sorted(counts.items())),
-                        {rule: dict(sorted(c.items())) for rule, c in sorted(per_file.items())})
+    analysis = Analysis(
+        version, dict(sorted(counts.items())), {rule: dict(sorted(c.items())) for rule, c in sorted(per_file.items())}
+    )
     cached.parent.mkdir(parents=True, exist_ok=True)
     staging = cached.with_name(f"{key}.{os.getpid()}.tmp")
     staging.write_text(json.dumps(dataclasses.asdict(analysis), sort_keys=True))
@@ -169,8 +243,9 @@ def problems(analysis: Analysis) -> list[str]:
         if category(rule) == "mandatory":
             out.append(f"mandatory rule {rule} violated {analysis.counts[rule]} times: {where}")
         elif rule not in DEVIATIONS and rule not in DISAPPLIED:
-            out.append(f"{category(rule)} rule {rule} violated {analysis.counts[rule]} times, with no deviation: "
-                       f"{where}")
+            out.append(
+                f"{category(rule)} rule {rule} violated {analysis.counts[rule]} times, with no deviation: {where}"
+            )
     return out
 
 
@@ -179,14 +254,19 @@ def markdown(prefix: str, target: str, analysis: Analysis) -> str:
     lines = [f"# MISRA C:2012 compliance of the '{prefix}' controller (target {target})", ""]
     if analysis.missing:
         return "\n".join(lines + [f"Not analysed: {analysis.missing}."]) + "\n"
-    lines += [f"Checked with {analysis.cppcheck} and its MISRA addon (`cppcheck --addon=misra.json --std=c99`, "
-              "`-DHINFGEN_HOST_CHECK`) on every generated .c file and the headers it includes. Categories as in "
-              "MISRA C:2012; compliance as in MISRA Compliance:2020: no mandatory rule is violated, each required "
-              "rule that fires has a deviation, each advisory rule that fires is disapplied with its reason.", "",
-              f"{sum(analysis.counts.values())} findings of {len(analysis.counts)} rules; "
-              f"{sum(1 for r in analysis.counts if category(r) == 'required')} required rules deviated "
-              f"(at most {MAX_DEVIATIONS}).", "",
-              "| rule | category | findings | files | status |", "|---|---|---|---|---|"]
+    lines += [
+        f"Checked with {analysis.cppcheck} and its MISRA addon (`cppcheck --addon=misra.json --std=c99`, "
+        "`-DHINFGEN_HOST_CHECK`) on every generated .c file and the headers it includes. Categories as in "
+        "MISRA C:2012; compliance as in MISRA Compliance:2020: no mandatory rule is violated, each required "
+        "rule that fires has a deviation, each advisory rule that fires is disapplied with its reason.",
+        "",
+        f"{sum(analysis.counts.values())} findings of {len(analysis.counts)} rules; "
+        f"{sum(1 for r in analysis.counts if category(r) == 'required')} required rules deviated "
+        f"(at most {MAX_DEVIATIONS}).",
+        "",
+        "| rule | category | findings | files | status |",
+        "|---|---|---|---|---|",
+    ]
     for rule in analysis.rules():
         where = ", ".join(f"{f.replace(prefix, '<p>', 1)} ({n})" for f, n in analysis.files[rule].items())
         if rule in DEVIATIONS:
@@ -197,8 +277,11 @@ def markdown(prefix: str, target: str, analysis: Analysis) -> str:
         else:
             status = "**not compliant: no deviation**"
         lines.append(f"| {rule} | {category(rule)} | {analysis.counts[rule]} | {where} | {status} |")
-    lines += ["", "Fixed in the templates (no longer firing): 8.4 for the vector table (declared before its definition), 10.8 (no cast "
-              "of a composite expression), 14.2 (well-formed loops), 14.4 (essentially Boolean conditions), 15.7 "
-              "(every else-if chain ends in else), 17.7 (the return values of printf and the like are cast to "
-              "void), 22.8 and 22.9 (errno cleared before strtod and strtol and tested after)."]
+    lines += [
+        "",
+        "Fixed in the templates (no longer firing): 8.4 for the vector table (declared before its definition), 10.8 (no cast "
+        "of a composite expression), 14.2 (well-formed loops), 14.4 (essentially Boolean conditions), 15.7 "
+        "(every else-if chain ends in else), 17.7 (the return values of printf and the like are cast to "
+        "void), 22.8 and 22.9 (errno cleared before strtod and strtol and tested after).",
+    ]
     return "\n".join(lines) + "\n"

@@ -14,6 +14,7 @@ the function unbounded).
 :func:`worst_case` fails (``StackError``) on a ``dynamic`` frame, a cycle (recursion), an indirect
 call or a function whose frame is unknown: then there is no bound.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -149,8 +150,9 @@ def disassemble(objdump: str, elf: Path) -> str:
     return result.stdout
 
 
-def worst_case(root: str, frames: dict[str, Frame], calls: dict[str, set[str]],
-               unbounded: dict[str, str] | None = None) -> StackBound:
+def worst_case(
+    root: str, frames: dict[str, Frame], calls: dict[str, set[str]], unbounded: dict[str, str] | None = None
+) -> StackBound:
     """The deepest frame sum of any call chain from ``root`` (module docstring)."""
     unbounded = unbounded or {}
     done: dict[str, tuple[int, tuple[tuple[str, int], ...]]] = {}
@@ -161,8 +163,9 @@ def worst_case(root: str, frames: dict[str, Frame], calls: dict[str, set[str]],
         if name in done:
             return done[name]
         if name in unbounded:
-            raise StackError(f"{name} (called by {' -> '.join(chain) or 'nobody'}) has no stack bound: "
-                             f"{unbounded[name]}")
+            raise StackError(
+                f"{name} (called by {' -> '.join(chain) or 'nobody'}) has no stack bound: {unbounded[name]}"
+            )
         frame = frames.get(name)
         if frame is None:
             raise StackError(f"{name} (called by {' -> '.join(chain) or 'nobody'}): its stack frame is unknown")

@@ -6,6 +6,7 @@ libc6-dev-powerpc-cross qemu-user`` gives ``powerpc-linux-gnu-gcc`` and ``qemu-p
 ``-static`` so that it runs under ``qemu-ppc`` without a PowerPC sysroot. :func:`compile_source`
 runs one compile and turns a failure into a clear error.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -16,7 +17,6 @@ import subprocess
 from pathlib import Path
 
 from ..util.errors import HinfgenError
-
 
 #: Debian packages that provide the PowerPC cross compiler, its static C library and qemu-ppc.
 APT_PACKAGES = ("gcc-powerpc-linux-gnu", "libc6-dev-powerpc-cross", "qemu-user")
@@ -54,12 +54,19 @@ def _host_name() -> str:
     return {"x86_64": "x86-64", "amd64": "x86-64"}.get(machine, machine or "host")
 
 
-HOST = Toolchain(_host_name(), os.environ.get("CC", "cc"), C_FLAGS,
-                 machine=EM_X86_64 if _host_name() == "x86-64" else None)
+HOST = Toolchain(
+    _host_name(), os.environ.get("CC", "cc"), C_FLAGS, machine=EM_X86_64 if _host_name() == "x86-64" else None
+)
 
 
-PPC750 = Toolchain("ppc750", "powerpc-linux-gnu-gcc", ("-mcpu=750", *C_FLAGS), link_flags=("-static",),
-                   runner=("qemu-ppc", "-cpu", "750"), machine=EM_PPC)
+PPC750 = Toolchain(
+    "ppc750",
+    "powerpc-linux-gnu-gcc",
+    ("-mcpu=750", *C_FLAGS),
+    link_flags=("-static",),
+    runner=("qemu-ppc", "-cpu", "750"),
+    machine=EM_PPC,
+)
 
 
 def sanitizer_toolchain(base: Toolchain = HOST) -> Toolchain:
@@ -68,10 +75,13 @@ def sanitizer_toolchain(base: Toolchain = HOST) -> Toolchain:
     flags = tuple(f for f in base.flags if not f.startswith("-O")) + ("-O1", *sanitize)
     # LeakSanitizer is off: it needs ptrace, which containers often forbid, and the controller has
     # no heap (test_codegen checks that it calls nothing but libm)
-    env = (("ASAN_OPTIONS", "abort_on_error=0:detect_leaks=0:halt_on_error=1"),
-           ("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1"))
-    return dataclasses.replace(base, name=f"{base.name}+asan+ubsan", flags=flags,
-                               link_flags=base.link_flags + sanitize, env=env)
+    env = (
+        ("ASAN_OPTIONS", "abort_on_error=0:detect_leaks=0:halt_on_error=1"),
+        ("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1"),
+    )
+    return dataclasses.replace(
+        base, name=f"{base.name}+asan+ubsan", flags=flags, link_flags=base.link_flags + sanitize, env=env
+    )
 
 
 def missing_tools(toolchain: Toolchain) -> list[str]:
@@ -88,10 +98,19 @@ def require(toolchain: Toolchain) -> None:
 
 
 def compile_source(toolchain: Toolchain, source: Path, obj: Path, includes: list[Path], defines=()) -> Path:
-    command = [toolchain.cc, *toolchain.flags, *(f"-D{d}" for d in defines),
-               *(f"-I{d}" for d in includes), "-c", str(source), "-o", str(obj)]
+    command = [
+        toolchain.cc,
+        *toolchain.flags,
+        *(f"-D{d}" for d in defines),
+        *(f"-I{d}" for d in includes),
+        "-c",
+        str(source),
+        "-o",
+        str(obj),
+    ]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
-        raise HinfgenError(f"{toolchain.name}: compiling {source.name} failed:\n{' '.join(command)}\n"
-                           f"{result.stderr[:4000]}")
+        raise HinfgenError(
+            f"{toolchain.name}: compiling {source.name} failed:\n{' '.join(command)}\n{result.stderr[:4000]}"
+        )
     return obj

@@ -1,6 +1,7 @@
 """hinfgen's cache directory (compiled templates, cffi builds, PowerPC footprints, plant builds, the
 benchmark harness, Cortex-M stack figures, MISRA analyses, the QEMU instruction-count plugin) and the one
 way something is built into it: :func:`cached`."""
+
 from __future__ import annotations
 
 import os
@@ -8,7 +9,6 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-
 
 CACHE_ENV = "HINFGEN_CACHE"
 

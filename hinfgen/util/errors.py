@@ -1,4 +1,5 @@
 """Errors that reach the user as a clear message and exit code 2, never a traceback."""
+
 from __future__ import annotations
 
 import dataclasses

@@ -22,6 +22,7 @@ computed here instead:
 Matrices are lists of rows (lists of Fractions); the sizes are 3x3, 4x4 and
 n x n for n joints, so the cost is negligible next to the symbolic derivation.
 """
+
 from __future__ import annotations
 
 from fractions import Fraction
@@ -65,7 +66,7 @@ def _from_mp(value) -> Fraction:
             raise ValueError(f"not a finite number: {value}")
         return Fraction(0)
     man = -int(man) if sign else int(man)
-    return Fraction(man * 2 ** exp) if exp >= 0 else Fraction(man, 2 ** -exp)
+    return Fraction(man * 2**exp) if exp >= 0 else Fraction(man, 2**-exp)
 
 
 def cos(angle) -> Fraction:
@@ -99,6 +100,7 @@ def mp_context() -> mpmath.MPContext:
 
 
 # ------------------------------------------------------------------ vectors and matrices
+
 
 def vector(values: Iterable) -> list[Fraction]:
     return [rational(v) for v in values]
@@ -183,6 +185,7 @@ def eigenvalue_range(symmetric) -> tuple[Fraction, Fraction]:
 
 
 # ------------------------------------------------------------------ the one rounding
+
 
 def to_float(value) -> float:
     """Round an exact value once to the nearest double."""

@@ -17,6 +17,7 @@ Everything hinfgen writes goes through here:
   and nothing is left behind: no staging directory, no partial file, no parent directory created
   for the output.
 """
+
 from __future__ import annotations
 
 import os
@@ -78,10 +79,14 @@ def _unwritable(path: Path) -> str | None:
 
 
 def check_writable(path) -> Path:
-    """Fail now, before any long work, when the file ``path`` could not be written."""
+    """Fail now, before any long work, when the file ``path`` could not be written: a directory of
+    that name, an existing file without write permission, or no file can be created where it goes.
+    The message names ``path``."""
     path = Path(path)
     if path.is_dir():
         raise HinfgenError(f"{path} is a directory; give a file name")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise HinfgenError(f"cannot write {path}: permission denied; choose a writable destination")
     reason = _unwritable(path)
     if reason is not None:
         raise HinfgenError(f"cannot write {path}: {reason}; choose a writable destination")
@@ -93,8 +98,10 @@ def check_destination(out: Path, marker: str, writer: str) -> None:
     when it could not be written."""
     out = Path(out)
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / marker).is_file())):
-        raise HinfgenError(f"{out} exists and was not written by {writer} (no {marker}); "
-                           "refusing to overwrite it; choose another --out or remove it")
+        raise HinfgenError(
+            f"{out} exists and was not written by {writer} (no {marker}); "
+            "refusing to overwrite it; choose another --out or remove it"
+        )
     reason = _unwritable(out / marker)
     if reason is not None:
         raise HinfgenError(f"cannot write {out}: {reason}; choose a writable destination")
@@ -159,8 +166,10 @@ def _update_in_place(out: Path, staging: Path, marker: str, writer: str) -> None
     names = _staged_names(staging, marker)
     clash = sorted(n for n in names if n != marker and n not in old and (out / n).exists())
     if clash:
-        raise HinfgenError(f"{out} holds {', '.join(clash)}, which {writer} would now write but did not write "
-                           f"before (not in its {marker}); move {'them' if len(clash) > 1 else 'it'} away first")
+        raise HinfgenError(
+            f"{out} holds {', '.join(clash)}, which {writer} would now write but did not write "
+            f"before (not in its {marker}); move {'them' if len(clash) > 1 else 'it'} away first"
+        )
     for name in names:
         if name != marker:
             os.replace(staging / name, out / name)
@@ -197,24 +206,6 @@ def replace_directory(out, marker: str, writer: str, fill: Callable[[Path], None
 
     _guarded(out, out.parent, stage_and_move)
     return out
-
-
-def check_writable(path) -> Path:
-    """Refuse, before any long computation, a file ``path`` that could not be written: a directory
-    of that name, an existing file without write permission, or a parent that is not a writable
-    directory (the nearest existing one, when the parents are to be created). The message names
-    ``path``."""
-    path = Path(path)
-    if path.is_dir():
-        raise HinfgenError(f"{path} is a directory; give a file name")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise HinfgenError(f"cannot write {path}: permission denied; choose a writable destination")
-    parent = next((p for p in (path.parent, *path.parent.parents) if p.exists()), Path("."))
-    if not parent.is_dir():
-        raise HinfgenError(f"cannot write {path}: {parent} is not a directory; choose a writable destination")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise HinfgenError(f"cannot write {path}: {parent} is not writable; choose a writable destination")
-    return path
 
 
 def write_files(directory, files: dict[str, str | bytes]) -> None:

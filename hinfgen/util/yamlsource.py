@@ -5,6 +5,7 @@ PyYAML's YAML 1.1 rules: ``1e-3``, ``1E3``, ``2.5e+2``, ``.5`` and ``-0.0`` are 
 is the integer 17, and ``yes``/``on``/``2001-12-14`` stay strings. A key given twice in one
 mapping is an error that names both lines.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,8 +19,12 @@ _CORE_SCHEMA = (  # (tag, pattern, first characters) of YAML 1.2 core schema, ta
     ("null", r"^(?:~|null|Null|NULL|)$", ["~", "n", "N", ""]),
     ("bool", r"^(?:true|True|TRUE|false|False|FALSE)$", list("tTfF")),
     ("int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", list("-+0123456789")),
-    ("float", r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
-              r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$", list("-+.0123456789")),
+    (
+        "float",
+        r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+        r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$",
+        list("-+.0123456789"),
+    ),
 )
 
 
@@ -83,9 +88,14 @@ class LocatedYaml:
                 child = f"{path}.{key}" if path else str(key)
                 line = key_node.start_mark.line + 1
                 if key in first_line:
-                    self._duplicates.append(Problem(self.filename, line, child,
-                                                    f"key '{key}' given twice, on lines {first_line[key]} and "
-                                                    f"{line}; give it once"))
+                    self._duplicates.append(
+                        Problem(
+                            self.filename,
+                            line,
+                            child,
+                            f"key '{key}' given twice, on lines {first_line[key]} and {line}; give it once",
+                        )
+                    )
                     continue
                 first_line[key] = line
                 out[key] = self._build(value_node, child)
