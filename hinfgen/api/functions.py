@@ -92,75 +92,50 @@ def gains(
     search: Literal["min-gamma", "min-gamma-rho"] | None = None,
     tol: float = 1e-4,
     gamma_hi: float | None = None,
+    dt: float | None = 1e-3,
+    allow_unstable: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> Design:
     """Synthesise and certify the gains (``hinfgen gains``); a design that fails a check is refused.
 
-    With no weights: the paper's Table 2 (particular case, γ = √2·wu). ``w1, w2, w3, wu``: the
-    particular case (docs/theory.md §1; ``law='pd'``, §7, has no ``w3``). ``weights``: a weights
-    file, particular or general (full Q, R, C̄: §2; it needs ``gamma``, in the file or here,
-    unless ``search``). ``inflate``: at a fixed γ, raise Q1 by the inflation rule (§2(c)).
-    ``search='min-gamma'``: the smallest certified γ; ``'min-gamma-rho'``: the γ minimising γ·ρ
-    (§2(d)), to ``tol`` on γ, below ``gamma_hi``. Returns the frozen
-    :class:`~hinfgen.design.gains.Design` (gains, storage, ``certificate``).
+    With no weights: the default for the robot at ``dt`` (the paper's Table 2 where its sampled loop
+    is stable with margin, docs/theory.md §9). ``w1, w2, w3, wu``: the particular case (§1; the rest
+    from Table 2; ``law='pd'``, §7, has no ``w3``). ``weights``: a weights file, particular or general
+    (full Q, R, C̄: §2; it needs ``gamma``, in the file or here, unless ``search``). ``inflate``: at a
+    fixed γ, raise Q1 by the inflation rule (§2(c)). ``search='min-gamma'``: the smallest certified γ;
+    ``'min-gamma-rho'``: the γ minimising γ·ρ (§2(d)), to ``tol`` on γ, below ``gamma_hi``. ``dt``:
+    the sample time the design is checked at (zero-order hold, §9): explicit weights unstable there
+    are refused unless ``allow_unstable``; ``dt=None`` skips the check (Table 2 by default). Returns
+    the frozen :class:`~hinfgen.design.gains.Design` (gains, storage, ``certificate``).
     """
-    from ..design.closed_form import particular_design, particular_matrices
-    from ..design.general import general_design
-    from ..design.pd import pd_design
-    from ..design.search import min_gamma_design, min_gamma_rho_design
-    from ..design.weights import GeneralWeights, ParticularWeights, load_weights, table2
+    from ..design.synthesis import design_of_weights, synthesise
+    from ..design.weights import GeneralWeights, table2, weights_from_options
 
-    n = _robot(robot).ndof
-    given = {k: v for k, v in (("w1", w1), ("w2", w2), ("w3", w3), ("wu", wu)) if v is not None}
-    if weights is not None and given:
-        raise HinfgenError(f"give either --weights or --{', --'.join(given)}, not both")
+    robot = _robot(robot)
     if search not in (None, "min-gamma", "min-gamma-rho"):
         raise HinfgenError(f"search must be 'min-gamma' or 'min-gamma-rho', got {search!r}")
-    if weights is not None:
-        chosen = load_weights(weights, n, law=law)
-        if isinstance(chosen, GeneralWeights) and law == "pd":
-            raise HinfgenError("the PD law is available with the particular weights (w1, w2, wu) only")
-    else:
-        law_ = law or "pid"
-        if law_ == "pd" and "w3" in given:
-            raise HinfgenError("--w3 weights the integral error, which the PD law does not have")
-        base = table2(law_)
-        chosen = ParticularWeights(
-            given.get("w1", base.w1),
-            given.get("w2", base.w2),
-            given.get("w3", base.w3) if law_ == "pid" else None,
-            given.get("wu", base.wu),
-            law=law_,
-            source="command line" if given else base.source,
-        )
+    chosen = weights_from_options(robot.ndof, weights, w1, w2, w3, wu, law=law)
+    if dt is not None:
+        return synthesise(
+            robot,
+            dt,
+            chosen,
+            law=law,
+            gamma=gamma,
+            search=search,
+            tol=tol,
+            gamma_hi=gamma_hi,
+            inflate=inflate,
+            allow_unstable=allow_unstable,
+            progress=progress,
+        ).design
+    chosen = chosen or table2(law or "pid")
     if inflate and not isinstance(chosen, GeneralWeights):
         raise HinfgenError(
             "--inflate applies to a general weights file (Q, R, Cbar); the particular case "
             "satisfies the (1,1) block exactly for every gamma > wu"
         )
-    if search is not None:
-        if chosen.law == "pd":
-            raise HinfgenError(
-                f"--{search} uses the general PID algorithm; the PD law is certified for every gamma > wu"
-            )
-        if isinstance(chosen, ParticularWeights):
-            assert chosen.w3 is not None  # the PID law's weights (the PD law was refused above)
-            Q, R, Cbar = particular_matrices(n, chosen.w1, chosen.w2, chosen.w3, chosen.wu)
-        else:
-            Q, R, Cbar = chosen.Q, chosen.R, chosen.Cbar
-        find = min_gamma_design if search == "min-gamma" else min_gamma_rho_design
-        return find(Q, R, Cbar, tol=tol, gamma_hi=gamma_hi, progress=progress)
-    gamma = gamma if gamma is not None else chosen.gamma
-    if isinstance(chosen, ParticularWeights):
-        if chosen.law == "pd":
-            return pd_design(n, chosen.w1, chosen.w2, chosen.wu, gamma)
-        return particular_design(n, chosen.w1, chosen.w2, chosen.w3, chosen.wu, gamma)
-    if gamma is None:
-        raise HinfgenError(
-            f"{chosen.source}: the general case needs gamma: give --gamma, a 'gamma:' field in "
-            f"the weights file, or --min-gamma"
-        )
-    return general_design(chosen.Q, chosen.R, chosen.Cbar, gamma, inflate=inflate)
+    return design_of_weights(robot.ndof, chosen, gamma, search, tol, gamma_hi, inflate, progress)
 
 
 def _compensation(robot: Robot, fraction: float, velocity: float | None) -> FrictionCompensation | None:
@@ -197,7 +172,7 @@ def generate(
     robot = _robot(robot)
     if not (dt > 0 and dt < 1.0):
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {dt}")
-    design = gains(robot) if design is None else design
+    design = gains(robot, dt=dt) if design is None else design
     fourier = None if reference is None else read_excitation(Path(reference), robot.ndof, robot.name)
     spec = ControllerSpec(
         robot=robot,
@@ -253,7 +228,7 @@ def verify(
     if not (0 < dt < 1.0):
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {dt}")
     robot = _robot(robot)
-    design = gains(robot) if design is None else design
+    design = gains(robot, dt=dt) if design is None else design
     return verify_controller(
         robot,
         design,

@@ -7,11 +7,9 @@ import json
 import sys
 import time
 
-from ..design.gains import Design
 from ..design.report import format_design
-from ..design.synthesis import Synthesis, design_of_weights, synthesise
-from ..design.weights import GeneralWeights, ParticularWeights, load_weights, table2
-from ..util.errors import HinfgenError
+from ..design.synthesis import Synthesis, synthesise
+from ..design.weights import weights_from_options
 from . import common
 
 DESCRIPTION = """\
@@ -109,26 +107,8 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _weights_from_args(args, n: int):
-    flags = {k: getattr(args, k) for k in ("w1", "w2", "w3", "wu") if getattr(args, k) is not None}
-    if args.weights and flags:
-        raise HinfgenError(f"give either --weights or --{', --'.join(flags)}, not both")
-    if args.weights:
-        weights = load_weights(args.weights, n, law=args.law)
-        if isinstance(weights, GeneralWeights) and args.law == "pd":
-            raise HinfgenError("the PD law is available with the particular weights (w1, w2, wu) only")
-        return weights
-    law = args.law or "pid"
-    if law == "pd" and "w3" in flags:
-        raise HinfgenError("--w3 weights the integral error, which the PD law does not have")
-    base = table2(law)
-    return ParticularWeights(
-        flags.get("w1", base.w1),
-        flags.get("w2", base.w2),
-        flags.get("w3", base.w3) if law == "pid" else None,
-        flags.get("wu", base.wu),
-        law=law,
-        source="command line" if flags else base.source,
-    )
+    """The weights of the command line, or None for the design's defaults (``weights_from_options``)."""
+    return weights_from_options(n, args.weights, args.w1, args.w2, args.w3, args.wu, law=args.law)
 
 
 def _progress_printer():
@@ -164,12 +144,10 @@ def add_sampling_arguments(parser: argparse.ArgumentParser, dt: bool = True) -> 
 
 def synthesis_from_args(args, robot, dt: float) -> Synthesis:
     """The design for ``robot`` at ``dt`` from the command line (``design.synthesis.synthesise``)."""
-    weights = _weights_from_args(args, robot.ndof)
-    given = args.weights or any(getattr(args, k) is not None for k in ("w1", "w2", "w3", "wu"))
     return synthesise(
         robot,
         dt,
-        weights if given else None,
+        _weights_from_args(args, robot.ndof),
         law=args.law,
         gamma=args.gamma,
         search=_search(args),
@@ -178,19 +156,6 @@ def synthesis_from_args(args, robot, dt: float) -> Synthesis:
         inflate=args.inflate,
         allow_unstable=getattr(args, "allow_unstable", False),
         progress=_progress_printer(),
-    )
-
-
-def design_from_args(args, n: int) -> Design:
-    """The design of the weights options alone, without the sampled-data check (``verify``)."""
-    weights = _weights_from_args(args, n)
-    if args.inflate and not isinstance(weights, GeneralWeights):
-        raise HinfgenError(
-            "--inflate applies to a general weights file (Q, R, Cbar); the particular case "
-            "satisfies the (1,1) block exactly for every gamma > wu"
-        )
-    return design_of_weights(
-        n, weights, args.gamma, _search(args), args.tol, args.gamma_hi, args.inflate, _progress_printer()
     )
 
 

@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     common.compensation_from_args(args, robot)  # its warning when there is no friction to compensate
     report = api.verify(
         robot,
-        api.gains(robot, **common.design_options(args)),
+        api.gains(robot, **common.design_options(args), dt=None),  # the C against the maths, stable or not
         states=args.states,
         steps=args.steps,
         precision=args.precision,

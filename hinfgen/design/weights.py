@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..util.errors import InputFileError, Problem
+from ..util.errors import HinfgenError, InputFileError, Problem
 from ..util.yamlsource import LocatedYaml
 from .gains import TABLE2, weight_problems
 
@@ -91,6 +91,42 @@ def table2(law: str = "pid") -> ParticularWeights:
         TABLE2["wu"],
         law=law,
         source="paper Table 2",
+    )
+
+
+def weights_from_options(
+    n: int,
+    weights: str | Path | None = None,
+    w1: float | None = None,
+    w2: float | None = None,
+    w3: float | None = None,
+    wu: float | None = None,
+    law: str | None = None,
+) -> ParticularWeights | GeneralWeights | None:
+    """The weights a user gave (``--weights FILE`` or some of ``--w1 --w2 --w3 --wu``, the rest from
+    Table 2), or None when none was given: the design then picks its defaults for the robot and the
+    sample time (``design.synthesis``)."""
+    given = {k: v for k, v in (("w1", w1), ("w2", w2), ("w3", w3), ("wu", wu)) if v is not None}
+    if weights is not None and given:
+        raise HinfgenError(f"give either --weights or --{', --'.join(given)}, not both")
+    if weights is not None:
+        chosen = load_weights(weights, n, law=law)
+        if isinstance(chosen, GeneralWeights) and law == "pd":
+            raise HinfgenError("the PD law is available with the particular weights (w1, w2, wu) only")
+        return chosen
+    law = law or "pid"
+    if law == "pd" and "w3" in given:
+        raise HinfgenError("--w3 weights the integral error, which the PD law does not have")
+    if not given:
+        return None
+    base = table2(law)
+    return ParticularWeights(
+        given.get("w1", base.w1),
+        given.get("w2", base.w2),
+        given.get("w3", base.w3) if law == "pid" else None,
+        given.get("wu", base.wu),
+        law=law,
+        source="command line",
     )
 
 
