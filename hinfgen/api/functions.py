@@ -228,7 +228,7 @@ def verify(
     if not (0 < dt < 1.0):
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {dt}")
     robot = _robot(robot)
-    design = gains(robot, dt=dt) if design is None else design
+    design = gains(robot, dt=None) if design is None else design  # the C against the maths, stable or not
     return verify_controller(
         robot,
         design,
