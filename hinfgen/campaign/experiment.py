@@ -31,23 +31,23 @@ from ..sim.loop import make_design
 from ..sim.perturb import Draw, Perturbation, draw, encoder_noise, perturbed_robot
 from ..sim.plant import MAX_SUBSTEP
 from ..sim.scenario import PAPER_TRANSITION, Scenario
+from ..sim.verdict import Verdict, judge
 
 #: Simulated time of the paper run (s), as ``hinfgen simulate --paper``.
 PAPER_TIME = 10.0
+
+
 #: A tracking error above this (rad, or m) counts as diverged: the arm has fallen or run away, whatever
 #: the pass criteria (besides the loop's own stop at |q|, |q̇| >= 1e4 or a non-finite state).
-DIVERGED_ERROR = math.pi / 2
-
-
-def verdict(max_error: float, final_error: float, stopped: bool, perturbation: Perturbation) -> tuple[bool, bool]:
-    """``(diverged, passed)`` of one run.
-
-    Diverged: the loop stopped (state non-finite or ``|q|, |q̇| >= 1e4``) or the largest tracking
-    error exceeded ``DIVERGED_ERROR``. Passed: not diverged, ``max_error <= pass.max_error`` and
+def verdict(judged: Verdict, max_error: float, final_error: float, perturbation: Perturbation) -> tuple[bool, bool]:
+    """``(diverged, passed)`` of one run whose samples ``sim.verdict.judge`` judged (the criterion of
+    ``hinfgen simulate``: a non-finite state or a stopped loop, |e| beyond half a joint's range,
+    |q̇| beyond twice its limit, leaving a range, saturated most of the run). Diverged: ``judged``
+    has a divergence time. Passed: ``judged`` found no failure, ``max_error <= pass.max_error`` and
     ``final_error <= pass.final_error`` (each only when the file gives it).
     """
-    diverged = bool(stopped or not max_error <= DIVERGED_ERROR)
-    passed = not diverged
+    diverged = judged.diverged_at is not None
+    passed = not judged.failed
     if perturbation.max_error is not None:
         passed = passed and max_error <= perturbation.max_error
     if perturbation.final_error is not None:
@@ -192,12 +192,28 @@ def figures(experiment: Experiment, run: FastRun) -> dict:
 def run_one(experiment: Experiment, k: int) -> dict:
     """Run ``k`` of the campaign: its index, every drawn parameter, the figures and the verdict."""
     d = draw(experiment.perturbation, experiment.robot.ndof, k)
-    _, run = simulate_draw(experiment, d)
+    plant, run = simulate_draw(experiment, d)
     row = {"index": k, **d.columns(), **figures(experiment, run)}
     row["diverged"], row["passed"] = verdict(
-        row["max_error"], row["final_error"], run.diverged, experiment.perturbation
+        judged(experiment, plant, run), row["max_error"], row["final_error"], experiment.perturbation
     )
     return row
+
+
+def judged(experiment: Experiment, plant: Robot, run: FastRun) -> Verdict:
+    """``sim.verdict.judge`` on the samples of one run (the plant's limits are the robot's)."""
+    rows = run.q.shape[0]
+    limits = experiment.torque_limits
+    saturated = np.zeros(run.tau.shape, dtype=bool) if limits is None else np.abs(run.tau) >= limits * (1 - 1e-12)
+    return judge(
+        np.arange(rows) * experiment.dt,
+        run.q,
+        run.qd,
+        experiment.reference[:rows, : plant.ndof],
+        saturated,
+        plant,
+        stopped_at=rows * experiment.dt if run.diverged else None,
+    )
 
 
 def run_batch(experiment: Experiment, indices) -> list[dict]:

@@ -139,8 +139,9 @@ def _markdown(s: dict, replay: str) -> str:
         "",
         f"- **pass rate {s['pass_rate'] * 100:.1f} %** ({s['passed']} of {s['runs']}; Wilson 95 % interval "
         f"{lo * 100:.1f}–{hi * 100:.1f} %); diverged: {s['diverged']}",
-        f"- pass criteria: {c['perturbation']['pass']} (a tracking error above π/2 rad, or the loop's stop at "
-        f"|q|, |q̇| ≥ 1e4, counts as diverged)",
+        f"- pass criteria: {c['perturbation']['pass']}, and no failure by `hinfgen simulate`'s criterion "
+        "(non-finite or stopped, |e| beyond half a joint's range, |q̇| beyond twice its limit, leaving a range, "
+        "saturated most of the run; the first three count as diverged)",
         f"- wall time {s['wall_time']:.1f} s on {s['workers']} workers"
         + (f"; Dask's share {s['dask_share'] * 100:.0f} %" if s["dask_share"] is not None else ""),
         "",

@@ -161,12 +161,27 @@ def test_the_worst_run_replays_in_simulate(reference, tmp_path):
     assert "waypoints:" in motion and "duration:" in motion
 
 
-def test_the_verdict_counts_a_fall_as_diverged():
-    criteria = parse_perturbation("pass: {max_error: 0.1, final_error: 0.01}\n", "p.yaml")
-    from hinfgen.campaign.experiment import DIVERGED_ERROR, verdict
+def test_the_verdict_is_simulates_and_counts_a_fall_as_diverged():
+    """The campaign's verdict is ``sim.verdict.judge`` (the criterion of ``hinfgen simulate``) and the pass criteria."""
+    from hinfgen.campaign.experiment import verdict
+    from hinfgen.robot.robotfile import load_robot
+    from hinfgen.sim.verdict import judge
 
-    assert verdict(0.05, 0.005, False, criteria) == (False, True)
-    assert verdict(0.05, 0.02, False, criteria) == (False, False)  # final error too large
-    assert verdict(DIVERGED_ERROR * 1.01, 0.005, False, criteria) == (True, False)  # the arm fell
-    assert verdict(0.01, 0.001, True, criteria) == (True, False)  # the loop stopped (|q| or |qd| >= 1e4)
-    assert verdict(float("nan"), 0.0, False, criteria) == (True, False)
+    criteria = parse_perturbation("pass: {max_error: 0.1, final_error: 0.01}\n", "p.yaml")
+    robot = load_robot("rm10")
+    t = np.arange(101) * 1e-3
+    qr = np.zeros((101, robot.ndof))
+    unsaturated = np.zeros_like(qr, dtype=bool)
+
+    def judged(q, qd=None, stopped_at=None):
+        return judge(t, q, np.zeros_like(q) if qd is None else qd, qr, unsaturated, robot, stopped_at=stopped_at)
+
+    assert verdict(judged(qr), 0.05, 0.005, criteria) == (False, True)
+    assert verdict(judged(qr), 0.05, 0.02, criteria) == (False, False)  # final error too large
+    fallen = qr.copy()
+    fallen[60:, 1] = -3.0  # joint 2 falls far beyond half its range
+    assert verdict(judged(fallen), 3.0, 3.0, criteria) == (True, False)
+    assert verdict(judged(qr, stopped_at=0.05), 0.01, 0.001, criteria) == (True, False)  # the loop stopped
+    nan = qr.copy()
+    nan[50, 0] = np.nan
+    assert verdict(judged(nan), float("nan"), 0.0, criteria) == (True, False)
