@@ -8,7 +8,7 @@ from hinfgen.commands.cli import build_parser, main
 
 @pytest.mark.parametrize("text", ["-1e-3", "-1E-3", "-0.001", "-.001", "-1", "-1.", "-2e+1"])
 def test_a_negative_number_is_a_value_not_an_option(text):
-    args = build_parser().parse_args(["simulate", "rm10", "--dt", text, "--qf", "0.6", text, "1e-3",
+    args = build_parser("simulate").parse_args(["simulate", "rm10", "--dt", text, "--qf", "0.6", text, "1e-3",
                                       "--initial-error", text])
     assert args.dt == float(text) and args.qf == [0.6, float(text), 1e-3] and args.initial_error == [float(text)]
 
@@ -21,4 +21,4 @@ def test_a_negative_sample_time_is_refused_by_the_command_not_by_argparse(capsys
 
 def test_an_unknown_option_is_still_one():
     with pytest.raises(SystemExit):
-        build_parser().parse_args(["simulate", "rm10", "--dt", "-x"])
+        build_parser("simulate").parse_args(["simulate", "rm10", "--dt", "-x"])
