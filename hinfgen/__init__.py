@@ -2,7 +2,7 @@
 
 One sub-package per pipeline stage, imports flowing one way (``tests/test_layout.py``):
 util <- robot <- dynamics <- ident <- export <- design <- targets <- codegen <- check <- sim
-<- bench <- api <- commands.
+<- campaign <- bench <- api <- commands.
 
 The public API (``docs/api.md``) is re-exported here from :mod:`hinfgen.api`, and imported only
 when first used, so that ``import hinfgen`` (and ``hinfgen --version``) loads no numerical library::
@@ -15,7 +15,8 @@ when first used, so that ``import hinfgen`` (and ``hinfgen --version``) loads no
 
 __version__ = "0.1.0"
 
-#: The names of :mod:`hinfgen.api` that ``hinfgen`` re-exports.
+#: The names of :mod:`hinfgen.api` that ``hinfgen`` re-exports (its ``__all__``; not imported from it, so
+#: that ``import hinfgen`` stays light: ``tests/api/test_api.py`` keeps the two equal).
 __all__ = [
     "load_robot",
     "model",
