@@ -402,7 +402,7 @@ def newton_euler(
             else:
                 accel = vadd(accel, vscale(transport, 2.0))
         omegas = [vadd(w, vscale(u, r[i])) if revolute else w for w, r in zip(omegas_in, rates)]
-        products = velocity_products(*omegas, known) if rates else None
+        products = velocity_products(omegas[0], omegas[1], known) if rates else None
         if not revolute:
             accel = vadd(accel, vscale(u, qdd[i]))
         first = list(link.first_moment)
@@ -418,7 +418,7 @@ def newton_euler(
                 _combine_terms(products, gyroscopic_coefficients(inertia)),
             )
         )
-    tau = [None] * n
+    tau: list[object] = [None] * n
     f_next, n_next = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
     for i in reversed(range(n)):
         joint = robot.joints[i]

@@ -114,7 +114,7 @@ def _mass_crba(robot: Robot, poses, phi) -> list:
     """M(q) by the composite-rigid-body algorithm: column j is the wrench of the composite body j..n
     under a unit acceleration of joint j, carried to every joint below it (Featherstone, ch. 6)."""
     n = robot.ndof
-    composite = [None] * n
+    composite: dict[int, tuple[ca.SX, list, list]] = {}  # link i -> (m, s, J_O) of bodies i..n
     for i in reversed(range(n)):
         m, s, J = _link(phi, i)
         if i + 1 < n:
