@@ -96,7 +96,9 @@ class Motion:
         return np.max(PEAK_VELOCITY * np.abs(np.diff(points, axis=0)) / np.diff(self.times)[:, None], axis=0)
 
     def to_dict(self) -> dict:
-        data = {"waypoints": [{"time": float(t), "q": [float(v) for v in q]} for t, q in zip(self.times, self.points)]}
+        data: dict[str, object] = {
+            "waypoints": [{"time": float(t), "q": [float(v) for v in q]} for t, q in zip(self.times, self.points)]
+        }
         if self.duration is not None:
             data["duration"] = float(self.duration)
         return data
@@ -263,7 +265,8 @@ def read_motion(path: Path, ndof: int) -> Motion:
     elif not isinstance(waypoints, list) or len(waypoints) < 2:
         bad("waypoints", f"must be a list of at least 2 waypoints {{time: s, q: [n values]}}, got {waypoints!r}")
         waypoints = []
-    times, points = [], []
+    times: list[float | None] = []  # None: a bad time, reported
+    points: list[tuple[float, ...] | None] = []  # None: a bad q, reported
     for k, point in enumerate(waypoints or []):
         where = f"waypoints[{k}]"
         if not isinstance(point, dict):
@@ -306,7 +309,10 @@ def read_motion(path: Path, ndof: int) -> Motion:
             bad("duration", f"must be at least the last waypoint's time {times[-1]:g} s, got {duration!r}")
     if problems:
         raise InputFileError(problems)
-    return Motion(tuple(times), tuple(points), None if duration is None else float(duration), f"the motion of {path}")
+    # no problem: no None left (each None above comes with its problem)
+    checked_times = tuple(t for t in times if t is not None)
+    checked_points = tuple(q for q in points if q is not None)
+    return Motion(checked_times, checked_points, None if duration is None else float(duration), f"the motion of {path}")
 
 
 def motion_text(motion: Motion) -> str:

@@ -100,9 +100,10 @@ def simulate(
     runs = {}
     for law, design in designs.items():
         callback = None if progress is None else (lambda k, total, law=law: progress(law, k, total))
-        runs[law] = run_law(robot, design, scenario, law=law, plant=plant, progress=callback)
-        if runs[law].failed:
-            note([f"{LAW_TITLES.get(law, law)}: the run FAILED: {runs[law].verdict.failure.message}"])
+        run = runs[law] = run_law(robot, design, scenario, law=law, plant=plant, progress=callback)
+        failure = None if run.verdict is None else run.verdict.failure  # not None: the run failed
+        if failure is not None:
+            note([f"{LAW_TITLES.get(law, law)}: the run FAILED: {failure.message}"])
     return Simulation(
         robot=robot, plant=truth, scenario=scenario, runs=runs, warnings=warnings, wall_time=time.perf_counter() - start
     )

@@ -49,7 +49,8 @@ def read_disturbance(path, n: int) -> PiecewiseDisturbance:
     expected = ["time"] + [f"tau{i + 1}" for i in range(n)]
     if not rows or [c.strip() for c in rows[0]] != expected:
         raise InputFileError([Problem(str(path), 1, "header", f"the header must be {','.join(expected)}")])
-    times, values = [], []
+    times: list[float] = []
+    values: list[list[float]] = []
     for line, row in enumerate(rows[1:], 2):
         try:
             numbers = [float(c) for c in row]

@@ -220,7 +220,10 @@ def judge(t, q, qd, qr, saturated, robot: Robot, *, stopped_at: float | None = N
     diverged_at = None
     if diverging:
         k = min(diverging)
-        diverged_at = float(stopped_at) if k >= len(t) else float(t[k])
+        if k < len(t):
+            diverged_at = float(t[k])
+        elif stopped_at is not None:  # sample len(t): the stop, a candidate only with stopped_at
+            diverged_at = float(stopped_at)
     any_saturated = float(np.mean(np.any(saturated, axis=1))) if len(t) else 0.0
     chosen = None
     if candidates:
