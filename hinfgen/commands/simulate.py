@@ -312,9 +312,9 @@ def _design(args, robot, law: str):
     """The design of one law: H-inf laws through ``synthesise`` (checked sampled at --dt), ct from the weights."""
     flags = {k: getattr(args, k) for k in ("w1", "w2", "w3", "wu") if getattr(args, k) is not None}
     if law == "ct":
-        weights = {**TABLE2, **flags}
-        return make_design("ct", robot.ndof, w1=weights["w1"], w3=weights["w3"], ct_bandwidth=args.ct_bandwidth)
-    weights = None
+        ct_weights = {**TABLE2, **flags}
+        return make_design("ct", robot.ndof, w1=ct_weights["w1"], w3=ct_weights["w3"], ct_bandwidth=args.ct_bandwidth)
+    weights: ParticularWeights | None = None
     if flags or args.gamma is not None:
         base = table2(law)
         weights = ParticularWeights(

@@ -87,6 +87,8 @@ def design_of_weights(
         if weights.law == "pd":
             raise HinfgenError(f"{option} uses the general PID algorithm; the PD law is certified for every gamma > wu")
         if isinstance(weights, ParticularWeights):
+            if weights.w3 is None:
+                raise HinfgenError(f"{option}: the PID law needs w3, the weight of the integral error")
             Q, R, Cbar = particular_matrices(n, weights.w1, weights.w2, weights.w3, weights.wu)
         else:
             Q, R, Cbar = weights.Q, weights.R, weights.Cbar
@@ -133,12 +135,13 @@ def smallest_wu(
     """The smallest ``wu`` of the ladder (``≥ weights.wu``) whose design passes at ``dt`` with ``margin``."""
     n = robot.ndof
     ladder = [w for w in WU_LADDER if w >= weights.wu]
-    passes = [None] * len(ladder)
+    passes: list[bool | None] = [None] * len(ladder)
 
     def quick(i: int) -> bool:
-        if passes[i] is None:
-            passes[i] = workspace.stable_at(design_of_weights(n, _with_wu(weights, ladder[i])), margin * dt)
-        return passes[i]
+        passed = passes[i]
+        if passed is None:
+            passed = passes[i] = workspace.stable_at(design_of_weights(n, _with_wu(weights, ladder[i])), margin * dt)
+        return passed
 
     # the pass set is not monotone in wu (a small r leaves the gyroscopic N-rotation of a fast light link
     # undamped): scan one significant digit upwards to the first pass, then bisect the step below it
