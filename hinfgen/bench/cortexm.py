@@ -16,18 +16,22 @@ import tempfile
 from pathlib import Path
 
 from ..codegen import render as codegen
-from ..codegen.spec import ControllerSpec
+from ..codegen.spec import ControllerSpec, Precision, Target
 from ..robot.robotfile import load_robot
 from ..targets import budget, cortexm
 from .config import DEFAULT_ROBOTS, ROOT, TABLE2
 
 #: (core, precision) of the table: the M7 in both precisions, the M4F in float (its only one).
-BUILDS = (("cortex-m7", "double"), ("cortex-m7", "float"), ("cortex-m4f", "float"))
+BUILDS: tuple[tuple[Target, Precision], ...] = (
+    ("cortex-m7", "double"),
+    ("cortex-m7", "float"),
+    ("cortex-m4f", "float"),
+)
 #: The goal of the step on these builds (instructions).
 GOAL = 2000
 
 
-def measure(robot_name: str, target: str, precision: str, base=None, tip=None) -> tuple[str, budget.Budget]:
+def measure(robot_name: str, target: Target, precision: Precision, base=None, tip=None) -> tuple[str, budget.Budget]:
     from ..design.closed_form import particular_design
 
     robot = load_robot(robot_name, base=base, tip=tip)

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..check.binding import load_controller
 from ..codegen import render as codegen
-from ..codegen.spec import ControllerSpec
+from ..codegen.spec import ControllerSpec, Precision
 from ..dynamics import reference
 from ..robot.model import Robot
 from ..sim.fastloop import FastLoop, FastRun
@@ -71,7 +71,7 @@ class Experiment:
     transition: float
     friction: bool  # the robot file gives friction: the plant feels it (scaled per run)
     torque_limits: np.ndarray | None
-    precision: str
+    precision: Precision
     digest: str
 
     @property
@@ -113,7 +113,7 @@ def prepare(
     *,
     dt: float = 1e-3,
     duration: float = PAPER_TIME,
-    precision: str = "double",
+    precision: Precision = "double",
 ) -> Experiment:
     """Generate and compile the nominal controller and the loop; sample the reference once."""
     if perturbation.motion != "paper":
@@ -177,7 +177,7 @@ def figures(experiment: Experiment, run: FastRun) -> dict:
     rows = run.q.shape[0]
     e = run.q - experiment.reference[:rows, : experiment.robot.ndof]
     limits = experiment.torque_limits
-    out = {"max_error": float(np.max(np.abs(e))), "final_error": float(np.max(np.abs(e[-1])))}
+    out: dict[str, float | None] = {"max_error": float(np.max(np.abs(e))), "final_error": float(np.max(np.abs(e[-1])))}
     if limits is None:
         out["max_torque_ratio"], out["saturation_time"] = math.nan, 0.0
     else:

@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Protocol
 
 import numpy as np
 
 from ..check.binding import load_controller
 from ..codegen import render as codegen
-from ..codegen.spec import ControllerSpec
+from ..codegen.spec import ControllerSpec, Precision
 from ..dynamics import reference
 from ..robot.model import Robot
 from ..sim.dissipation import _z_matrix
@@ -136,7 +137,7 @@ def prepare(
     pieces: int = 8,
     h: float = 2.5e-4,
     dt: float = 1e-3,
-    precision: str = "double",
+    precision: Precision = "double",
 ) -> Falsifier:
     """The Table 2 H∞ PID of ``robot`` (its own model reduction) against ``plant`` (default: the full model
     of ``robot`` itself, where the bound must hold). The reference is the paper's (the quintic from 0 to
@@ -197,6 +198,15 @@ def _evaluate(falsifier: Falsifier, thetas, mode: str) -> list[float]:
     return [falsifier.ratio(t, mode) for t in thetas]
 
 
+class Evaluates(Protocol):
+    """What the searches call: the ratios of a population of disturbances (``thetas``) in ``mode``
+    (:class:`Evaluator`, or a wrapper of one that records them)."""
+
+    falsifier: Falsifier
+
+    def __call__(self, thetas: list, mode: str) -> list[float]: ...
+
+
 class Evaluator:
     """Evaluates populations of disturbances, on a Dask client (one task per chunk) or here."""
 
@@ -214,7 +224,7 @@ class Evaluator:
         return [r for f in futures for r in f.result()]
 
 
-def cma_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progress=None) -> tuple[float, np.ndarray]:
+def cma_search(evaluate: Evaluates, mode: str, budget: int, seed: int, progress=None) -> tuple[float, np.ndarray]:
     """CMA-ES maximising the ratio within [-1, 1]^D, at most ``budget`` evaluations: ``(best, theta)``."""
     import cma
 
@@ -244,7 +254,7 @@ def cma_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progress=
     return best, best_theta
 
 
-def random_search(evaluate: Evaluator, mode: str, budget: int, seed: int, progress=None) -> tuple[float, np.ndarray]:
+def random_search(evaluate: Evaluates, mode: str, budget: int, seed: int, progress=None) -> tuple[float, np.ndarray]:
     """Uniform samples of [-1, 1]^D, the same budget: ``(best, theta)``."""
     rng = np.random.default_rng([seed, 1])
     thetas = [rng.uniform(-1.0, 1.0, evaluate.falsifier.dimension) for _ in range(budget)]

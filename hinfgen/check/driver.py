@@ -120,13 +120,23 @@ def run_driver(build: DriverBuild, vectors: str, timeout: float = 600.0) -> str:
     including any output on standard error (a sanitizer report)."""
     command = [*build.toolchain.runner, str(build.executable)]
     env = dict(os.environ, **dict(build.toolchain.env))
-    run = {"input": vectors}
+    text_input: str | None = vectors
+    stdin: int | None = None
+    cwd: Path | None = None
     if build.toolchain.machine == cortexm.EM_ARM:  # semihosting reads the vectors from a host file
         (build.executable.parent / VECTORS_FILE).write_text(vectors)
-        run = {"stdin": subprocess.DEVNULL, "cwd": build.executable.parent}
+        text_input, stdin, cwd = None, subprocess.DEVNULL, build.executable.parent
     try:
         result = subprocess.run(
-            command, capture_output=True, text=True, timeout=timeout, env=env, preexec_fn=_no_core_dumps, **run
+            command,
+            input=text_input,
+            stdin=stdin,
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            env=env,
+            preexec_fn=_no_core_dumps,
         )
     except subprocess.TimeoutExpired as err:
         raise HinfgenError(f"{build.toolchain.name}: {' '.join(command)} timed out after {timeout:g} s") from err

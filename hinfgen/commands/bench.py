@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import cast
 
 from ..bench import benchmark
 from ..bench import cortexm as cortexm_bench
 from ..bench.report import markdown
+from ..codegen.spec import Precision
 from ..targets.cortexm import CORES, check_precision
 from . import common
 
@@ -60,7 +62,8 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     common.robot_from_args(args)  # validate and show the robot file's warnings once, up front
     if args.target != "host":
-        precision = args.precision or CORES[args.target].precisions[0]
+        # a --precision choice, or the core's first precision: double or float either way
+        precision = cast(Precision, args.precision or CORES[args.target].precisions[0])
         check_precision(args.target, precision)
         result = cortexm_bench.measure(args.robot, args.target, precision, base=args.base, tip=args.tip)
         if args.json:

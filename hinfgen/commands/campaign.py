@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..robot.model import ModelReduction
 from ..robot.robotfile import load_robot
 from ..util.errors import HinfgenError
 
@@ -116,7 +117,7 @@ def _default_batch(experiment, runs: int, workers: int) -> int:
     return max(1, min(math.ceil(0.25 / seconds), math.ceil(runs / (2 * max(workers, 1)))))
 
 
-def _robot_and_text(spec: str, reduction: str | None):
+def _robot_and_text(spec: str, reduction: ModelReduction | None):
     robot = load_robot(spec)
     if spec.lower().endswith(".urdf"):
         raise HinfgenError(

@@ -8,12 +8,16 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..util.errors import HinfgenError
 from ..util.outdir import check_destination, write_file
 from . import common
+
+if TYPE_CHECKING:  # imported where used: the CLI starts without the campaign stage
+    from ..campaign.falsify import Evaluates
 
 MARKER = "summary.json"
 EPILOG = """\
@@ -252,11 +256,12 @@ def run_command(args: argparse.Namespace) -> int:
 class _Recorder:
     """Keeps every ratio per search for the convergence plot."""
 
-    def __init__(self, evaluate, history: dict):
-        self.evaluate, self.history, self.label = evaluate, history, None
+    def __init__(self, evaluate: Evaluates, history: dict):
+        self.evaluate, self.history = evaluate, history
+        self.label: str | None = None  # None: the CMA-ES search of the mode
         self.falsifier = evaluate.falsifier
 
-    def __call__(self, thetas, mode):
+    def __call__(self, thetas: list, mode: str) -> list[float]:
         ratios = self.evaluate(thetas, mode)
         label = self.label or f"CMA-ES, {'continuous' if mode == 'continuous' else 'at dt'}"
         self.history.setdefault(label, []).extend(r if math.isfinite(r) else 0.0 for r in ratios)

@@ -27,6 +27,7 @@ import re
 import subprocess
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from ..util.cache import cache_root
 from ..util.errors import HinfgenError
@@ -284,8 +285,9 @@ def header_figures(prefix: str, files: dict[str, str], core: cortexm.Core) -> He
     cached = cache_root() / "cortexm" / f"{key}.json"
     if cached.exists():
         try:
-            stored = json.loads(cached.read_text())
-            return HeaderFigures(**{k: tuple(v) if k == "flags" else v for k, v in stored.items()})
+            stored: dict[str, Any] = json.loads(cached.read_text())
+            fields: dict[str, Any] = {k: tuple(v) if k == "flags" else v for k, v in stored.items()}
+            return HeaderFigures(**fields)
         except (ValueError, TypeError):
             pass  # a damaged entry: measure again
     with tempfile.TemporaryDirectory(prefix=f"hinfgen-{core.name}-") as tmp:
