@@ -8,7 +8,7 @@ import pytest
 
 from hinfgen.commands.cli import main
 from hinfgen.design import sampling
-from hinfgen.design.synthesis import synthesise
+from hinfgen.design.synthesis import design_of_weights, synthesise
 from hinfgen.design.weights import ParticularWeights, table2
 from hinfgen.robot.robotfile import load_robot
 from hinfgen.util.errors import HinfgenError
@@ -104,3 +104,9 @@ def test_simulate_refuses_unstable_before_running(tmp_path, capsys):
     assert main(["simulate", "rm10", "--wu", "0.1", "--dt", "0.002", "--time", "0.05", "--quiet", "--no-plots",
                  "--out", str(out)]) == 2
     assert not out.exists() and "What works" in capsys.readouterr().err
+
+
+def test_a_gamma_search_of_pid_weights_without_w3_says_what_is_missing():
+    weights = ParticularWeights(0.5, 1.0, None, 0.4)  # law pid, no integral weight
+    with pytest.raises(HinfgenError, match="--min-gamma: the PID law needs w3"):
+        design_of_weights(6, weights, search="min-gamma")
