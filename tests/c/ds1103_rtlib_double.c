@@ -18,7 +18,10 @@
  * background service forever: master_cmd_server(), called once per background pass, is where
  * this double runs the scenario -- one sampling period per pass while the interrupt runs -- checks
  * the ControlDesk variables and the board outputs, and exits with "N passed, M failed".
- * Scenarios (environment variable HINFGEN_DS1103_SCENARIO): run, overrun, watchdog.
+ * Scenarios (environment variable HINFGEN_DS1103_SCENARIO): run, overrun, watchdog; for a program
+ * generated with a motion, built with -DMOTION_TIME="{...}" -DMOTION_Q="{{...}, ...}" (the motion
+ * file's waypoints, independently of the generated tables), also motion, and with -DBAD_POINT=k
+ * -DBAD_JOINT=i (0-based: the waypoint outside the limits) motion_outside.
  */
 #include <math.h>
 #include <stdio.h>
@@ -49,6 +52,18 @@ extern volatile int FN(stopped), FN(stop_reason), FN(watchdog_tripped);
 extern volatile unsigned long FN(param_rejected), FN(clipped_count), FN(ticks);
 
 static const double lines_per_unit[N] = LINES_PER_UNIT;
+#if defined(MOTION_TIME)
+extern volatile int FN(motion_request), FN(motion_status), FN(motion_bad_point), FN(motion_bad_joint);
+static const double motion_time[] = MOTION_TIME;
+static const double motion_q[][N] = MOTION_Q;
+#define MOTION_POINTS ((long)(sizeof motion_time / sizeof motion_time[0]))
+#endif
+#if defined(MOTION_TIME) || defined(BAD_POINT)
+/* <p>_motion_status, as the generated main documents it */
+#define STARTED 0
+#define REFUSED (-1)
+#define OUTSIDE (-2)
+#endif
 static const double full_scale[N] = FULL_SCALE;
 
 /* ---- the simulated board ---- */
@@ -365,6 +380,93 @@ static void scenario_watchdog(long pass)
     now_us += step;
 }
 
+#if defined(MOTION_TIME)
+/* The operator's motion request at period 100, from q = 0: the reference passes through every
+ * waypoint after the first at its time, a second request while moving is refused, and the motion
+ * ends at its last waypoint. */
+static void scenario_motion(long k)
+{
+    static const long start = 100;
+    long j, at;
+    int i, ok;
+    if (k == start || k == start + 10) {
+        FN(motion_request) = 1;
+    }
+    run_period(k, injected(k), 1);
+    encoders_follow_the_reference();
+    check(!FN(stopped), "the motion runs without a stop", k);
+    if (k < start) {
+        check(!FN(moving) && FN(qr)[0] == 0.0, "the arm holds q = 0 until the request", k);
+    }
+    if (k == start) {
+        check(FN(motion_request) == 0 && FN(motion_status) == STARTED && FN(moving)
+              && FN(motion_bad_point) == -1 && FN(motion_bad_joint) == -1, "the operator's motion starts", k);
+    }
+    if (k == start + 10) {
+        check(FN(motion_request) == 0 && FN(motion_status) == REFUSED && FN(moving),
+              "a motion request while moving is refused", k);
+    }
+    for (j = 1; j < MOTION_POINTS; ++j) {
+        at = start + (long)(motion_time[j] / (double)MAC(DT) + 0.5);
+        if (k == at) {
+            ok = 1;
+            for (i = 0; i < N; ++i) {
+                ok = ok && fabs((double)FN(qr)[i] - motion_q[j][i]) <= 1e-9;
+            }
+            check(ok, "the reference is at each waypoint at its time", k);
+            check(FN(moving) == (j < MOTION_POINTS - 1), "moving until the last waypoint", k);
+        }
+    }
+    at = start + (long)(motion_time[MOTION_POINTS - 1] / (double)MAC(DT) + 0.5);
+    if (k > at && k <= at + 50) {
+        ok = 1;
+        for (i = 0; i < N; ++i) {
+            ok = ok && fabs((double)FN(qr)[i] - motion_q[MOTION_POINTS - 1][i]) <= 1e-9
+                 && fabs((double)FN(q)[i] - motion_q[MOTION_POINTS - 1][i]) <= 1e-4;
+        }
+        check(ok && !FN(moving), "the arm rests at the last waypoint", k);
+    }
+    if (k == at + 50) {
+        finish();
+    }
+    if (k > 100000) {
+        check(0, "the motion ended", k);
+        finish();
+    }
+}
+#endif
+
+#if defined(BAD_POINT)
+/* A motion with a waypoint outside the position limits: the request is refused, the ControlDesk
+ * variables name the waypoint and the joint, and nothing moves. */
+static void scenario_motion_outside(long k)
+{
+    int i, ok;
+    if (k == 100) {
+        FN(motion_request) = 1;
+    }
+    run_period(k, injected(k), 1);
+    encoders_follow_the_reference();
+    ok = !FN(moving) && !FN(stopped);
+    for (i = 0; i < N; ++i) {
+        ok = ok && FN(qr)[i] == 0.0;
+    }
+    check(ok, "nothing moves", k);
+    if (k == 100) {
+        check(FN(motion_request) == 0 && FN(motion_status) == OUTSIDE, "the motion is refused", k);
+    }
+    if (k >= 100) {
+        check(FN(motion_bad_point) == BAD_POINT && FN(motion_bad_joint) == BAD_JOINT,
+              "the waypoint and the joint outside the limits", k);
+    } else {
+        check(FN(motion_bad_point) == -1 && FN(motion_bad_joint) == -1, "no bad waypoint before the request", k);
+    }
+    if (k == 400) {
+        finish();
+    }
+}
+#endif
+
 void master_cmd_server(void)
 {
     static long pass = -1;
@@ -381,6 +483,14 @@ void master_cmd_server(void)
         scenario_overrun(pass);
     } else if (strcmp(scenario, "watchdog") == 0) {
         scenario_watchdog(pass);
+#if defined(MOTION_TIME)
+    } else if (strcmp(scenario, "motion") == 0) {
+        scenario_motion(pass);
+#endif
+#if defined(BAD_POINT)
+    } else if (strcmp(scenario, "motion_outside") == 0) {
+        scenario_motion_outside(pass);
+#endif
     } else {
         printf("unknown HINFGEN_DS1103_SCENARIO %s\n", scenario);
         exit(2);
