@@ -8,6 +8,7 @@ import pytest
 from hinfgen.codegen import render as codegen
 from hinfgen.codegen.spec import ControllerSpec
 from hinfgen.design.closed_form import particular_design
+from hinfgen.robot.motion import Motion
 from hinfgen.robot.robotfile import load_robot
 from hinfgen.targets import misra
 
@@ -61,6 +62,19 @@ def test_every_target_is_compliant_and_every_listed_rule_still_fires(analyses):
         assert "not compliant" not in text and all(f"| {rule} |" in text for rule in analysis.counts)
     # both ways: nothing fires outside the lists, and no list entry is stale
     assert fired == set(misra.DEVIATIONS) | set(misra.DISAPPLIED)
+
+
+@pytest.mark.slow
+def test_the_motion_code_is_compliant():
+    """A robot with a motion adds the motion tables, the real-time step's motion and the DS1103 main's
+    motion request: nothing outside the lists."""
+    require_cppcheck()
+    spec = ControllerSpec(load_robot("rm10"), particular_design(6, 0.5, 1.0, 3.0, 0.4), target="ds1103",
+                          motion=Motion((0.0, 1.0), ((0.0,) * 6, (0.2,) * 6)))
+    files = codegen.render(spec).files
+    assert "rm10_motion_request" in files["rm10_ds1103_main.c"]
+    analysis = misra.analyse(files)
+    assert not analysis.missing and misra.problems(analysis) == []
 
 
 @pytest.mark.slow
