@@ -14,7 +14,7 @@
  *     velocities inside +-(3.14, 3.14, 3.14, 3.14, 3.14, 3.14), then a local search around the 4 worst
  *     (512 more)
  *
- * Control law (paper section 4, factored as in notes section 4):
+ * Control law (paper section 4, factored as in docs/theory.md §4):
  *   tau = M(q) (qdd_r - A2 ed - A3 e) + C(q,qd) (qd_r - A2 e - A3 ei) + G(q) - Ku [ed; e; ei]
  *   ed = qd - qd_r, e = q - q_r, ei = integral of e (eq. 7); C = Mdot/2 + N (eqs. 9, 10).
  *   This equals tau = M qdd_r + C qd + G - (KD ed + KP e + KI ei) with the paper's gains.

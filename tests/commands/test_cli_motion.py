@@ -118,7 +118,8 @@ def test_the_papers_motion_keeps_the_files_of_the_papers_experiment(tmp_path, ca
     synthesis = synthesise(robot, 1e-3)
     spec = ControllerSpec(robot, synthesis.design, synthesis=synthesis)
     for name, text in codegen.render(spec).files.items():
-        assert (tmp_path / "p" / name).read_text() == text, name
+        if name != ".hinfgen-manifest":  # generate's manifest also lists the MISRA.md it adds
+            assert (tmp_path / "p" / name).read_text() == text, name
     assert "MOTION" not in (tmp_path / "p" / "planar2_traj.h").read_text()
 
 

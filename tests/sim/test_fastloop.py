@@ -10,7 +10,7 @@ from hinfgen.robot.robotfile import load_robot
 from hinfgen.sim import paramplant
 from hinfgen.sim.loop import build_controller, make_design, run_law
 from hinfgen.sim.perturb import Perturbation, draw, perturbed_robot
-from hinfgen.sim.plant import Plant
+from hinfgen.sim.plant import CasadiPlant
 
 #: The comparison the issue asks for: the compiled loop equals simulate's loop to 1e-9 (rad, N m).
 TOLERANCE = 1e-9
@@ -46,7 +46,7 @@ def _against_run_law(experiment, k):
     plant, fast = ex.simulate_draw(experiment, d)
     controller, _ = build_controller(experiment.robot, make_design("pid", experiment.robot.ndof), experiment.dt)
     slow = run_law(experiment.robot, make_design("pid", experiment.robot.ndof), experiment.scenario(d, plant),
-                   plant=Plant(plant), controller=controller)
+                   plant=CasadiPlant(plant), controller=controller)
     return d, fast, slow
 
 
