@@ -452,6 +452,7 @@ def _report_disturbance_ratio(sim, disturbance, out: Path, quiet: bool) -> None:
     ``out/disturbance_ratio.json`` and on stdout."""
     import json
 
+    from ..design.gains import Design
     from ..sim.dissipation import _z_matrix
     from ..sim.l2gain import sampled_ratio
     from ..util.outdir import write_file
@@ -459,7 +460,7 @@ def _report_disturbance_ratio(sim, disturbance, out: Path, quiet: bool) -> None:
     ratios = {}
     for law, run in sim.runs.items():
         design = run.design
-        if not hasattr(design, "rho"):
+        if not isinstance(design, Design):
             continue  # computed torque has no H-inf bound
         d2 = disturbance.l2_squared(float(run.t[-1]))
         ratios[law] = {

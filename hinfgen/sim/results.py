@@ -68,7 +68,7 @@ def summary_data(sim: Simulation) -> dict:
     for law, run in sim.runs.items():
         laws[law] = {
             "title": LAW_TITLES.get(law, law),
-            "design": run.design.to_dict() if hasattr(run.design, "to_dict") else None,
+            "design": run.design.to_dict(),  # a Design or a ComputedTorqueDesign
             "spec_digest": run.digest,
             "metrics": law_metrics(run),
         }
