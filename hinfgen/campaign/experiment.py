@@ -17,6 +17,7 @@ import dataclasses
 import math
 import tempfile
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from ..codegen import render as codegen
 from ..codegen.spec import ControllerSpec, Precision
 from ..dynamics import reference
 from ..robot.model import Robot
+from ..robot.motion import Motion, check_motion, read_motion
 from ..sim.fastloop import FastLoop, FastRun
 from ..sim.friction import Friction, from_robot
 from ..sim.loop import make_design
@@ -69,6 +71,7 @@ class Experiment:
     q0: np.ndarray
     qf: np.ndarray
     transition: float
+    motion: Motion  # the reference's waypoints (the paper's: q0 to qf in ``transition``)
     friction: bool  # the robot file gives friction: the plant feels it (scaled per run)
     torque_limits: np.ndarray | None
     precision: Precision
@@ -86,6 +89,7 @@ class Experiment:
             q0=tuple(self.q0),
             qf=tuple(self.qf),
             transition=self.transition,
+            reference=None if self.perturbation.motion == "paper" else self.motion.at,
             friction=self.plant_friction(plant),
             noise=self.perturbation.encoder_noise,
             seed=d.noise_seed,
@@ -116,24 +120,26 @@ def prepare(
     precision: Precision = "double",
 ) -> Experiment:
     """Generate and compile the nominal controller and the loop; sample the reference once."""
-    if perturbation.motion != "paper":
-        from ..util.errors import HinfgenError
-
-        raise HinfgenError(
-            f"{perturbation.source}: motion: only 'paper' is supported by the campaign engine so far, "
-            f"got {perturbation.motion!r}"
-        )
     n = robot.ndof
     design = make_design("pid", n)
     rendered = codegen.render(ControllerSpec(robot=robot, design=design, dt=dt, precision=precision))
-    with tempfile.TemporaryDirectory(prefix="hinfgen-campaign-") as tmp:
-        controller = load_controller(codegen.write(rendered, Path(tmp) / robot.name))
-    scenario = Scenario(duration=duration, dt=dt)
-    q0, qf = scenario.reference_postures(n)
-    traj = controller.trajectory(q0.astype(controller.dtype), qf.astype(controller.dtype), PAPER_TRANSITION)
-    samples = np.array(
-        [np.concatenate([np.asarray(v, dtype=float) for v in traj(k * dt)]) for k in range(scenario.steps + 1)]
-    )
+    if perturbation.motion == "paper":
+        with tempfile.TemporaryDirectory(prefix="hinfgen-campaign-") as tmp:
+            controller = load_controller(codegen.write(rendered, Path(tmp) / robot.name))
+        q0, qf = Scenario(duration=duration, dt=dt).reference_postures(n)
+        transition = PAPER_TRANSITION
+        sample: Callable[[float], tuple] = controller.trajectory(
+            q0.astype(controller.dtype), qf.astype(controller.dtype), transition
+        )
+        motion = Motion((0.0, transition), (tuple(map(float, q0)), tuple(map(float, qf))), duration)
+    else:  # a motion file: its waypoints, checked against the limits as `hinfgen simulate --motion` does
+        motion = read_motion(Path(perturbation.motion), n)
+        check_motion(robot, motion, f"the motion of {perturbation.source}")
+        duration = motion.run_time(duration)
+        q0, qf, transition = motion.start, np.array(motion.points[-1]), float(motion.times[-1])
+        sample = motion.at
+    steps = Scenario(duration=duration, dt=dt).steps
+    samples = np.array([np.concatenate([np.asarray(v, dtype=float) for v in sample(k * dt)]) for k in range(steps + 1)])
     plant = reference.full_model(robot)
     return Experiment(
         robot=robot,
@@ -145,7 +151,8 @@ def prepare(
         duration=duration,
         q0=q0,
         qf=qf,
-        transition=PAPER_TRANSITION,
+        transition=transition,
+        motion=motion,
         friction=not all(j.friction.is_zero for j in robot.joints),
         torque_limits=robot.torque_limits,
         precision=precision,

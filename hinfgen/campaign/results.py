@@ -10,6 +10,7 @@ simulate`` replays (the command is in summary.md and ``worst/replay.txt``).
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import math
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..robot.motion import motion_text
 from ..sim.perturb import draw
 from ..util.outdir import write_file
 from .experiment import Experiment, simulate_draw
@@ -259,13 +261,7 @@ def worst_robot_yaml(source_text: str, source_name: str, plant) -> str:
 
 def motion_yaml(experiment: Experiment) -> str:
     """The campaign's motion in the motion-file format (waypoints; rest to rest, quintic)."""
-    waypoints = [
-        {"time": 0.0, "q": [float(v) for v in experiment.q0]},
-        {"time": float(experiment.transition), "q": [float(v) for v in experiment.qf]},
-    ]
-    return yaml.safe_dump(
-        {"waypoints": waypoints, "duration": float(experiment.duration)}, sort_keys=False, default_flow_style=None
-    )
+    return motion_text(dataclasses.replace(experiment.motion, duration=float(experiment.duration)))
 
 
 def replay_command(record: dict, row: dict, noise: float, out: Path) -> str:
@@ -275,6 +271,8 @@ def replay_command(record: dict, row: dict, noise: float, out: Path) -> str:
         f"hinfgen simulate {record['robot']}{reduction} --paper --plant-robot {out / 'worst' / 'robot.yaml'}",
         f"--time {record['duration']:g} --dt {record['dt']:g}",
     ]
+    if record["perturbation"]["motion"] != "paper":
+        parts.append(f"--motion {out / 'worst' / 'motion.yaml'}")
     if noise > 0:
         parts.append(f"--noise {noise!r} --seed {int(row['noise_seed'])}")
     if int(row["delay"]):

@@ -190,7 +190,7 @@ def run_command(args: argparse.Namespace) -> int:
             "reduction": reduction,
             "precision": precision,
             "dt": experiment.dt,
-            "duration": duration,
+            "duration": experiment.duration,
             "runs": args.runs,
             "batch": batch,
             "digest": experiment.digest,

@@ -185,3 +185,40 @@ def test_the_verdict_is_simulates_and_counts_a_fall_as_diverged():
     nan = qr.copy()
     nan[50, 0] = np.nan
     assert verdict(judged(nan), float("nan"), 0.0, criteria) == (True, False)
+
+
+@pytest.mark.slow
+def test_a_campaign_runs_a_motion_file_and_its_worst_run_replays(tmp_path):
+    """``motion: FILE`` in the perturbation file: every run follows its waypoints (the reference is the
+    motion's, checked against the limits), and the worst run replays in ``simulate --motion``."""
+    motion = tmp_path / "move.yaml"
+    motion.write_text("waypoints:\n  - {time: 0.0, q: [0.1, 0, 0, 0, 0, 0]}\n"
+                      "  - {time: 0.3, q: [0.3, -0.2, 0.1, 0, 0.2, 0]}\nduration: 0.4\n")
+    perturb = tmp_path / "p.yaml"
+    perturb.write_text(PERTURBATION + "motion: move.yaml\n")
+    experiment = prepare(load_robot("rm10").with_reduction("diagonal"), parse_perturbation(perturb.read_text(),
+                                                                                          str(perturb)))
+    assert experiment.duration == pytest.approx(0.4)
+    np.testing.assert_allclose(experiment.reference[0, :6], [0.1, 0, 0, 0, 0, 0])
+    np.testing.assert_allclose(experiment.reference[300, :6], [0.3, -0.2, 0.1, 0, 0.2, 0], atol=1e-12)
+    out = tmp_path / "c"
+    assert main(["campaign", "rm10", "--perturb", str(perturb), "--runs", "4", "--workers", "1", "--batch", "2",
+                 "--out", str(out), "--quiet", "--no-plots"]) == 0
+    command = (out / "worst" / "replay.txt").read_text().splitlines()[-1]
+    assert "--motion" in command
+    row = json.loads((out / "worst" / "run.json").read_text())
+    assert main(shlex.split(command)[1:] + ["--out", str(tmp_path / "replay"), "--no-plots", "--quiet"]) == 0
+    metrics = json.loads((tmp_path / "replay" / "summary.json").read_text())["laws"]["pid"]["metrics"]
+    assert max(metrics["max_abs_e"]) == pytest.approx(row["max_error"], abs=1e-9)
+    assert max(abs(v) for v in metrics["final_e"]) == pytest.approx(row["final_error"], abs=1e-9)
+
+
+def test_a_motion_outside_the_limits_is_refused_before_any_run(tmp_path):
+    motion = tmp_path / "far.yaml"
+    motion.write_text("waypoints:\n  - {time: 0.0, q: [0, 0, 0, 0, 0, 0]}\n  - {time: 1.0, q: [9, 0, 0, 0, 0, 0]}\n")
+    perturb = tmp_path / "p.yaml"
+    perturb.write_text("motion: far.yaml\n")
+    from hinfgen.util.errors import HinfgenError
+
+    with pytest.raises(HinfgenError, match="joint 1"):
+        prepare(load_robot("rm10"), parse_perturbation(perturb.read_text(), str(perturb)))
