@@ -14,7 +14,7 @@
  *     worst case over 128 states (seed 0; a quarter at rest): postures inside the position limits,
  *     velocities inside +-(2.5, 2.5, 2.5, 4, 4, 6), then a local search around the 4 worst (512 more)
  *
- * Control law (paper section 4, factored as in notes section 4):
+ * Control law (paper section 4, factored as in docs/theory.md §4):
  *   tau = M(q) (qdd_r - A2 ed - A3 e) + C(q,qd) (qd_r - A2 e - A3 ei) + G(q) - Ku [ed; e; ei]
  *   ed = qd - qd_r, e = q - q_r, ei = integral of e (eq. 7); C = Mdot/2 + N (eqs. 9, 10).
  *   This equals tau = M qdd_r + C qd + G - (KD ed + KP e + KI ei) with the paper's gains.
@@ -23,15 +23,15 @@
  *   tau_i moves by g_i DT e_i with g_i = dtau_i/dei_i = -(M Ka3 + C(q,qd) Kv3 + Ku3)_ii at the
  *   current state (rm10_integral_gain; -b (C_ii + r) in the particular case, positive where
  *   C_ii < -r), so the test is the sign of g_i e_i, not of e_i.
- * Operation count per rm10_control_law: 440 (202 add/sub, 234 mul, 0 div, 4 calls)
- * Operation count per rm10_step (law + saturation, integral, checks): 470 (226 add/sub, 240 mul, 0 div, 4 calls)
+ * Operation count per rm10_control_law: 439 (201 add/sub, 234 mul, 0 div, 4 calls)
+ * Operation count per rm10_step (law + saturation, integral, checks): 469 (225 add/sub, 240 mul, 0 div, 4 calls)
  *   a step with a saturated joint adds one rm10_integral_gain, 372 (140 add/sub, 228 mul, 0 div, 4 calls),
  *   and one multiply per saturated joint
  *   (a call is one rm10_sincos of a joint angle: table lookup and two short polynomials, about
  *   20 flops, inlined by gcc and clang)
  * Object size on the DS1103's PowerPC 750 (measured: powerpc-linux-gnu-gcc 12.2.0,
- *   -mcpu=750 -O2 -std=c89): rm10_step with everything it calls 10664 bytes of code
- *   (rm10_control_law 4580, rm10_step 1236), plus 4696 bytes of constants (sin/cos table,
+ *   -mcpu=750 -O2 -std=c89): rm10_step with everything it calls 10608 bytes of code
+ *   (rm10_control_law 4524, rm10_step 1236), plus 4672 bytes of constants (sin/cos table,
  *   limits, literals). README: "Share of the sample period".
  *
  * Faults: a non-finite input or result sets state->fault (RM10_FAULT_INPUT or

@@ -214,6 +214,14 @@ def _coordinate_index(axis: Sequence[float]) -> int | None:
     return nonzero[0] if len(nonzero) == 1 else None
 
 
+def _single_axis(omegas: Sequence) -> int | None:
+    """m when every vector of ``omegas`` is zero (exactly) but in its component m, else None."""
+    if not omegas:
+        return None
+    symbolic = {m for w in omegas for m in range(3) if not (_num(w[m]) and w[m] == 0)}
+    return symbolic.pop() if len(symbolic) == 1 else None
+
+
 def _share(pair: tuple[int, int], i: int, j: int) -> float:
     """Pi_ij per unit of the entry of ``pair``."""
     if (min(i, j), max(i, j)) != pair:
@@ -384,6 +392,7 @@ def newton_euler(
         )
         revolute = joint.kind == "revolute"
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
+        along = _single_axis(omegas)
         omegas_in = [matTvec(rt, omega) for omega in omegas]
         known = {}  # entries of Pi that the transport term already holds
         if rates:
@@ -392,7 +401,13 @@ def newton_euler(
             if revolute and k is not None and all(_num(w[k]) and w[k] == 0 for w in omegas_in):
                 # no incoming velocity along the axis: with inc_j = wa_j rh_i + ra_i wh_j the
                 # transport is inc x u and Pi's entries (j, k) are u_k inc_j (shared products)
-                inc = [0.0 if j == k else add(mul(wa[j], rh[i]), mul(ra[i], wh[j])) for j in range(3)]
+                if along is None:
+                    inc = [0.0 if j == k else add(mul(wa[j], rh[i]), mul(ra[i], wh[j])) for j in range(3)]
+                else:
+                    # incoming velocities r wa'_m and r wh'_m (r: row m of the rotation, the previous
+                    # link's velocities along e_m only): inc_j = r_j (wa'_m rh_i + ra_i wh'_m)
+                    common = add(mul(omegas[0][along], rh[i]), mul(ra[i], omegas[1][along]))
+                    inc = [0.0 if j == k else mul(rt[along][j], common) for j in range(3)]
                 transport = cross(inc, u)
                 known = {(min(j, k), max(j, k)): mul(u[k], inc[j]) for j in range(3) if j != k}
             else:
