@@ -214,12 +214,19 @@ def _coordinate_index(axis: Sequence[float]) -> int | None:
     return nonzero[0] if len(nonzero) == 1 else None
 
 
-def _single_axis(omegas: Sequence) -> int | None:
-    """m when every vector of ``omegas`` is zero (exactly) but in its component m, else None."""
-    if not omegas:
+def _spread_direction(spread, rt: Sequence[Sequence], k: int):
+    """r' = R^T r when the previous link's angular velocities r sigma_t + e_m tau_t (``spread``)
+    reach this link as r' sigma_t off its axis e_k and tau_t along it: R^T e_m = +-e_k and r'_k = 0
+    exactly; else None."""
+    if spread is None:
         return None
-    symbolic = {m for w in omegas for m in range(3) if not (_num(w[m]) and w[m] == 0)}
-    return symbolic.pop() if len(symbolic) == 1 else None
+    r, _, m = spread
+    if m is not None:
+        column = [rt[row][k] for row in range(3)]  # R e_k
+        if not all(_num(c) and c == (c if row == m else 0) for row, c in enumerate(column)) or abs(column[m]) != 1:
+            return None
+    direction = matTvec(rt, r)
+    return direction if _num(direction[k]) and direction[k] == 0 else None
 
 
 def _share(pair: tuple[int, int], i: int, j: int) -> float:
@@ -370,6 +377,7 @@ def newton_euler(
     omegas = [[0.0, 0.0, 0.0] for _ in rates]
 
     products = None  # Pi of the previous link's angular velocities (velocity_products)
+    spread = None  # (r, sigmas, m): the angular velocities are r sigma_t plus a part along e_m only
     alpha = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
     forces, moments = [], []  # per link, the terms of each component
@@ -392,24 +400,28 @@ def newton_euler(
         )
         revolute = joint.kind == "revolute"
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
-        along = _single_axis(omegas)
         omegas_in = [matTvec(rt, omega) for omega in omegas]
+        k = _coordinate_index(u) if revolute else None
+        direction = _spread_direction(spread, rt, k) if rates and k is not None else None
+        if direction is not None:  # omegas_in = r sigma_t off the axis (r_k = 0)
+            omegas_in = [
+                [w[j] if j == k else mul(direction[j], sigma) for j in range(3)] for w, sigma in zip(omegas_in, spread[1])
+            ]
         known = {}  # entries of Pi that the transport term already holds
         if rates:
             (wa, wh), (ra, rh) = omegas_in, rates
-            k = _coordinate_index(u)
-            if revolute and k is not None and all(_num(w[k]) and w[k] == 0 for w in omegas_in):
-                # no incoming velocity along the axis: with inc_j = wa_j rh_i + ra_i wh_j the
-                # transport is inc x u and Pi's entries (j, k) are u_k inc_j (shared products)
-                if along is None:
+            if k is not None:
+                # with inc_j = wa_j rh_i + ra_i wh_j (j != k) the transport is inc x u; for incoming
+                # velocities r sigma_a, r sigma_h off the axis inc_j = r_j (sigma_a rh_i + ra_i sigma_h)
+                if direction is None:
                     inc = [0.0 if j == k else add(mul(wa[j], rh[i]), mul(ra[i], wh[j])) for j in range(3)]
                 else:
-                    # incoming velocities r wa'_m and r wh'_m (r: row m of the rotation, the previous
-                    # link's velocities along e_m only): inc_j = r_j (wa'_m rh_i + ra_i wh'_m)
-                    common = add(mul(omegas[0][along], rh[i]), mul(ra[i], omegas[1][along]))
-                    inc = [0.0 if j == k else mul(rt[along][j], common) for j in range(3)]
+                    common = add(mul(spread[1][0], rh[i]), mul(ra[i], spread[1][1]))
+                    inc = [0.0 if j == k else mul(direction[j], common) for j in range(3)]
                 transport = cross(inc, u)
-                known = {(min(j, k), max(j, k)): mul(u[k], inc[j]) for j in range(3) if j != k}
+                if all(_num(w[k]) and w[k] == 0 for w in omegas_in):
+                    # no incoming velocity along the axis: Pi's entries (j, k) are u_k inc_j
+                    known = {(min(j, k), max(j, k)): mul(u[k], inc[j]) for j in range(3) if j != k}
             else:
                 transport = vadd(vscale(cross(wa, u), rh[i]), vscale(cross(wh, u), ra[i]))
             if revolute:
@@ -417,6 +429,20 @@ def newton_euler(
             else:
                 accel = vadd(accel, vscale(transport, 2.0))
         omegas = [vadd(w, vscale(u, r[i])) if revolute else w for w, r in zip(omegas_in, rates)]
+        if direction is not None and not known:
+            # Pi_jk = wa_j wh_k + wa_k wh_j = r_j (sigma_a wh_k + wa_k sigma_h)
+            (wa, wh), (sa, sh) = omegas, spread[1]
+            common = add(mul(sa, wh[k]), mul(wa[k], sh))
+            known = {(min(j, k), max(j, k)): mul(direction[j], common) for j in range(3) if j != k}
+        if rates and k is not None:
+            if direction is not None:
+                spread = (direction, spread[1], k)
+            elif i == 0:
+                spread = ([1.0 if j == k else 0.0 for j in range(3)], [r[0] for r in rates], None)
+            else:
+                spread = None
+        else:
+            spread = None
         products = velocity_products(*omegas, known) if rates else None
         if not revolute:
             accel = vadd(accel, vscale(u, qdd[i]))
