@@ -429,11 +429,15 @@ def newton_euler(
             else:
                 accel = vadd(accel, vscale(transport, 2.0))
         omegas = [vadd(w, vscale(u, r[i])) if revolute else w for w, r in zip(omegas_in, rates)]
-        if direction is not None and not known:
-            # Pi_jk = wa_j wh_k + wa_k wh_j = r_j (sigma_a wh_k + wa_k sigma_h)
+        if direction is not None:
             (wa, wh), (sa, sh) = omegas, spread[1]
-            common = add(mul(sa, wh[k]), mul(wa[k], sh))
-            known = {(min(j, k), max(j, k)): mul(direction[j], common) for j in range(3) if j != k}
+            if not known:
+                # Pi_jk = wa_j wh_k + wa_k wh_j = r_j (sigma_a wh_k + wa_k sigma_h)
+                common = add(mul(sa, wh[k]), mul(wa[k], sh))
+                known = {(min(j, k), max(j, k)): mul(direction[j], common) for j in range(3) if j != k}
+            j, l = (c for c in range(3) if c != k)
+            product = mul(wa[j], wh[l])  # = wa_l wh_j = r_j r_l sigma_a sigma_h
+            known[(j, l)] = add(product, product)
         if rates and k is not None:
             if direction is not None:
                 spread = (direction, spread[1], k)
