@@ -357,7 +357,11 @@ def newton_euler(
     once. With ``(qd, qd)`` this is the plain inverse dynamics. The products of the
     two angular velocities of a link enter only through the symmetric matrix
     Pi = w_a w_h^T + w_h w_a^T (``velocity_products``), shared by the link's force,
-    its moment and the next link's acceleration, each a constant linear map of Pi.
+    its moment and the next link's acceleration, each a constant linear map of Pi. While the
+    angular velocities are r sigma_t plus a part along the joint axis (r a unit vector off the
+    axis: after the first revolute joint, and along joints parallel to the previous one), the
+    transport term and the entries (j, k) of Pi take one product r_j c per velocity pair and the
+    off-axis entry is twice one product (``_spread_direction``).
 
     ``links`` holds each link's parameters about its frame origin (``inertia.LinkInertia``:
     m, s = m c, J_O), so the link wrench is ``F = m a + alpha x s + w x (w x s)``,
@@ -405,7 +409,8 @@ def newton_euler(
         direction = _spread_direction(spread, rt, k) if rates and k is not None else None
         if direction is not None:  # omegas_in = r sigma_t off the axis (r_k = 0)
             omegas_in = [
-                [w[j] if j == k else mul(direction[j], sigma) for j in range(3)] for w, sigma in zip(omegas_in, spread[1])
+                [w[j] if j == k else mul(direction[j], sigma) for j in range(3)]
+                for w, sigma in zip(omegas_in, spread[1])
             ]
         known = {}  # entries of Pi that the transport term already holds
         if rates:
