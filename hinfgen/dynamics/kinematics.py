@@ -361,7 +361,7 @@ def newton_euler(
     angular velocities are r sigma_t plus a part along the joint axis (r a unit vector off the
     axis: after the first revolute joint, and along joints parallel to the previous one), the
     transport term and the entries (j, k) of Pi take one product r_j c per velocity pair and the
-    off-axis entry is twice one product (``_spread_direction``).
+    off-axis entries are twice one product and sigma_a sigma_h less another (``_spread_direction``).
 
     ``links`` holds each link's parameters about its frame origin (``inertia.LinkInertia``:
     m, s = m c, J_O), so the link wrench is ``F = m a + alpha x s + w x (w x s)``,
@@ -443,6 +443,7 @@ def newton_euler(
             j, l = (c for c in range(3) if c != k)
             product = mul(wa[j], wh[l])  # = wa_l wh_j = r_j r_l sigma_a sigma_h
             known[(j, l)] = add(product, product)
+            known[(l, l)] = sub(mul(sa, sh), mul(wa[j], wh[j]))  # r_j^2 + r_l^2 = 1: sigma_a sigma_h shared
         if rates and k is not None:
             if direction is not None:
                 spread = (direction, spread[1], k)

@@ -3,8 +3,8 @@
 The count here reads the C text of ``<p>_control_law`` and ``<p>_integral_gain`` statement by
 statement (binary operators, unary minus, calls of the math macros and of ``<p>_sincos``),
 independently of the printer's own count (``codegen/cprinter.py``), and compares it with the
-figures in the header's comment. README, "What it measures": the RM-10's control law takes 433
-operations, the PUMA 560's (with its drives' armature) 459.
+figures in the header's comment. README, "What it measures": the RM-10's control law takes 432
+operations, the PUMA 560's (with its drives' armature) 458.
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from hinfgen.design.closed_form import particular_design
 from hinfgen.robot.robotfile import load_robot
 
 #: README, "What it measures": operations of each built-in 6-DOF arm's control law.
-README_LAW_OPS = {"rm10": 433, "puma560": 459}
+README_LAW_OPS = {"rm10": 432, "puma560": 458}
 
 ASSIGNMENT = re.compile(r"^(\w+(?:\[\d+\])?) = (.*);$")
 OPERAND = r"(?:\(-\w+_LIT\([^()]*\)\)|\w+_LIT\([^()]*\)|\w+\[\d+\]|\w+)"
