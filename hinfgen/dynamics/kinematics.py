@@ -10,7 +10,7 @@ robot file reader) fold away instead of reaching the generated C.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 Number = (int, float)
 
@@ -214,6 +214,21 @@ def _coordinate_index(axis: Sequence[float]) -> int | None:
     return nonzero[0] if len(nonzero) == 1 else None
 
 
+def _spread_direction(spread, rt: Sequence[Sequence], k: int):
+    """r' = R^T r when the previous link's angular velocities r sigma_t + e_m tau_t (``spread``)
+    reach this link as r' sigma_t off its axis e_k and tau_t along it: R^T e_m = +-e_k and r'_k = 0
+    exactly; else None."""
+    if spread is None:
+        return None
+    r, _, m = spread
+    if m is not None:
+        column = [rt[row][k] for row in range(3)]  # R e_k
+        if not all(_num(c) and c == (c if row == m else 0) for row, c in enumerate(column)) or abs(column[m]) != 1:
+            return None
+    direction = matTvec(rt, r)
+    return direction if _num(direction[k]) and direction[k] == 0 else None
+
+
 def _share(pair: tuple[int, int], i: int, j: int) -> float:
     """Pi_ij per unit of the entry of ``pair``."""
     if (min(i, j), max(i, j)) != pair:
@@ -342,7 +357,11 @@ def newton_euler(
     once. With ``(qd, qd)`` this is the plain inverse dynamics. The products of the
     two angular velocities of a link enter only through the symmetric matrix
     Pi = w_a w_h^T + w_h w_a^T (``velocity_products``), shared by the link's force,
-    its moment and the next link's acceleration, each a constant linear map of Pi.
+    its moment and the next link's acceleration, each a constant linear map of Pi. While the
+    angular velocities are r sigma_t plus a part along the joint axis (r a unit vector off the
+    axis: after the first revolute joint, and along joints parallel to the previous one), the
+    transport term and the entries (j, k) of Pi take one product r_j c per velocity pair and the
+    off-axis entries are twice one product and sigma_a sigma_h less another (``_spread_direction``).
 
     ``links`` holds each link's parameters about its frame origin (``inertia.LinkInertia``:
     m, s = m c, J_O), so the link wrench is ``F = m a + alpha x s + w x (w x s)``,
@@ -362,6 +381,7 @@ def newton_euler(
     omegas = [[0.0, 0.0, 0.0] for _ in rates]
 
     products = None  # Pi of the previous link's angular velocities (velocity_products)
+    spread: Any = None  # (r, sigmas, m): the angular velocities are r sigma_t plus a part along e_m only
     alpha = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
     forces, moments = [], []  # per link, the terms of each component
@@ -385,16 +405,28 @@ def newton_euler(
         revolute = joint.kind == "revolute"
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
         omegas_in = [matTvec(rt, omega) for omega in omegas]
+        k = _coordinate_index(u) if revolute else None
+        direction = _spread_direction(spread, rt, k) if rates and k is not None else None
+        if direction is not None:  # omegas_in = r sigma_t off the axis (r_k = 0)
+            omegas_in = [
+                [w[j] if j == k else mul(direction[j], sigma) for j in range(3)]
+                for w, sigma in zip(omegas_in, spread[1])
+            ]
         known = {}  # entries of Pi that the transport term already holds
         if rates:
             (wa, wh), (ra, rh) = omegas_in, rates
-            k = _coordinate_index(u)
-            if revolute and k is not None and all(_num(w[k]) and w[k] == 0 for w in omegas_in):
-                # no incoming velocity along the axis: with inc_j = wa_j rh_i + ra_i wh_j the
-                # transport is inc x u and Pi's entries (j, k) are u_k inc_j (shared products)
-                inc = [0.0 if j == k else add(mul(wa[j], rh[i]), mul(ra[i], wh[j])) for j in range(3)]
+            if k is not None:
+                # with inc_j = wa_j rh_i + ra_i wh_j (j != k) the transport is inc x u; for incoming
+                # velocities r sigma_a, r sigma_h off the axis inc_j = r_j (sigma_a rh_i + ra_i sigma_h)
+                if direction is None:
+                    inc = [0.0 if j == k else add(mul(wa[j], rh[i]), mul(ra[i], wh[j])) for j in range(3)]
+                else:
+                    common = add(mul(spread[1][0], rh[i]), mul(ra[i], spread[1][1]))
+                    inc = [0.0 if j == k else mul(direction[j], common) for j in range(3)]
                 transport = cross(inc, u)
-                known = {(min(j, k), max(j, k)): mul(u[k], inc[j]) for j in range(3) if j != k}
+                if all(_num(w[k]) and w[k] == 0 for w in omegas_in):
+                    # no incoming velocity along the axis: Pi's entries (j, k) are u_k inc_j
+                    known = {(min(j, k), max(j, k)): mul(u[k], inc[j]) for j in range(3) if j != k}
             else:
                 transport = vadd(vscale(cross(wa, u), rh[i]), vscale(cross(wh, u), ra[i]))
             if revolute:
@@ -402,6 +434,26 @@ def newton_euler(
             else:
                 accel = vadd(accel, vscale(transport, 2.0))
         omegas = [vadd(w, vscale(u, r[i])) if revolute else w for w, r in zip(omegas_in, rates)]
+        if direction is not None:
+            assert k is not None  # a direction is only found along a joint axis k
+            (wa, wh), (sa, sh) = omegas, spread[1]
+            if not known:
+                # Pi_jk = wa_j wh_k + wa_k wh_j = r_j (sigma_a wh_k + wa_k sigma_h)
+                common = add(mul(sa, wh[k]), mul(wa[k], sh))
+                known = {(min(j, k), max(j, k)): mul(direction[j], common) for j in range(3) if j != k}
+            j, l = (c for c in range(3) if c != k)
+            product = mul(wa[j], wh[l])  # = wa_l wh_j = r_j r_l sigma_a sigma_h
+            known[(j, l)] = add(product, product)
+            known[(l, l)] = sub(mul(sa, sh), mul(wa[j], wh[j]))  # r_j^2 + r_l^2 = 1: sigma_a sigma_h shared
+        if rates and k is not None:
+            if direction is not None:
+                spread = (direction, spread[1], k)
+            elif i == 0:
+                spread = ([1.0 if j == k else 0.0 for j in range(3)], [r[0] for r in rates], None)
+            else:
+                spread = None
+        else:
+            spread = None
         products = velocity_products(omegas[0], omegas[1], known) if rates else None
         if not revolute:
             accel = vadd(accel, vscale(u, qdd[i]))
