@@ -100,6 +100,7 @@ def verify_controller(
     if target not in TARGETS:
         raise HinfgenError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
     start = time.perf_counter()
+    closed = None  # the Cortex-M float run against double, when made
     core = cortexm.CORES.get(target)
     if core is not None:
         cortexm.check_precision(target, precision)
@@ -217,7 +218,7 @@ def verify_controller(
                     f"closed loop: the paper's experiment in float on the {core.name} and in double on the "
                     f"{cortexm.CORTEX_M7.name}"
                 )
-                report.closed_loop = closedloop.compare_runs(
+                closed = closedloop.compare_runs(
                     closedloop.run_example(directories["float"], core),
                     closedloop.run_example(double, cortexm.CORTEX_M7),
                 )
@@ -225,7 +226,7 @@ def verify_controller(
             for prec in builds:
                 obj = driver.compile_object(directories[prec], tmp / f"sizes-{prec}", toolchain.HOST)
                 report.sizes[f"{prec} {host}"] = elf.object_sizes(obj, toolchain.HOST)
-    return dataclasses.replace(report, seconds=time.perf_counter() - start)
+    return dataclasses.replace(report, seconds=time.perf_counter() - start, closed_loop=closed)
 
 
 def _run_on_core(

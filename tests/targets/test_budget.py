@@ -43,7 +43,8 @@ def test_rm10_step_within_the_instruction_goal(target, precision):
     # measured: 1175 (M4F float) and 1224 (M7 double) instructions; goal 2000 (README)
     assert 900 < b.step <= cortexm_bench.GOAL
     assert b.law < b.step < b.step_saturated and b.saturated_joints == 6
-    assert b.sincos_calls == 5 and 0 < b.sincos * b.sincos_calls < b.law / 3
+    # four sin/cos calls, as the header's op count says (an axisymmetric last link needs none of its angle)
+    assert b.sincos_calls == 4 and 0 < b.sincos * b.sincos_calls < b.law / 3
     assert b.stack_step < b.stack_rt_cycle < 4096
 
 
