@@ -49,7 +49,7 @@ check-generated: $(STAMP)
 	@echo "generated/ matches the templates"
 
 test: $(STAMP) check-generated
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q --durations=15 tests
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow" -x tests

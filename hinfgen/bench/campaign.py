@@ -47,7 +47,7 @@ def bench(runs: int, campaign_runs: int, workers: int) -> dict:
     from ..robot.robotfile import load_robot
     from ..sim.loop import build_controller, make_design, run_law
     from ..sim.perturb import draw, parse_perturbation
-    from ..sim.plant import Plant
+    from ..sim.plant import CasadiPlant
 
     robot = load_robot("rm10").with_reduction("diagonal")
     perturbation = parse_perturbation(PERTURBATION, "bench")
@@ -65,7 +65,7 @@ def bench(runs: int, campaign_runs: int, workers: int) -> dict:
     design = make_design("pid", robot.ndof)
     controller, _ = build_controller(robot, design, experiment.dt)
     c0, w0 = time.process_time(), time.perf_counter()
-    run_law(robot, design, experiment.scenario(d, plant), plant=Plant(plant), controller=controller)
+    run_law(robot, design, experiment.scenario(d, plant), plant=CasadiPlant(plant), controller=controller)
     simulate_cpu, simulate_wall = time.process_time() - c0, time.perf_counter() - w0
 
     w0 = time.perf_counter()

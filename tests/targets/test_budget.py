@@ -40,7 +40,7 @@ def test_plugin_counts_a_loop_of_known_length(tmp_path):
 def test_rm10_step_within_the_instruction_goal(target, precision):
     require_tools()
     _, b = cortexm_bench.measure("rm10", target, precision)
-    # measured: 1175 (M4F float) and 1224 (M7 double) instructions; goal 2000 (README)
+    # measured: 1051 (M4F float) and 1100 (M7 double) instructions; goal 2000 (README)
     assert 900 < b.step <= cortexm_bench.GOAL
     assert b.law < b.step < b.step_saturated and b.saturated_joints == 6
     # four sin/cos calls, as the header's op count says (an axisymmetric last link needs none of its angle)
