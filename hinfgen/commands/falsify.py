@@ -138,17 +138,21 @@ def run_command(args: argparse.Namespace) -> int:
         raise HinfgenError(f"--posture needs {robot.ndof} values, got {len(args.posture)}")
     plant = _scaled(robot, args.plant_mass_scale) if args.plant_mass_scale != 1.0 else None
     start = time.perf_counter()
-    falsifier = fz.prepare(
-        robot,
-        plant=plant,
-        posture=args.posture,
-        amplitude=args.amplitude,
-        horizon=args.horizon,
-        tail=args.tail,
-        pieces=args.pieces,
-        h=args.step,
-        dt=args.dt,
-    )
+
+    def prepare_at(dt: float):
+        return fz.prepare(
+            robot,
+            plant=plant,
+            posture=args.posture,
+            amplitude=args.amplitude,
+            horizon=args.horizon,
+            tail=args.tail,
+            pieces=args.pieces,
+            h=args.step,
+            dt=dt,
+        )
+
+    falsifier = prepare_at(args.dt)
     falsifier.loop.library_path()
     client = client_for(args.scheduler, args.workers)
     history: dict = {}
@@ -180,17 +184,7 @@ def run_command(args: argparse.Namespace) -> int:
     if best_s > falsifier.bound:  # where the violation at dt starts: the worst disturbance at other dts
         for dt in sorted({args.dt / 4, args.dt / 2, args.dt * 2, args.dt * 4}):
             try:
-                other = fz.prepare(
-                    robot,
-                    plant=plant,
-                    posture=args.posture,
-                    amplitude=args.amplitude,
-                    horizon=args.horizon,
-                    tail=args.tail,
-                    pieces=args.pieces,
-                    h=args.step,
-                    dt=dt,
-                )
+                other = prepare_at(dt)
             except HinfgenError:
                 continue  # the pieces are not whole multiples of this dt
             sweep[dt] = other.ratio_sampled(theta_s)
