@@ -21,6 +21,7 @@ __all__ = [
     "load_robot",
     "model",
     "gains",
+    "synthesise",
     "generate",
     "verify",
     "simulate",

@@ -15,14 +15,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Literal, Union
 
 from ..util.errors import HinfgenError
-from .results import Exported, Generated, ModelSummary, SimulationResult
+from .results import Exported, Generated, ModelSummary
 
 if TYPE_CHECKING:
     from ..check.binding import Controller
     from ..check.compare import Report
     from ..design.compensation import FrictionCompensation
     from ..design.gains import Design
+    from ..design.synthesis import Synthesis
     from ..robot.model import Robot
+    from ..robot.motion import Motion
 
 #: What a robot argument may be: a robot, or what :func:`load_robot` reads (a name or a path).
 RobotSource = Union["Robot", str, Path]
@@ -78,6 +80,49 @@ def model(robot: RobotSource, *, backend: str = "casadi") -> ModelSummary:
     )
 
 
+def synthesise(
+    robot: RobotSource,
+    *,
+    dt: float = 1e-3,
+    weights: str | Path | None = None,
+    w1: float | None = None,
+    w2: float | None = None,
+    w3: float | None = None,
+    wu: float | None = None,
+    gamma: float | None = None,
+    law: Literal["pid", "pd"] | None = None,
+    inflate: bool = False,
+    search: Literal["min-gamma", "min-gamma-rho"] | None = None,
+    tol: float = 1e-4,
+    gamma_hi: float | None = None,
+    allow_unstable: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> Synthesis:
+    """The design for ``robot`` at sample time ``dt`` with why it was chosen and its sampled-data check
+    (``hinfgen gains`` prints it; docs/theory.md §9): a frozen
+    :class:`~hinfgen.design.synthesis.Synthesis` (``design``, ``sampled``, ``choice``, ``notes``,
+    ``warnings``). The options are those of :func:`gains`; a design unstable at ``dt`` is refused
+    unless ``allow_unstable``."""
+    from ..design.synthesis import synthesise as _synthesise
+    from ..design.weights import weights_from_options
+
+    robot = _robot(robot)
+    chosen = weights_from_options(robot.ndof, weights, w1, w2, w3, wu, law=law)
+    return _synthesise(
+        robot,
+        dt,
+        chosen,
+        law=law,
+        gamma=gamma,
+        search=search,
+        tol=tol,
+        gamma_hi=gamma_hi,
+        inflate=inflate,
+        allow_unstable=allow_unstable,
+        progress=progress,
+    )
+
+
 def gains(
     robot: RobotSource,
     *,
@@ -106,30 +151,34 @@ def gains(
     ``'min-gamma-rho'``: the γ minimising γ·ρ (§2(d)), to ``tol`` on γ, below ``gamma_hi``. ``dt``:
     the sample time the design is checked at (zero-order hold, §9): explicit weights unstable there
     are refused unless ``allow_unstable``; ``dt=None`` skips the check (Table 2 by default). Returns
-    the frozen :class:`~hinfgen.design.gains.Design` (gains, storage, ``certificate``).
+    the frozen :class:`~hinfgen.design.gains.Design` (gains, storage, ``certificate``);
+    :func:`synthesise` returns it with its sampled-data check and why it was chosen.
     """
-    from ..design.synthesis import design_of_weights, synthesise
-    from ..design.weights import GeneralWeights, table2, weights_from_options
-
-    robot = _robot(robot)
-    if search not in (None, "min-gamma", "min-gamma-rho"):
-        raise HinfgenError(f"search must be 'min-gamma' or 'min-gamma-rho', got {search!r}")
-    chosen = weights_from_options(robot.ndof, weights, w1, w2, w3, wu, law=law)
     if dt is not None:
         return synthesise(
             robot,
-            dt,
-            chosen,
-            law=law,
+            dt=dt,
+            weights=weights,
+            w1=w1,
+            w2=w2,
+            w3=w3,
+            wu=wu,
             gamma=gamma,
+            law=law,
+            inflate=inflate,
             search=search,
             tol=tol,
             gamma_hi=gamma_hi,
-            inflate=inflate,
             allow_unstable=allow_unstable,
             progress=progress,
         ).design
-    chosen = chosen or table2(law or "pid")
+    from ..design.synthesis import SEARCHES, design_of_weights
+    from ..design.weights import GeneralWeights, table2, weights_from_options
+
+    robot = _robot(robot)
+    if search not in SEARCHES:
+        raise HinfgenError(f"search must be 'min-gamma' or 'min-gamma-rho', got {search!r}")
+    chosen = weights_from_options(robot.ndof, weights, w1, w2, w3, wu, law=law) or table2(law or "pid")
     if inflate and not isinstance(chosen, GeneralWeights):
         raise HinfgenError(
             "--inflate applies to a general weights file (Q, R, Cbar); the particular case "
@@ -139,52 +188,92 @@ def gains(
 
 
 def _compensation(robot: Robot, fraction: float, velocity: float | None) -> FrictionCompensation | None:
-    from ..design.compensation import FrictionCompensation
+    from .inputs import compensation
 
-    return FrictionCompensation.from_robot(robot, fraction, velocity)
+    return compensation(robot, fraction, velocity)
 
 
 def generate(
     robot: RobotSource,
-    design: Design | None = None,
+    design: Design | Synthesis | None = None,
     out: str | Path | None = None,
     *,
     dt: float = 1e-3,
     precision: Literal["double", "float"] = "double",
-    target: Literal["host", "ds1103"] = "host",
+    target: Literal["host", "ds1103", "cortex-m7", "cortex-m4f"] = "host",
     friction_compensation: float = 0.0,
     friction_velocity: float | None = None,
     reference: str | Path | None = None,
+    motion: str | Path | Motion | None = None,
+    misra: bool = True,
     on_compile: Callable[[str], None] | None = None,
+    **design_options: Any,
 ) -> Generated:
     """Render the C controller and write it to ``out`` (default ``generated/<name>``; ``hinfgen generate``).
 
-    ``design``: a :func:`gains` result (default: Table 2). ``dt``: the sample time (s). ``target='ds1103'``
-    adds the DS1103 main and measures the PowerPC 750 object size (``on_compile`` is told when
-    that compiler runs). ``friction_compensation``: the fraction F of the robot file's friction
-    fed forward (docs/theory.md §6). ``reference``: an excitation file the real-time program
-    follows. The directory is replaced as a whole, never half-written.
+    ``design``: a :func:`synthesise` result (its choice and sampled-data check go into the header), a
+    :func:`gains` result (written as it is), or ``None``: :func:`synthesise` at ``dt`` with
+    ``design_options`` (its keyword arguments: ``w1``, ``weights``, ``gamma``, ``allow_unstable``, …),
+    as the command does. ``dt``: the sample time (s). ``target='ds1103'`` adds the DS1103 main and
+    measures the PowerPC 750 object size (``on_compile`` is told when that compiler runs);
+    ``'cortex-m7'``/``'cortex-m4f'`` a bare-metal example. ``friction_compensation``: the fraction F of the
+    robot file's friction fed forward (docs/theory.md §6). ``reference``: an excitation file the
+    real-time program follows; ``motion``: a waypoints file (or an excitation file, or a
+    :class:`~hinfgen.robot.motion.Motion`) it runs instead of the default motion. ``misra``: check every
+    file with cppcheck's MISRA C:2012 addon and write ``MISRA.md``. The inputs and ``out`` are checked
+    before the design is made; the directory is replaced as a whole, never half-written.
     """
     from ..codegen import render as codegen
     from ..codegen.spec import ControllerSpec
+    from ..design.synthesis import Synthesis
     from ..ident.excitation import read_excitation
+    from ..robot.motion import default_motion, paper_motion
+    from .inputs import compensation, motion_of
 
     robot = _robot(robot)
     if not (dt > 0 and dt < 1.0):
         raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {dt}")
-    design = gains(robot, dt=dt) if design is None else design
+    if design is not None and design_options:
+        raise HinfgenError(f"give a design or the options to make one ({', '.join(sorted(design_options))}), not both")
+    if reference is not None and motion is not None:
+        raise HinfgenError("give either --motion or --reference, not both")
     fourier = None if reference is None else read_excitation(Path(reference), robot.ndof, robot.name)
+    plan, excitation = motion_of(robot, motion)
+    fourier = fourier or excitation
+    if fourier is not None:
+        motion_text = "the excitation (ramped in from the starting posture)"
+    else:
+        plan = default_motion(robot) if plan is None else plan
+        motion_text = plan.description
+        if plan.same_as(paper_motion(robot.ndof)):
+            plan = None  # the paper's experiment: its files are unchanged
+    destination = Path(out) if out is not None else Path("generated") / robot.name
+    codegen.check_destination(destination)  # before the design, the rendering and the PowerPC compile
+    warnings: list[str] = []
+    feed_forward = compensation(robot, friction_compensation, friction_velocity, warnings.append)
+    if design is None:
+        synthesis: Synthesis | None = synthesise(robot, dt=dt, **design_options)  # seconds: after the checks
+    else:
+        synthesis = design if isinstance(design, Synthesis) else None
     spec = ControllerSpec(
         robot=robot,
-        design=design,
+        design=synthesis.design if synthesis is not None else design,
         dt=dt,
         precision=precision,
         target=target,
-        friction_compensation=_compensation(robot, friction_compensation, friction_velocity),
+        friction_compensation=feed_forward,
         reference=fourier,
+        motion=plan,
+        synthesis=synthesis,
     )
     rendered = codegen.render(spec, on_compile=on_compile)
-    directory = codegen.write(rendered, Path(out) if out is not None else Path("generated") / spec.prefix)
+    analysis = None
+    if misra:
+        from ..targets import misra as misra_check
+
+        analysis = misra_check.analyse(rendered.files)
+        rendered = codegen.with_file(rendered, "MISRA.md", misra_check.markdown(spec.prefix, spec.target, analysis))
+    directory = codegen.write(rendered, destination)
     return Generated(
         directory=Path(directory),
         prefix=spec.prefix,
@@ -192,7 +281,11 @@ def generate(
         digest=rendered.digest,
         operations=dict(sorted(rendered.ops.items())),
         ppc750=rendered.ppc750,
-        warnings=tuple(codegen.warnings(spec)),
+        warnings=tuple(warnings + codegen.warnings(spec)),
+        notes=() if synthesis is None else tuple(synthesis.notes),
+        synthesis=synthesis,
+        motion=motion_text,
+        misra=analysis,
     )
 
 
@@ -249,62 +342,6 @@ def verify(
 
 def _silent(message: str) -> None:
     """A progress callback that says nothing."""
-
-
-def simulate(
-    robot: RobotSource,
-    *,
-    laws: tuple[str, ...] = ("pid",),
-    w1: float = 0.5,
-    w2: float = 1.0,
-    w3: float = 3.0,
-    wu: float = 0.4,
-    gamma: float | None = None,
-    out: str | Path | None = None,
-    plots: bool = True,
-    friction: str = "none",
-    friction_compensation: float = 0.0,
-    progress: Callable[[str, int, int], None] | None = None,
-    warn: Callable[[str], None] | None = None,
-    **scenario: Any,
-) -> SimulationResult:
-    """The generated C controller in closed loop with the robot's dynamics (``hinfgen simulate``).
-
-    ``laws``: any of ``pid`` (this paper's), ``pd`` (Feng–Postlethwaite), ``ct`` (computed torque),
-    each designed from the particular weights ``w1, w2, w3, wu`` (default Table 2). ``friction``:
-    the plant's friction (``none``, ``viscous``, ``coulomb``, ``robot``). ``scenario``: the fields of
-    :class:`hinfgen.sim.scenario.Scenario` (``duration`` (default 6 s), ``dt``, ``payload``,
-    ``mismatch``, ``noise``, ``delay``, ``qf``, …). ``out``: also write the figures, ``summary.md``
-    and ``data.csv`` there.
-    """
-    from ..sim.experiment import simulate as _simulate
-    from ..sim.friction import friction_model
-    from ..sim.loop import make_design
-    from ..sim.scenario import Scenario
-
-    robot = _robot(robot)
-    if out is not None:
-        from ..sim.results import check_destination
-
-        check_destination(out)  # fail before the run, not after it
-    try:
-        setting = Scenario(
-            friction=friction_model(robot, friction, 1.0),
-            compensation=_compensation(robot, friction_compensation, None),
-            **scenario,
-        )
-    except TypeError as err:
-        raise HinfgenError(f"simulate: {err}") from None
-    designs = {
-        law: make_design(law, robot.ndof, w1=w1, w2=w2, w3=w3, wu=wu, gamma=gamma) for law in dict.fromkeys(laws)
-    }
-    sim = _simulate(robot, designs, setting, progress=progress, warn=warn)
-    directory = None
-    if out is not None:
-        from ..sim.results import write_results
-
-        directory = Path(write_results(sim, out, plots=plots))
-    return SimulationResult(metrics=sim.metrics(), simulation=sim, directory=directory, warnings=tuple(sim.warnings))
 
 
 def export_robot(

@@ -59,8 +59,12 @@ class Generated:
     ``files``: the names written; ``digest``: the spec hash in the header; ``operations``: the
     operation count (``codegen.cprinter.OpCount``: ``total``, ``adds``, ``multiplies``, …) per
     generated function (``law`` is ``<p>_control_law``); ``ppc750``: the
-    PowerPC 750 object sizes (``--target ds1103``) or ``None``; ``warnings``: what a user should
-    know before running it (a sample time near the stability limit).
+    PowerPC 750 object sizes (``target='ds1103'``) or ``None``; ``synthesis``: the
+    :class:`~hinfgen.design.synthesis.Synthesis` (the weights chosen and why, the sampled-data check)
+    or ``None`` for a design given as it is; ``motion``: what the real-time program follows;
+    ``misra``: the MISRA C:2012 analysis (``targets.misra.Analysis``; ``MISRA.md``) or ``None``;
+    ``notes``, ``warnings``: what a user should know before running it (a drive without inertia, a
+    sample time near the stability limit, a compensation with no friction to compensate).
     """
 
     directory: Path
@@ -70,6 +74,10 @@ class Generated:
     operations: Mapping[str, Any]
     ppc750: Any
     warnings: tuple[str, ...]
+    notes: tuple[str, ...] = ()
+    synthesis: Any = dataclasses.field(default=None, repr=False)
+    motion: str = ""
+    misra: Any = dataclasses.field(default=None, repr=False)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,13 +87,28 @@ class SimulationResult:
     ``metrics``: per law the figures of ``sim.metrics.law_metrics`` (``max_abs_e``, ``rms_e``,
     ``final_e`` per joint, ``saturation_time_any``, ``faults``, …); ``simulation``: the whole
     :class:`hinfgen.sim.experiment.Simulation` (time series per law); ``directory``: where the
-    figures, ``summary.md`` and ``data.csv`` went, or ``None``.
+    figures, ``summary.md`` and ``data.csv`` went, or ``None``; ``choices``: per H∞ law, the weights
+    chosen and why; ``failures``: per failed law, why (``sim.verdict``); ``motion``: the reference
+    followed; ``duration``: the simulated time (s); ``disturbance_ratios``: per H∞ law ``ratio``
+    ‖z‖/‖d_τ‖ and ``bound`` γ·ρ of a run with a disturbance file, else ``None``; ``log``: the
+    measurement file written, or ``None`` (none given, or the run failed).
     """
 
     metrics: Mapping[str, Mapping[str, Any]]
     simulation: Any = dataclasses.field(repr=False, compare=False)
     directory: Path | None = None
     warnings: tuple[str, ...] = ()
+    choices: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    failures: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    motion: str = ""
+    duration: float = 0.0
+    disturbance_ratios: Mapping[str, Mapping[str, float]] | None = None
+    log: Path | None = None
+
+    @property
+    def failed(self) -> bool:
+        """True when some law's run failed (diverged, left a range, non-finite, saturated most of the run)."""
+        return bool(self.failures)
 
 
 @dataclasses.dataclass(frozen=True)

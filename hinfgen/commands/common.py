@@ -4,16 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-import numpy as np
-
-from ..design.compensation import DEFAULT_VELOCITY, FrictionCompensation
-from ..ident.excitation import read_excitation
+from ..api.inputs import compensation
+from ..design.compensation import DEFAULT_VELOCITY
 from ..robot.model import Robot
-from ..robot.motion import check_motion, default_motion, is_motion_file, read_motion, sampled_problems
 from ..robot.robotfile import builtin_names, load_robot
-from ..util.errors import HinfgenError
 
 
 def add_robot_argument(parser: argparse.ArgumentParser) -> None:
@@ -85,36 +80,11 @@ def add_compensation_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def compensation_from_args(args: argparse.Namespace, robot: Robot) -> FrictionCompensation | None:
-    compensation = FrictionCompensation.from_robot(robot, args.friction_compensation, args.friction_velocity)
-    if compensation is None and args.friction_compensation > 0:
-        print(
-            f"warning: {robot.name} has no viscous or Coulomb friction in its robot file: "
-            "--friction-compensation adds nothing",
-            file=sys.stderr,
-        )
-    return compensation
-
-
-def read_motion_file(path, robot: Robot):
-    """``--motion FILE``: ``(Motion, None)`` for a motion file (``waypoints``), ``(None, Fourier)`` for an
-    excitation file (``omega_f``, what ``--reference`` takes); either checked against the robot's limits."""
-    path = Path(path)
-    if not path.is_file():
-        raise HinfgenError(f"{path}: no such motion file (waypoints, or an excitation file of hinfgen excite)")
-    if is_motion_file(path):
-        motion = read_motion(path, robot.ndof)
-        check_motion(robot, motion, f"{path}")
-        return motion, None
-    fourier = read_excitation(path, robot.ndof, robot.name)
-    times = np.linspace(0.0, fourier.period, 2001)
-    q, qd, _ = fourier.evaluate(times)
-    problems = sampled_problems(robot, times, q, qd)
-    if problems:
-        raise HinfgenError(f"the excitation of {path} leaves {robot.name}'s limits:\n  " + "\n  ".join(problems))
-    return None, fourier
-
-
-def motion_for(robot: Robot, motion):
-    """The motion to run: ``motion`` if given, else ``motion.default_motion`` (its description says which)."""
-    return default_motion(robot) if motion is None else motion
+def warn_compensation(args: argparse.Namespace, robot: Robot) -> None:
+    """The warning of ``--friction-compensation`` on a robot without friction, checked like the API does."""
+    compensation(
+        robot,
+        args.friction_compensation,
+        args.friction_velocity,
+        lambda message: print(f"warning: {message}", file=sys.stderr),
+    )

@@ -7,9 +7,8 @@ import json
 import sys
 import time
 
+from .. import api
 from ..design.report import format_design
-from ..design.synthesis import Synthesis, synthesise
-from ..design.weights import weights_from_options
 from . import common
 
 DESCRIPTION = """\
@@ -106,12 +105,8 @@ def add_design_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _weights_from_args(args, n: int):
-    """The weights of the command line, or None for the design's defaults (``weights_from_options``)."""
-    return weights_from_options(n, args.weights, args.w1, args.w2, args.w3, args.wu, law=args.law)
-
-
-def _progress_printer():
+def progress_printer():
+    """A ``progress`` callback that prints on stderr once the work has taken 1.5 s (the γ searches)."""
     start = time.perf_counter()
 
     def say(message: str) -> None:
@@ -119,10 +114,6 @@ def _progress_printer():
             print(message, file=sys.stderr, flush=True)
 
     return say
-
-
-def _search(args) -> str | None:
-    return "min-gamma" if args.min_gamma else ("min-gamma-rho" if args.min_gamma_rho else None)
 
 
 def add_sampling_arguments(parser: argparse.ArgumentParser, dt: bool = True) -> None:
@@ -142,28 +133,20 @@ def add_sampling_arguments(parser: argparse.ArgumentParser, dt: bool = True) -> 
     )
 
 
-def synthesis_from_args(args, robot, dt: float) -> Synthesis:
-    """The design for ``robot`` at ``dt`` from the command line (``design.synthesis.synthesise``)."""
-    return synthesise(
-        robot,
-        dt,
-        _weights_from_args(args, robot.ndof),
-        law=args.law,
-        gamma=args.gamma,
-        search=_search(args),
-        tol=args.tol,
-        gamma_hi=args.gamma_hi,
-        inflate=args.inflate,
-        allow_unstable=getattr(args, "allow_unstable", False),
-        progress=_progress_printer(),
-    )
+def synthesis_options(args) -> dict:
+    """The keyword arguments of ``hinfgen.api.synthesise`` (and ``generate``) from the command line."""
+    return {
+        **common.design_options(args),
+        "allow_unstable": getattr(args, "allow_unstable", False),
+        "progress": progress_printer(),
+    }
 
 
-def print_notes(synthesis: Synthesis) -> None:
-    """The synthesis's notes and warnings on stderr."""
-    for note in synthesis.notes:
+def print_notes(notes, warnings) -> None:
+    """Notes and warnings on stderr."""
+    for note in notes:
         print(f"note: {note}", file=sys.stderr)
-    for warning in synthesis.warnings:
+    for warning in warnings:
         print(f"warning: {warning}", file=sys.stderr)
 
 
@@ -184,7 +167,7 @@ def dumps(obj, indent: int = 0) -> str:
 
 def run(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args, show_warnings=not args.json)
-    synthesis = synthesis_from_args(args, robot, args.dt)
+    synthesis = api.synthesise(robot, dt=args.dt, **synthesis_options(args))
     design = synthesis.design
     if args.json:
         out = design.to_dict()
@@ -194,5 +177,5 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"weights: {synthesis.choice}")
         sys.stdout.write(format_design(design, robot.name, synthesis.sampled))
-        print_notes(synthesis)
+        print_notes(synthesis.notes, synthesis.warnings)
     return 0

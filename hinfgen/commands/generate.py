@@ -6,15 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..codegen import render as codegen
-from ..codegen.spec import ControllerSpec
-from ..ident.excitation import read_excitation
-from ..robot.motion import paper_motion
+from .. import api
 from ..targets import misra
 from ..targets.cortexm import CORES
-from ..util.errors import HinfgenError
 from . import common
-from .gains import add_design_arguments, add_sampling_arguments, print_notes, synthesis_from_args
+from .gains import add_design_arguments, add_sampling_arguments, print_notes, synthesis_options
 
 
 def register(subparsers) -> None:
@@ -55,63 +51,39 @@ def register(subparsers) -> None:
     parser.set_defaults(func=run)
 
 
-def spec_from_args(args: argparse.Namespace) -> ControllerSpec:
+def run(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args)
-    if not (args.dt > 0 and args.dt < 1.0):
-        raise HinfgenError(f"--dt must be a sample time in seconds in (0, 1), got {args.dt}")
-    reference = None if args.reference is None else read_excitation(args.reference, robot.ndof, robot.name)
-    motion = None
-    if args.motion is not None:
-        if reference is not None:
-            raise HinfgenError("give either --motion or --reference, not both")
-        motion, reference = common.read_motion_file(args.motion, robot)
-    if reference is None:
-        motion = common.motion_for(robot, motion)
-        if motion.same_as(paper_motion(robot.ndof)):
-            motion = None  # the paper's experiment: its files are unchanged
-    synthesis = synthesis_from_args(args, robot, args.dt)  # after the files are checked: it takes seconds
-    return ControllerSpec(
-        robot=robot,
-        design=synthesis.design,
+    out = api.generate(
+        robot,
+        out=args.out,
         dt=args.dt,
         precision=args.precision,
         target=args.target,
-        friction_compensation=common.compensation_from_args(args, robot),
-        reference=reference,
-        motion=motion,
-        synthesis=synthesis,
+        friction_compensation=args.friction_compensation,
+        friction_velocity=args.friction_velocity,
+        reference=args.reference,
+        motion=args.motion,
+        on_compile=lambda command: print(f"measuring the PowerPC 750 object size: {command} ...", file=sys.stderr),
+        **synthesis_options(args),
     )
-
-
-def run(args: argparse.Namespace) -> int:
-    spec = spec_from_args(args)
-    out = args.out or Path("generated") / spec.prefix
-    codegen.check_destination(out)  # before the rendering and the PowerPC compile
-    rendered = codegen.render(
-        spec, on_compile=lambda command: print(f"measuring the PowerPC 750 object size: {command} ...", file=sys.stderr)
-    )
-    analysis = misra.analyse(rendered.files)
-    rendered = codegen.with_file(rendered, "MISRA.md", misra.markdown(spec.prefix, spec.target, analysis))
-    codegen.write(rendered, out)
-    print(f"wrote {out}/ ({', '.join(sorted(n for n in rendered.files if not n.startswith('.')))})")
-    print(f"  spec {rendered.digest[:16]}, {spec.precision}, dt = {spec.dt:g} s, law {spec.design.law}")
-    for line in spec.synthesis.lines():
+    prefix, synthesis = out.prefix, out.synthesis
+    print(f"wrote {out.directory}/ ({', '.join(out.files)})")
+    print(f"  spec {out.digest[:16]}, {args.precision}, dt = {args.dt:g} s, law {synthesis.design.law}")
+    for line in synthesis.lines():
         print(f"  {line}")
-    if spec.reference is not None:
-        print("  motion: the excitation (ramped in from the starting posture)")
-    else:
-        motion = spec.motion or paper_motion(spec.robot.ndof)
-        print(f"  motion: {motion.description}" + ("" if args.motion else " (--motion FILE gives your own)"))
-    for name, ops in sorted(rendered.ops.items()):
-        print(f"  {spec.prefix}_{'control_law' if name == 'law' else name}: {ops} operations")
-    size = rendered.ppc750
+    own = args.motion is None and args.reference is None
+    print(f"  motion: {out.motion}" + (" (--motion FILE gives your own)" if own else ""))
+    for name, ops in out.operations.items():
+        print(f"  {prefix}_{'control_law' if name == 'law' else name}: {ops} operations")
+    size = out.ppc750
     if size is not None and not size.missing:
         print(
-            f"  PowerPC 750: {spec.prefix}_step and its callees {size.step_total} bytes of code, "
+            f"  PowerPC 750: {prefix}_step and its callees {size.step_total} bytes of code, "
             f"{size.constants} bytes of constants"
         )
     elif size is not None:
         print(f"warning: PowerPC 750 object size not measured: {size.missing}", file=sys.stderr)
+    analysis = out.misra
     if analysis.missing:
         print(f"warning: MISRA C:2012 not checked: {analysis.missing}", file=sys.stderr)
     else:
@@ -122,5 +94,5 @@ def run(args: argparse.Namespace) -> int:
         )
         for problem in misra.problems(analysis):
             print(f"warning: MISRA C:2012: {problem}", file=sys.stderr)
-    print_notes(spec.synthesis)
+    print_notes(out.notes, out.warnings)
     return 0

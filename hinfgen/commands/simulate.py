@@ -3,28 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import time
 from pathlib import Path
 
+from .. import api
+from ..api.simulation import PAPER_TIME
 from ..design.gains import TABLE2
-from ..design.synthesis import synthesise
-from ..design.weights import ParticularWeights, table2
-from ..ident.excitation import read_excitation
-from ..ident.measurements import held_torque_at_samples, write_measurement
-from ..robot.motion import Motion, check_motion, paper_motion
-from ..robot.robotfile import load_robot
-from ..sim.experiment import simulate
-from ..sim.friction import FRICTION_KINDS, friction_model
-from ..sim.loop import make_design
-from ..sim.scenario import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS, Scenario, joint_vector
-from ..util.errors import HinfgenError
-from ..util.outdir import check_writable
+from ..sim.friction import FRICTION_KINDS
+from ..sim.scenario import LAW_TITLES, LAWS, PAPER_TRANSITION, PLANTS
 from . import common
-
-#: Simulated time of --paper (s): the 4.3-s reference, then long enough to see the dead zones.
-PAPER_TIME = 10.0
 
 EPILOG = """\
 examples:
@@ -273,203 +261,89 @@ class Progress:
         self.stream.flush()
 
 
-def _without_torque_limits(robot):
-    joints = tuple(dataclasses.replace(j, limits=dataclasses.replace(j.limits, torque=None)) for j in robot.joints)
-    return dataclasses.replace(robot, joints=joints)
-
-
-def scenario_from_args(args, robot, plant_model=None) -> Scenario:
-    friction = friction_model(
-        plant_model or robot, args.friction or ("robot" if args.paper else "none"), args.friction_scale
-    )
-    duration = args.time if args.time is not None else (PAPER_TIME if args.paper else 6.0)
-    return Scenario(
-        duration=duration,
-        dt=args.dt,
-        paper=args.paper,
-        compensation=common.compensation_from_args(args, robot),
-        substeps=args.substeps,
-        plant=args.plant,
-        qf=args.qf,
-        transition=args.transition,
-        initial_error=args.initial_error,
-        payload=args.payload,
-        payload_offset=tuple(args.payload_offset),
-        mismatch=args.mismatch,
-        friction=friction,
-        noise=args.noise,
-        velocity_noise=args.velocity_noise,
-        quantize=args.encoder,
-        delay=args.delay,
-        measurement_delay=args.measurement_delay,
-        seed=args.seed,
-        precision=args.precision,
-        plant_model=plant_model,
-    )
-
-
-def _design(args, robot, law: str):
-    """The design of one law: H-inf laws through ``synthesise`` (checked sampled at --dt), ct from the weights."""
-    flags = {k: getattr(args, k) for k in ("w1", "w2", "w3", "wu") if getattr(args, k) is not None}
-    if law == "ct":
-        ct_weights = {**TABLE2, **flags}
-        return make_design("ct", robot.ndof, w1=ct_weights["w1"], w3=ct_weights["w3"], ct_bandwidth=args.ct_bandwidth)
-    weights: ParticularWeights | None = None
-    if flags or args.gamma is not None:
-        base = table2(law)
-        weights = ParticularWeights(
-            flags.get("w1", base.w1),
-            flags.get("w2", base.w2),
-            flags.get("w3", base.w3) if law == "pid" else None,
-            flags.get("wu", base.wu),
-            law=law,
-            source="command line" if flags else base.source,
-        )
-    synthesis = synthesise(robot, args.dt, weights, law=law, gamma=args.gamma, allow_unstable=args.allow_unstable)
-    if not args.quiet:
-        print(f"{LAW_TITLES[law]}: weights {synthesis.choice}", file=sys.stderr)
-        for note in synthesis.notes:  # the warnings on dt come with the run's own (experiment.simulate)
-            print(f"note: {note}", file=sys.stderr)
-    return synthesis.design
-
-
 def run_command(args: argparse.Namespace) -> int:
     if args.paper and args.reduction is None:
         args.reduction = "diagonal"  # section 5: "a very simplified model that only takes into account diagonal terms"
     robot = common.robot_from_args(args, show_warnings=not args.quiet)
-    if args.no_torque_limits:
-        robot = _without_torque_limits(robot)
-    plant_model = None if args.plant_robot is None else load_robot(args.plant_robot)
-    scenario = with_motion(args, robot, scenario_from_args(args, robot, plant_model))
-    disturbance = None
-    if args.disturbance is not None:
-        from ..sim.l2gain import read_disturbance
-
-        disturbance = read_disturbance(args.disturbance, robot.ndof)
-        scenario = dataclasses.replace(scenario, external=disturbance)
-    laws = list(dict.fromkeys(args.law or ["pid"]))
-    designs = {law: _design(args, robot, law) for law in laws}
     out = args.out or Path("results") / robot.name
-    from ..sim.results import check_destination, plant_friction_notes, section5_lines, write_results
-
-    check_destination(out)  # fail before the run, not after it
-    if args.log is not None:
-        check_writable(args.log)
-    for note in plant_friction_notes(scenario):  # what the plant leaves out of the friction (also in the summary)
-        print(f"note: {note}", file=sys.stderr, flush=True)
-    progress = None if args.quiet else Progress()
-    sim = simulate(
+    laws = list(dict.fromkeys(args.law or ["pid"]))
+    result = api.simulate(
         robot,
-        designs,
-        scenario,
-        progress=progress,
+        laws=laws,
+        w1=args.w1,
+        w2=args.w2,
+        w3=args.w3,
+        wu=args.wu,
+        gamma=args.gamma,
+        allow_unstable=args.allow_unstable,
+        ct_bandwidth=args.ct_bandwidth,
+        paper=args.paper,
+        reduction=args.reduction,
+        dt=args.dt,
+        duration=args.time,
+        transition=args.transition,
+        qf=args.qf,
+        motion=args.motion,
+        reference=args.reference,
+        initial_error=args.initial_error,
+        substeps=args.substeps,
+        plant=args.plant,
+        precision=args.precision,
+        payload=args.payload,
+        payload_offset=args.payload_offset,
+        mismatch=args.mismatch,
+        friction=args.friction,
+        friction_scale=args.friction_scale,
+        friction_compensation=args.friction_compensation,
+        friction_velocity=args.friction_velocity,
+        noise=args.noise,
+        velocity_noise=args.velocity_noise,
+        encoder=args.encoder,
+        delay=args.delay,
+        measurement_delay=args.measurement_delay,
+        plant_robot=args.plant_robot,
+        seed=args.seed,
+        disturbance=args.disturbance,
+        torque_limits=not args.no_torque_limits,
+        out=out,
+        plots=not args.no_plots,
+        log=args.log,
+        keep_failed_log=args.keep_failed_log,
+        progress=None if args.quiet else Progress(),
         warn=lambda message: print(f"warning: {message}", file=sys.stderr, flush=True),
+        note=None if args.quiet else lambda message: print(f"note: {message}", file=sys.stderr, flush=True),
     )
-    write_results(sim, out, plots=not args.no_plots)
-    for law, run in sim.runs.items():
-        if run.failed:
-            print(
-                f"FAIL: {LAW_TITLES[law]}: {run.verdict.failure.message} (summary: {out}/summary.md)", file=sys.stderr
-            )
-    if disturbance is not None:
-        _report_disturbance_ratio(sim, disturbance, out, quiet=args.quiet)
-    if args.log is not None:
-        run = sim.runs[laws[0]]
-        if run.failed and not args.keep_failed_log:
-            print(
-                f"error: the run failed; no measurement log written to {args.log} (--keep-failed-log "
-                "writes it all the same)",
-                file=sys.stderr,
-            )
-        else:
-            write_measurement(args.log, run.t, run.q, held_torque_at_samples(run.tau), qd=run.qd)
+    from ..sim.results import section5_lines
+
+    for law, failure in result.failures.items():
+        print(f"FAIL: {LAW_TITLES[law]}: {failure} (summary: {out}/summary.md)", file=sys.stderr)
+    if args.log is not None and result.log is None:
+        print(
+            f"error: the run failed; no measurement log written to {args.log} (--keep-failed-log "
+            "writes it all the same)",
+            file=sys.stderr,
+        )
     if not args.quiet:
-        metrics = sim.metrics()
+        for law, ratio in (result.disturbance_ratios or {}).items():
+            print(
+                f"  {LAW_TITLES[law]}: ||z||/||d_tau|| = {ratio['ratio']:.6g} (bound gamma*rho = {ratio['bound']:.6g})"
+            )
         print(
-            f"wrote {out}/ ({robot.name}, {', '.join(laws)}; {scenario.duration:g} s at dt = {scenario.dt:g} s, "
-            f"wall time {sim.wall_time:.1f} s)"
+            f"wrote {out}/ ({robot.name}, {', '.join(laws)}; {result.duration:g} s at dt = {args.dt:g} s, "
+            f"wall time {result.simulation.wall_time:.1f} s)"
         )
-        q0, qf = scenario.reference_postures(robot.ndof)
-        print(
-            "  motion: "
-            + (scenario.motion_text or f"quintic from {q0.tolist()} to {qf.tolist()} in {scenario.transition:g} s")
-        )
+        print(f"  motion: {result.motion}")
         print(
             f"  {'law':28s} {'max|e| rad':>11s} {'RMS e rad':>11s} {'|e(end)| rad':>12s} {'sat s':>7s} "
             f"{'faults':>6s} {'wall s':>7s}"
         )
-        for law, m in metrics.items():
+        for law, m in result.metrics.items():
             print(
                 f"  {LAW_TITLES[law]:28s} {max(m['max_abs_e']):11.3g} {max(m['rms_e']):11.3g} "
                 f"{max(abs(v) for v in m['final_e']):12.3g} {m['saturation_time_any']:7.3g} {m['faults']:6d} "
                 f"{m['wall_time']:7.1f}"
             )
-        for line in section5_lines(sim):
+        for line in section5_lines(result.simulation):
             if line.startswith("- ("):  # the three claims, measured
                 print(line)
-    return 1 if sim.failed else 0
-
-
-def with_motion(args, robot, scenario: Scenario) -> Scenario:
-    """The scenario's reference: ``--reference``/``--motion`` FILE, ``--qf``/``--transition``, or the
-    robot's default motion (``robot.motion.default_motion``); every target checked against the limits (exit 2)."""
-    if args.reference is not None and args.motion is not None:
-        raise HinfgenError("give either --motion or --reference, not both")
-    if args.motion is not None and (args.qf is not None or args.transition != PAPER_TRANSITION):
-        raise HinfgenError("--qf and --transition make a move of their own: give them or --motion, not both")
-    motion, fourier = None, None
-    if args.reference is not None:
-        fourier = read_excitation(args.reference, robot.ndof)
-    elif args.motion is not None:
-        motion, fourier = common.read_motion_file(args.motion, robot)
-    if fourier is not None:
-        return dataclasses.replace(
-            scenario,
-            reference=fourier.at,
-            q0=tuple(fourier.at(0.0)[0]),
-            motion_text=f"the excitation of {args.reference or args.motion}",
-        )
-    if args.qf is not None or args.transition != PAPER_TRANSITION:
-        move = paper_motion(robot.ndof)
-        qf = joint_vector(args.qf, robot.ndof, "--qf") if args.qf is not None else move.points[1]
-        check_motion(
-            robot,
-            Motion((0.0, args.transition), (move.points[0], tuple(float(v) for v in qf))),
-            "the move of --qf/--transition",
-        )
-        return scenario
-    motion = common.motion_for(robot, motion)
-    if motion.same_as(paper_motion(robot.ndof)):  # the C quintic of the paper's experiment
-        return dataclasses.replace(scenario, motion_text=f"{motion.description}, then held")
-    duration = scenario.duration if args.time is not None else motion.run_time(scenario.duration)
-    return dataclasses.replace(
-        scenario, reference=motion.at, q0=tuple(motion.start), duration=duration, motion_text=motion.description
-    )
-
-
-def _report_disturbance_ratio(sim, disturbance, out: Path, quiet: bool) -> None:
-    """``‖z‖₂/‖d_τ‖₂`` of each H∞ law's run (``l2gain.sampled_ratio``) beside the bound γ·ρ, in
-    ``out/disturbance_ratio.json`` and on stdout."""
-    import json
-
-    from ..design.gains import Design
-    from ..sim.dissipation import _z_matrix
-    from ..sim.l2gain import sampled_ratio
-    from ..util.outdir import write_file
-
-    ratios = {}
-    for law, run in sim.runs.items():
-        design = run.design
-        if not isinstance(design, Design):
-            continue  # computed torque has no H-inf bound
-        d2 = disturbance.l2_squared(float(run.t[-1]))
-        ratios[law] = {
-            "ratio": sampled_ratio(run.dt, run.e, run.ed, _z_matrix(design), d2),
-            "bound": float(design.gamma * design.rho),
-        }
-        if not quiet:
-            print(
-                f"  {LAW_TITLES[law]}: ||z||/||d_tau|| = {ratios[law]['ratio']:.6g} "
-                f"(bound gamma*rho = {ratios[law]['bound']:.6g})"
-            )
-    write_file(out / "disturbance_ratio.json", json.dumps(ratios, indent=2) + "\n")
+    return 1 if result.failed else 0

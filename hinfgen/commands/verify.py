@@ -114,7 +114,7 @@ def _progress_printer():
 def run(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args, show_warnings=not args.json)
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    common.compensation_from_args(args, robot)  # its warning when there is no friction to compensate
+    common.warn_compensation(args, robot)
     report = api.verify(
         robot,
         api.gains(robot, **common.design_options(args), dt=None),  # the C against the maths, stable or not
