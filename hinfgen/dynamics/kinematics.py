@@ -214,19 +214,32 @@ def _coordinate_index(axis: Sequence[float]) -> int | None:
     return nonzero[0] if len(nonzero) == 1 else None
 
 
-def _spread_direction(spread, rt: Sequence[Sequence], k: int):
-    """r' = R^T r when the previous link's angular velocities r sigma_t + e_m tau_t (``spread``)
-    reach this link as r' sigma_t off its axis e_k and tau_t along it: R^T e_m = +-e_k and r'_k = 0
-    exactly; else None."""
+@dataclass
+class _Spread:
+    """The angular velocities of a link are ``direction`` sigma_t plus a part tau_t along e_axis only
+    (t = a, h; no such part for ``axis`` None); ``along`` holds the terms of
+    P = sigma_a tau_h + tau_a sigma_h, so that Pi's entries (j, axis) are direction_j P."""
+
+    direction: list
+    sigmas: list
+    axis: int | None
+    along: list
+
+
+def _spread_direction(spread: _Spread | None, rt: Sequence[Sequence], k: int):
+    """(r', s) with r' = R^T r when the previous link's angular velocities r sigma_t + e_m tau_t
+    (``spread``) reach this link as r' sigma_t off its axis e_k and s tau_t along it: R e_k = s e_m
+    (s = +-1; s = 1 without an axis part) and r'_k = 0 exactly; else None."""
     if spread is None:
         return None
-    r, _, m = spread
+    m, sign = spread.axis, 1.0
     if m is not None:
         column = [rt[row][k] for row in range(3)]  # R e_k
         if not all(_num(c) and c == (c if row == m else 0) for row, c in enumerate(column)) or abs(column[m]) != 1:
             return None
-    direction = matTvec(rt, r)
-    return direction if _num(direction[k]) and direction[k] == 0 else None
+        sign = float(column[m])
+    direction = matTvec(rt, spread.direction)
+    return (direction, sign) if _num(direction[k]) and direction[k] == 0 else None
 
 
 def _share(pair: tuple[int, int], i: int, j: int) -> float:
@@ -342,6 +355,67 @@ def _axis_moment_only_here(robot, i: int) -> bool:
     return dot([float(c) for c in first.axis], matvec(origin, [float(c) for c in second.axis])) == 0
 
 
+def _first_axis_chain(robot, rotations: Sequence[Sequence[Sequence]]) -> list[tuple[list, float]]:
+    """(r_i, s_i) for the links 0..K of the chain: r_i = R_i^T r_{i-1} the first (revolute) joint's
+    axis in link i's frame (r_0 = u_0), off joint i's coordinate axis e_k (r_i,k = 0 exactly), the
+    joints 2..K parallel to their parents, R_i e_k = s_i e_m (s_1 = 1); empty without a link 1."""
+    joints = robot.joints
+    if len(joints) < 2 or joints[0].kind != "revolute":
+        return []
+    chain = [([float(c) for c in joints[0].axis], 1.0)]
+    for i in range(1, len(joints)):
+        k = _coordinate_index(joints[i].axis) if joints[i].kind == "revolute" else None
+        if k is None:
+            break
+        rt, sign = rotations[i], 1.0
+        if i >= 2:
+            m = _coordinate_index(joints[i - 1].axis)
+            assert m is not None  # joint i - 1 is in the chain
+            column = [rt[row][k] for row in range(3)]  # R e_k
+            if not all(_num(c) and c == (c if row == m else 0) for row, c in enumerate(column)) or abs(column[m]) != 1:
+                break
+            sign = float(column[m])
+        direction = matTvec(rt, chain[-1][0])
+        if not (_num(direction[k]) and direction[k] == 0):
+            break
+        chain.append((direction, sign))
+    return chain if len(chain) > 1 else []
+
+
+def _projected_arm_terms(robot, poses: Sequence[LinkPose], chain: list, i: int, child_force: Sequence) -> list:
+    """The terms of r_i . (p x R f) for the force f of the (parallel) child link c = i + 1 at p: with
+    R e_k' = s e_m (k', m the joints' axes), p = p_m e_m + p_perp and r_i, r_c off the axes,
+    r_i x p = p_m r_i x e_m + (r_i . (p_perp x e_m)) e_m, so the product is
+    s p_m (r_c x e_k') . f + s (r_i . (p_perp x e_m)) f_k' (docs/theory.md §4)."""
+    r, (r_child, s) = chain[i][0], chain[i + 1]
+    m, k_child = _coordinate_index(robot.joints[i].axis), _coordinate_index(robot.joints[i + 1].axis)
+    assert m is not None and k_child is not None  # both joints are in the chain
+    p = [float(c) for c in poses[i + 1].position]
+    lever = cross([0.0 if j == m else p[j] for j in range(3)], [1.0 if j == m else 0.0 for j in range(3)])
+    arm = [(sign * s * p[m], mul(r_child[b], child_force[a])) for (a, b, c), sign in LEVI_CIVITA.items() if c == k_child]
+    return arm + [(s * float(lever[j]), mul(r[j], child_force[k_child])) for j in range(3)]
+
+
+def _frame_rotation(robot, poses: Sequence[LinkPose], links: Sequence, i: int) -> list:
+    """The rotation from link i - 1's frame to the frame of link i's wrench: the joint's, but for an
+    axisymmetric last link (revolute) the one before the joint's own rotation (its wrench does not
+    depend on it)."""
+    joint = robot.joints[i]
+    if i == robot.ndof - 1 and joint.kind == "revolute" and _axisymmetric(links[i], joint.axis):
+        return [[float(v) for v in row[:3]] for row in joint.origin[:3]]
+    return poses[i].rotation
+
+
+def _spread_reaches_next(robot, poses: Sequence[LinkPose], links: Sequence, i: int, spread) -> bool:
+    """Whether no other link needs link i's angular velocities off its axis: it is the last link, or
+    the next one takes them as a spread direction times sigma (``_spread_direction``)."""
+    if i + 1 == robot.ndof:
+        return True
+    joint = robot.joints[i + 1]
+    k = _coordinate_index(joint.axis) if joint.kind == "revolute" else None
+    return k is not None and _spread_direction(spread, _frame_rotation(robot, poses, links, i + 1), k) is not None
+
+
 def newton_euler(
     robot, poses: Sequence[LinkPose], links: Sequence, velocities: tuple | None, qdd: Sequence, gravity: bool
 ) -> list:
@@ -381,7 +455,7 @@ def newton_euler(
     omegas = [[0.0, 0.0, 0.0] for _ in rates]
 
     products = None  # Pi of the previous link's angular velocities (velocity_products)
-    spread: Any = None  # (r, sigmas, m): the angular velocities are r sigma_t plus a part along e_m only
+    spread: _Spread | None = None
     alpha = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
     forces, moments = [], []  # per link, the terms of each component
@@ -389,9 +463,7 @@ def newton_euler(
     for i in range(n):
         joint, pose, link = robot.joints[i], poses[i], links[i]
         u = [float(c) for c in joint.axis]
-        rt = pose.rotation
-        if i == n - 1 and joint.kind == "revolute" and _axisymmetric(link, joint.axis):
-            rt = [[float(v) for v in row[:3]] for row in joint.origin[:3]]  # before the joint's own rotation
+        rt = _frame_rotation(robot, poses, links, i)
         accel = matTvec(
             rt,
             _summed(
@@ -406,11 +478,14 @@ def newton_euler(
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
         omegas_in = [matTvec(rt, omega) for omega in omegas]
         k = _coordinate_index(u) if revolute else None
-        direction = _spread_direction(spread, rt, k) if rates and k is not None else None
-        if direction is not None:  # omegas_in = r sigma_t off the axis (r_k = 0)
+        spread_in = _spread_direction(spread, rt, k) if rates and k is not None else None
+        direction = spread_in[0] if spread_in is not None else None
+        along: list = []  # the terms of P for this link (_Spread)
+        if spread_in is not None:  # omegas_in = r sigma_t off the axis (r_k = 0)
+            assert spread is not None
             omegas_in = [
                 [w[j] if j == k else mul(direction[j], sigma) for j in range(3)]
-                for w, sigma in zip(omegas_in, spread[1])
+                for w, sigma in zip(omegas_in, spread.sigmas)
             ]
         known = {}  # entries of Pi that the transport term already holds
         if rates:
@@ -421,8 +496,11 @@ def newton_euler(
                 if direction is None:
                     inc = [0.0 if j == k else add(mul(wa[j], rh[i]), mul(ra[i], wh[j])) for j in range(3)]
                 else:
-                    common = add(mul(spread[1][0], rh[i]), mul(ra[i], spread[1][1]))
+                    assert spread is not None and spread_in is not None
+                    common = add(mul(spread.sigmas[0], rh[i]), mul(ra[i], spread.sigmas[1]))
                     inc = [0.0 if j == k else mul(direction[j], common) for j in range(3)]
+                    # P = s P_in + u_k common: the incoming axis part s tau plus this joint's rates
+                    along = [(spread_in[1] * c, x) for c, x in spread.along] + [(u[k], common)]
                 transport = cross(inc, u)
                 if all(_num(w[k]) and w[k] == 0 for w in omegas_in):
                     # no incoming velocity along the axis: Pi's entries (j, k) are u_k inc_j
@@ -434,26 +512,35 @@ def newton_euler(
             else:
                 accel = vadd(accel, vscale(transport, 2.0))
         omegas = [vadd(w, vscale(u, r[i])) if revolute else w for w, r in zip(omegas_in, rates)]
-        if direction is not None:
-            assert k is not None  # a direction is only found along a joint axis k
-            (wa, wh), (sa, sh) = omegas, spread[1]
-            if not known:
-                # Pi_jk = wa_j wh_k + wa_k wh_j = r_j (sigma_a wh_k + wa_k sigma_h)
-                common = add(mul(sa, wh[k]), mul(wa[k], sh))
-                known = {(min(j, k), max(j, k)): mul(direction[j], common) for j in range(3) if j != k}
-            j, l = (c for c in range(3) if c != k)
-            product = mul(wa[j], wh[l])  # = wa_l wh_j = r_j r_l sigma_a sigma_h
-            known[(j, l)] = add(product, product)
-            known[(l, l)] = sub(mul(sa, sh), mul(wa[j], wh[j]))  # r_j^2 + r_l^2 = 1: sigma_a sigma_h shared
+        spread_out: _Spread | None = None
         if rates and k is not None:
             if direction is not None:
-                spread = (direction, spread[1], k)
+                assert spread is not None
+                spread_out = _Spread(direction, spread.sigmas, k, along)
             elif i == 0:
-                spread = ([1.0 if j == k else 0.0 for j in range(3)], [r[0] for r in rates], None)
+                spread_out = _Spread(list(u), [r[0] for r in rates], None, [])  # omega = u qd_1
+        if direction is not None:
+            assert k is not None and spread is not None  # a direction is only found along a joint axis k
+            (wa, wh), (sa, sh) = omegas, spread.sigmas
+            if not known:
+                # Pi_jk = wa_j wh_k + wa_k wh_j = r_j (sigma_a wh_k + wa_k sigma_h) = r_j P
+                p_along = lincomb(along)
+                assert spread_out is not None
+                spread_out.along = [(1.0, p_along)]
+                known = {(min(j, k), max(j, k)): mul(direction[j], p_along) for j in range(3) if j != k}
+            j, l = (c for c in range(3) if c != k)
+            sigma2 = mul(sa, sh)
+            if _spread_reaches_next(robot, poses, links, i, spread_out):
+                # nothing else needs wa_j, wh_j, wh_l: T_jj = r_j^2 sigma_a sigma_h, Pi_jl = 2 r_j r_l sigma_a sigma_h
+                diagonal = mul(mul(direction[j], direction[j]), sigma2)
+                product = mul(mul(direction[j], direction[l]), sigma2)
             else:
-                spread = None
-        else:
-            spread = None
+                diagonal = mul(wa[j], wh[j])
+                product = mul(wa[j], wh[l])  # = wa_l wh_j = r_j r_l sigma_a sigma_h
+            known[(j, l)] = add(product, product)
+            known[(j, j)] = diagonal
+            known[(l, l)] = sub(sigma2, diagonal)  # r_j^2 + r_l^2 = 1: sigma_a sigma_h shared
+        spread = spread_out
         products = velocity_products(omegas[0], omegas[1], known) if rates else None
         if not revolute:
             accel = vadd(accel, vscale(u, qdd[i]))
@@ -471,22 +558,36 @@ def newton_euler(
             )
         )
     tau: list[object] = [None] * n
+    chain = _first_axis_chain(robot, rotations)
+    deepest = len(chain) - 1  # the links 1..deepest carry the projection r_i . n_i
     f_next, n_next = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    child_force: list = []  # the force of link i + 1 in its own frame
+    projected = None  # r_{i+1} . n_{i+1}
     for i in reversed(range(n)):
         joint = robot.joints[i]
         force = _summed(_joined(forces[i], _vector_terms(f_next)))
-        moment_terms = _joined(moments[i], _vector_terms(n_next))
+        moment_terms = _joined(moments[i], [[] for _ in range(3)] if i == 0 and chain else _vector_terms(n_next))
         if i + 1 < n:
             moment_terms = _joined(moment_terms, _cross_terms(poses[i + 1].position, f_next))
         moment = _summed(moment_terms)
         u = [float(c) for c in joint.axis]
         armature = (float(joint.armature), qdd[i])
         if joint.kind == "revolute" and _axis_moment_only_here(robot, i):
-            tau[i] = lincomb([(a * c, x) for a, terms in zip(u, moment_terms) for c, x in terms] + [armature])
+            extra = [(1.0, projected)] if i == 0 and chain else []
+            tau[i] = lincomb([(a * c, x) for a, terms in zip(u, moment_terms) for c, x in terms] + extra + [armature])
         else:
             tau[i] = lincomb(
                 [_term(a, m) for a, m in zip(u, moment if joint.kind == "revolute" else force)] + [armature]
             )
+        if i == deepest and i > 0:
+            projected = dot(chain[i][0], moment)
+        elif 0 < i < deepest:
+            projected = lincomb(
+                [(1.0, projected)]
+                + [_term(r, m) for r, m in zip(chain[i][0], _summed(moments[i]))]
+                + _projected_arm_terms(robot, poses, chain, i, child_force)
+            )
+        child_force = force
         f_next = matvec(rotations[i], force)
         n_next = matvec(rotations[i], moment)
     return tau

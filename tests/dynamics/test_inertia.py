@@ -1,12 +1,17 @@
 """Base inertial parameters (inertia.py): the regrouped Newton–Euler gives the same torques."""
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
+import yaml
+import pytest
 from hypothesis import given, settings
 
 from hinfgen.dynamics import inertia, kinematics as kin, reference
 from hinfgen.robot.model import Joint, Robot
+from hinfgen.robot.robotfile import load_robot, parse_robot
 from support.robot_strategies import robots
 
 
@@ -44,6 +49,48 @@ def check_regrouping(robot: Robot, seed: int) -> None:
 @given(robots(min_dof=1, max_dof=6))
 def test_regrouped_torques_equal_the_raw_ones_on_dh_robots(robot):
     check_regrouping(robot, robot.ndof)
+
+
+@settings(max_examples=30, deadline=None)
+@given(robots(min_dof=2, max_dof=7, right_angles=True))
+def test_special_forms_on_right_angle_robots(robot):
+    """Parallel and perpendicular axes (DH angles 0, +-pi/2, pi) take Newton-Euler's special forms:
+    the spread angular velocities and the first axis projected along the chain."""
+    check_regrouping(robot, robot.ndof)
+
+
+def _right_angle_arm(convention: str, alphas: tuple, flip: int, seed: int) -> Robot:
+    """A revolute arm with the DH twists ``alphas`` (random lengths, offsets, masses and rotated
+    inertias) and joint ``flip``'s axis reversed (-z, as a URDF may have it)."""
+    rng = np.random.default_rng(seed)
+    links = []
+    for alpha in alphas:
+        rotation = _rotation(rng)
+        links.append({"joint": "revolute", "alpha": float(alpha), "a": float(rng.uniform(-0.6, 0.6)),
+                      "d": float(rng.uniform(-0.6, 0.6)), "theta": float(rng.choice([0.0, np.pi / 2])),
+                      "mass": float(rng.uniform(0.5, 5.0)), "com": rng.uniform(-0.2, 0.2, 3).tolist(),
+                      "inertia": (rotation @ np.diag(rng.uniform(0.05, 0.2, 3)) @ rotation.T).tolist()})
+    robot = parse_robot(yaml.safe_dump({"name": "right_angles", "convention": convention,
+                                        "gravity": [0.0, 1.0, -9.81], "links": links}), "<right_angles>")
+    joints = list(robot.joints)
+    joints[flip] = dataclasses.replace(joints[flip], axis=-np.asarray(joints[flip].axis))
+    return dataclasses.replace(robot, joints=tuple(joints))
+
+
+@pytest.mark.parametrize("convention", ["standard_dh", "modified_dh"])
+@pytest.mark.parametrize("flip", [0, 1, 2])
+def test_special_forms_on_parallel_and_perpendicular_axes(convention, flip):
+    """Every sign of the chain of parallel joints after a perpendicular one (the spread angular
+    velocities, the first axis projected along the chain): twists of +-pi/2, then 0 or pi."""
+    half = np.pi / 2
+    for seed, alphas in enumerate([(half, 0.0, 0.0, -half, half, 0.0), (-half, np.pi, 0.0, half, -half, 0.0),
+                                   (half, 0.0, np.pi, 0.0, half, -half), (0.0, half, 0.0, 0.0, -half, 0.0)]):
+        check_regrouping(_right_angle_arm(convention, alphas, flip, seed), seed)
+
+
+@pytest.mark.parametrize("name", ["puma560", "rm10", "planar2"])
+def test_builtin_arms(name):
+    check_regrouping(load_robot(name), 5)
 
 
 def _unit(rng) -> np.ndarray:

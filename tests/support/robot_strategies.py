@@ -5,7 +5,9 @@ revolute and prismatic joints, masses > 0, random COMs, random rotated inertia
 tensors that are positive definite and satisfy the triangle inequality, random
 DH parameters and gravity); ``robots()`` parses it with
 ``hinfgen.robot.robotfile.parse_robot``, so the DH front end is exercised as well.
-``robot_states()`` adds a random joint state ``(q, qd, qdd)``.
+``robot_states()`` adds a random joint state ``(q, qd, qdd)``. ``right_angles=True`` draws the DH
+angles from 0, +-pi/2 and pi and makes a or d zero half the time: the parallel, perpendicular and
+intersecting axes of real arms, whose exact zeros the symbolic derivation's special forms need.
 
 Usage::
 
@@ -62,15 +64,20 @@ def inertia_tensors(draw, low: float = 5e-3, high: float = 0.5) -> list[list[flo
     return [[float(tensor[i, j]) if i <= j else float(tensor[j, i]) for j in range(3)] for i in range(3)]
 
 
+RIGHT_ANGLES = (0.0, math.pi / 2, -math.pi / 2, math.pi)
+
+
 @st.composite
-def link_entries(draw, joint_kinds=JOINT_KINDS) -> dict:
+def link_entries(draw, joint_kinds=JOINT_KINDS, right_angles: bool = False) -> dict:
     """One ``links[]`` entry of a robot file."""
+    angle = st.sampled_from(RIGHT_ANGLES) if right_angles else _floats(-math.pi, math.pi)
+    length = st.one_of(st.just(0.0), _floats(-1.0, 1.0)) if right_angles else _floats(-1.0, 1.0)
     return {
         "joint": draw(st.sampled_from(joint_kinds)),
-        "alpha": draw(_floats(-math.pi, math.pi)),
-        "a": draw(_floats(-1.0, 1.0)),
-        "d": draw(_floats(-1.0, 1.0)),
-        "theta": draw(_floats(-math.pi, math.pi)),
+        "alpha": draw(angle),
+        "a": draw(length),
+        "d": draw(length),
+        "theta": draw(angle),
         "mass": draw(_floats(0.1, 10.0)),
         "com": [draw(_floats(-0.5, 0.5)) for _ in range(3)],
         "inertia": draw(inertia_tensors()),
@@ -79,7 +86,7 @@ def link_entries(draw, joint_kinds=JOINT_KINDS) -> dict:
 
 @st.composite
 def robot_yamls(draw, min_dof: int = 1, max_dof: int = 7, conventions=CONVENTIONS,
-                joint_kinds=JOINT_KINDS, model_reduction: str | None = None) -> str:
+                joint_kinds=JOINT_KINDS, model_reduction: str | None = None, right_angles: bool = False) -> str:
     """The YAML text of a random valid serial robot with min_dof..max_dof joints."""
     ndof = draw(st.integers(min_dof, max_dof))
     gravity = draw(st.one_of(
@@ -90,7 +97,7 @@ def robot_yamls(draw, min_dof: int = 1, max_dof: int = 7, conventions=CONVENTION
         "name": "random_robot",
         "convention": draw(st.sampled_from(conventions)),
         "gravity": gravity,
-        "links": [draw(link_entries(joint_kinds)) for _ in range(ndof)],
+        "links": [draw(link_entries(joint_kinds, right_angles)) for _ in range(ndof)],
     }
     if model_reduction is not None:
         data["model_reduction"] = model_reduction
