@@ -10,7 +10,7 @@ robot file reader) fold away instead of reaching the generated C.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 Number = (int, float)
 
@@ -356,9 +356,10 @@ def _axis_moment_only_here(robot, i: int) -> bool:
 
 
 def _first_axis_chain(robot, rotations: Sequence[Sequence[Sequence]]) -> list[tuple[list, float]]:
-    """(r_i, s_i) for the links 0..K of the chain: r_i = R_i^T r_{i-1} the first (revolute) joint's
-    axis in link i's frame (r_0 = u_0), off joint i's coordinate axis e_k (r_i,k = 0 exactly), the
-    joints 2..K parallel to their parents, R_i e_k = s_i e_m (s_1 = 1); empty without a link 1."""
+    """(r_i, s_i) for the links i = 0..K (0-based) of the chain: r_i = R_i^T r_{i-1}, the first
+    (revolute) joint's axis in link i's frame (r_0 = u_0), off joint i's coordinate axis e_k
+    (r_i,k = 0 exactly), and for i >= 2 joint i parallel to joint i - 1 (on e_m): R_i e_k = s_i e_m,
+    s_i = +-1 (s_1 = 1); empty when there is no link 1 in it."""
     joints = robot.joints
     if len(joints) < 2 or joints[0].kind != "revolute":
         return []
@@ -386,13 +387,15 @@ def _projected_arm_terms(robot, poses: Sequence[LinkPose], chain: list, i: int, 
     """The terms of r_i . (p x R f) for the force f of the (parallel) child link c = i + 1 at p: with
     R e_k' = s e_m (k', m the joints' axes), p = p_m e_m + p_perp and r_i, r_c off the axes,
     r_i x p = p_m r_i x e_m + (r_i . (p_perp x e_m)) e_m, so the product is
-    s p_m (r_c x e_k') . f + s (r_i . (p_perp x e_m)) f_k' (docs/theory.md §4)."""
+    s p_m (r_c x e_k') . f + s (r_i . (p_perp x e_m)) f_k' (rotations keep cross products)."""
     r, (r_child, s) = chain[i][0], chain[i + 1]
     m, k_child = _coordinate_index(robot.joints[i].axis), _coordinate_index(robot.joints[i + 1].axis)
     assert m is not None and k_child is not None  # both joints are in the chain
     p = [float(c) for c in poses[i + 1].position]
     lever = cross([0.0 if j == m else p[j] for j in range(3)], [1.0 if j == m else 0.0 for j in range(3)])
-    arm = [(sign * s * p[m], mul(r_child[b], child_force[a])) for (a, b, c), sign in LEVI_CIVITA.items() if c == k_child]
+    arm = [
+        (sign * s * p[m], mul(r_child[b], child_force[a])) for (a, b, c), sign in LEVI_CIVITA.items() if c == k_child
+    ]
     return arm + [(s * float(lever[j]), mul(r[j], child_force[k_child])) for j in range(3)]
 
 
@@ -434,8 +437,12 @@ def newton_euler(
     its moment and the next link's acceleration, each a constant linear map of Pi. While the
     angular velocities are r sigma_t plus a part along the joint axis (r a unit vector off the
     axis: after the first revolute joint, and along joints parallel to the previous one), the
-    transport term and the entries (j, k) of Pi take one product r_j c per velocity pair and the
-    off-axis entries are twice one product and sigma_a sigma_h less another (``_spread_direction``).
+    transport term takes one product r_j c per velocity pair, c = sigma_a h_i + a_i sigma_h, the
+    entries (j, k) of Pi are r_j P with P = sigma_a tau_h + tau_a sigma_h, the sum of the c of the
+    parallel joints so far (``_Spread``), and the off-axis entries are twice one product and
+    sigma_a sigma_h less another (``_spread_direction``); when no other link needs the link's
+    angular velocities off its axis (the next one is spread too, or there is none) those
+    products are r_j r_l sigma_a sigma_h and r_j^2 sigma_a sigma_h (``_spread_reaches_next``).
 
     ``links`` holds each link's parameters about its frame origin (``inertia.LinkInertia``:
     m, s = m c, J_O), so the link wrench is ``F = m a + alpha x s + w x (w x s)``,
@@ -445,6 +452,14 @@ def newton_euler(
     rotation, F, N, and the backward pass's wrench sums) is one linear combination with constant
     coefficients (``lincomb``): the terms of equal coefficient, wherever they come from, share
     one multiplication.
+
+    The first (revolute) joint's torque is the moment of link 1's wrench along its axis u_1; only
+    that component of link 1's moment is needed, and when joint 2 is perpendicular to u_1 (on a
+    coordinate axis) and the joints 3..K are parallel to joint 2, u_1 is r_i in link i's frame
+    (``_first_axis_chain``), so the backward pass carries the scalar r_i . n_i = r_i . N_i +
+    r_{i+1} . n_{i+1} + r_i . (p_{i+1} x R_{i+1} f_{i+1}) (the last term from the child's force in
+    its own frame, ``_projected_arm_terms``) instead of rotating each of these links' moments off
+    their axes into the parent frame.
     """
     n = robot.ndof
     if velocities is None:
@@ -479,13 +494,13 @@ def newton_euler(
         omegas_in = [matTvec(rt, omega) for omega in omegas]
         k = _coordinate_index(u) if revolute else None
         spread_in = _spread_direction(spread, rt, k) if rates and k is not None else None
-        direction = spread_in[0] if spread_in is not None else None
+        direction: list | None = None
         along: list = []  # the terms of P for this link (_Spread)
         if spread_in is not None:  # omegas_in = r sigma_t off the axis (r_k = 0)
             assert spread is not None
+            direction = r = spread_in[0]
             omegas_in = [
-                [w[j] if j == k else mul(direction[j], sigma) for j in range(3)]
-                for w, sigma in zip(omegas_in, spread.sigmas)
+                [w[j] if j == k else mul(r[j], sigma) for j in range(3)] for w, sigma in zip(omegas_in, spread.sigmas)
             ]
         known = {}  # entries of Pi that the transport term already holds
         if rates:

@@ -3,8 +3,8 @@
 The count here reads the C text of ``<p>_control_law`` and ``<p>_integral_gain`` statement by
 statement (binary operators, unary minus, calls of the math macros and of ``<p>_sincos``),
 independently of the printer's own count (``codegen/cprinter.py``), and compares it with the
-figures in the header's comment. README, "What it measures": the RM-10's control law takes 432
-operations, the PUMA 560's (with its drives' armature) 458.
+figures in the header's comment. README, "What it measures": the RM-10's control law takes 426
+operations, the PUMA 560's (with its drives' armature) 450; the goal for both is at most 450.
 """
 from __future__ import annotations
 
@@ -19,7 +19,10 @@ from hinfgen.design.closed_form import particular_design
 from hinfgen.robot.robotfile import load_robot
 
 #: README, "What it measures": operations of each built-in 6-DOF arm's control law.
-README_LAW_OPS = {"rm10": 432, "puma560": 458}
+README_LAW_OPS = {"rm10": 426, "puma560": 450}
+
+#: The goal for every built-in 6-DOF arm's control law.
+LAW_OPS_GOAL = 450
 
 ASSIGNMENT = re.compile(r"^(\w+(?:\[\d+\])?) = (.*);$")
 OPERAND = r"(?:\(-\w+_LIT\([^()]*\)\)|\w+_LIT\([^()]*\)|\w+\[\d+\]|\w+)"
@@ -98,6 +101,12 @@ def test_header_states_the_count_of_the_emitted_c(generated, name, function):
 def test_law_within_the_readme_figure(generated, name):
     source = (generated[name] / f"{name}_hinf.c").read_text()
     assert sum(count_c(function_body(source, f"{name}_control_law")).values()) <= README_LAW_OPS[name]
+
+
+@pytest.mark.parametrize("name", ["rm10", "puma560"])
+def test_law_within_the_goal(generated, name):
+    source = (generated[name] / f"{name}_hinf.c").read_text()
+    assert sum(count_c(function_body(source, f"{name}_control_law")).values()) <= LAW_OPS_GOAL
 
 
 def test_counter_sees_every_operation():
