@@ -383,20 +383,21 @@ def _first_axis_chain(robot, rotations: Sequence[Sequence[Sequence]]) -> list[tu
     return chain if len(chain) > 1 else []
 
 
-def _projected_arm_terms(robot, poses: Sequence[LinkPose], chain: list, i: int, child_force: Sequence) -> list:
-    """The terms of r_i . (p x R f) for the force f of the (parallel) child link c = i + 1 at p: with
-    R e_k' = s e_m (k', m the joints' axes), p = p_m e_m + p_perp and r_i, r_c off the axes,
-    r_i x p = p_m r_i x e_m + (r_i . (p_perp x e_m)) e_m, so the product is
-    s p_m (r_c x e_k') . f + s (r_i . (p_perp x e_m)) f_k' (rotations keep cross products)."""
-    r, (r_child, s) = chain[i][0], chain[i + 1]
-    m, k_child = _coordinate_index(robot.joints[i].axis), _coordinate_index(robot.joints[i + 1].axis)
-    assert m is not None and k_child is not None  # both joints are in the chain
-    p = [float(c) for c in poses[i + 1].position]
+def _lever_terms(robot, poses: Sequence[LinkPose], chain: list, i: int, force: Sequence) -> list[list]:
+    """The terms of p x R f as they reach r_{i-1} . n_{i-1}, per component, for the force f of link
+    i (a parallel joint, i >= 2) in its own frame at p (``_first_axis_chain``): with R e_k = s e_m
+    (k, m the joints' axes), p = p_m e_m + p_perp and r_{i-1}, r_i off the axes,
+    r_{i-1} x p = p_m r_{i-1} x e_m + (r_{i-1} . (p_perp x e_m)) e_m, and a rotation keeps cross
+    products, so r_{i-1} . (p x R f) = r_i . (s p_m e_k x f) + r_{i-1} . (s f_k (p_perp x e_m)):
+    the first part (``own``) joins link i's moment, the second link i - 1's."""
+    s = chain[i][1]
+    m, k = _coordinate_index(robot.joints[i - 1].axis), _coordinate_index(robot.joints[i].axis)
+    assert m is not None and k is not None  # both joints are in the chain
+    p = [float(c) for c in poses[i].position]
+    axis_k = [1.0 if j == k else 0.0 for j in range(3)]
+    own = [[(s * p[m] * c, x) for c, x in terms] for terms in _cross_terms(axis_k, force)]
     lever = cross([0.0 if j == m else p[j] for j in range(3)], [1.0 if j == m else 0.0 for j in range(3)])
-    arm = [
-        (sign * s * p[m], mul(r_child[b], child_force[a])) for (a, b, c), sign in LEVI_CIVITA.items() if c == k_child
-    ]
-    return arm + [(s * float(lever[j]), mul(r[j], child_force[k_child])) for j in range(3)]
+    return [own, [[(s * float(lever[j]), force[k])] for j in range(3)]]
 
 
 def _frame_rotation(robot, poses: Sequence[LinkPose], links: Sequence, i: int) -> list:
@@ -457,9 +458,10 @@ def newton_euler(
     that component of link 1's moment is needed, and when joint 2 is perpendicular to u_1 (on a
     coordinate axis) and the joints 3..K are parallel to joint 2, u_1 is r_i in link i's frame
     (``_first_axis_chain``), so the backward pass carries the scalar r_i . n_i = r_i . N_i +
-    r_{i+1} . n_{i+1} + r_i . (p_{i+1} x R_{i+1} f_{i+1}) (the last term from the child's force in
-    its own frame, ``_projected_arm_terms``) instead of rotating each of these links' moments off
-    their axes into the parent frame.
+    r_{i+1} . n_{i+1} + r_i . (p_{i+1} x R_{i+1} f_{i+1}) instead of rotating each of these links'
+    moments off their axes into the parent frame; the last term, from the child's force in its own
+    frame, is one part along r_i and one along r_{i+1} (``_lever_terms``), each a term of that
+    link's moment components before their one product with r.
     """
     n = robot.ndof
     if velocities is None:
@@ -594,14 +596,14 @@ def newton_euler(
             tau[i] = lincomb(
                 [_term(a, m) for a, m in zip(u, moment if joint.kind == "revolute" else force)] + [armature]
             )
-        if i == deepest and i > 0:
-            projected = dot(chain[i][0], moment)
-        elif 0 < i < deepest:
-            projected = lincomb(
-                [(1.0, projected)]
-                + [_term(r, m) for r, m in zip(chain[i][0], _summed(moments[i]))]
-                + _projected_arm_terms(robot, poses, chain, i, child_force)
-            )
+        if 0 < i <= deepest:  # r_i . n_i, and its child's r_{i+1} . n_{i+1} with the child's lever
+            parts = [moment_terms if i == deepest else moments[i]]
+            if i >= 2:
+                parts.append(_lever_terms(robot, poses, chain, i, force)[0])
+            if i < deepest:
+                parts.append(_lever_terms(robot, poses, chain, i + 1, child_force)[1])
+            projection = [_term(r, lincomb(terms)) for r, terms in zip(chain[i][0], _joined(*parts))]
+            projected = lincomb(projection + ([(1.0, projected)] if i < deepest else []))
         child_force = force
         f_next = matvec(rotations[i], force)
         n_next = matvec(rotations[i], moment)
