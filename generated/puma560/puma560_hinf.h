@@ -23,15 +23,15 @@
  *   tau_i moves by g_i DT e_i with g_i = dtau_i/dei_i = -(M Ka3 + C(q,qd) Kv3 + Ku3)_ii at the
  *   current state (puma560_integral_gain; -b (C_ii + r) in the particular case, positive where
  *   C_ii < -r), so the test is the sign of g_i e_i, not of e_i.
- * Operation count per puma560_control_law: 448 (211 add/sub, 233 mul, 0 div, 4 calls)
- * Operation count per puma560_step (law + saturation, integral, checks): 478 (235 add/sub, 239 mul, 0 div, 4 calls)
+ * Operation count per puma560_control_law: 441 (208 add/sub, 229 mul, 0 div, 4 calls)
+ * Operation count per puma560_step (law + saturation, integral, checks): 471 (232 add/sub, 235 mul, 0 div, 4 calls)
  *   a step with a saturated joint adds one puma560_integral_gain, 437 (166 add/sub, 267 mul, 0 div, 4 calls),
  *   and one multiply per saturated joint
  *   (a call is one puma560_sincos of a joint angle: table lookup and two short polynomials, about
  *   20 flops, inlined by gcc and clang)
  * Object size on the DS1103's PowerPC 750 (measured: powerpc-linux-gnu-gcc 12.2.0,
- *   -mcpu=750 -O2 -std=c89): puma560_step with everything it calls 11060 bytes of code
- *   (puma560_control_law 4732, puma560_step 1236), plus 4764 bytes of constants (sin/cos table,
+ *   -mcpu=750 -O2 -std=c89): puma560_step with everything it calls 10996 bytes of code
+ *   (puma560_control_law 4668, puma560_step 1236), plus 4764 bytes of constants (sin/cos table,
  *   limits, literals). README: "Share of the sample period".
  *
  * Faults: a non-finite input or result sets state->fault (PUMA560_FAULT_INPUT or

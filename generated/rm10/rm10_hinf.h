@@ -23,15 +23,15 @@
  *   tau_i moves by g_i DT e_i with g_i = dtau_i/dei_i = -(M Ka3 + C(q,qd) Kv3 + Ku3)_ii at the
  *   current state (rm10_integral_gain; -b (C_ii + r) in the particular case, positive where
  *   C_ii < -r), so the test is the sign of g_i e_i, not of e_i.
- * Operation count per rm10_control_law: 425 (197 add/sub, 224 mul, 0 div, 4 calls)
- * Operation count per rm10_step (law + saturation, integral, checks): 455 (221 add/sub, 230 mul, 0 div, 4 calls)
+ * Operation count per rm10_control_law: 417 (193 add/sub, 220 mul, 0 div, 4 calls)
+ * Operation count per rm10_step (law + saturation, integral, checks): 447 (217 add/sub, 226 mul, 0 div, 4 calls)
  *   a step with a saturated joint adds one rm10_integral_gain, 354 (132 add/sub, 218 mul, 0 div, 4 calls),
  *   and one multiply per saturated joint
  *   (a call is one rm10_sincos of a joint angle: table lookup and two short polynomials, about
  *   20 flops, inlined by gcc and clang)
  * Object size on the DS1103's PowerPC 750 (measured: powerpc-linux-gnu-gcc 12.2.0,
- *   -mcpu=750 -O2 -std=c89): rm10_step with everything it calls 10268 bytes of code
- *   (rm10_control_law 4396, rm10_step 1236), plus 4664 bytes of constants (sin/cos table,
+ *   -mcpu=750 -O2 -std=c89): rm10_step with everything it calls 10348 bytes of code
+ *   (rm10_control_law 4476, rm10_step 1236), plus 4664 bytes of constants (sin/cos table,
  *   limits, literals). README: "Share of the sample period".
  *
  * Faults: a non-finite input or result sets state->fault (RM10_FAULT_INPUT or

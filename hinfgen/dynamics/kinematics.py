@@ -218,12 +218,15 @@ def _coordinate_index(axis: Sequence[float]) -> int | None:
 class _Spread:
     """The angular velocities of a link are ``direction`` sigma_t plus a part tau_t along e_axis only
     (t = a, h; no such part for ``axis`` None); ``along`` holds the terms of
-    P = sigma_a tau_h + tau_a sigma_h, so that Pi's entries (j, axis) are direction_j P."""
+    P = sigma_a tau_h + tau_a sigma_h, so that Pi's entries (j, axis) are direction_j P; the
+    angular acceleration is ``direction`` times the first joint's acceleration ``accel`` plus
+    P direction x e_axis plus a part along e_axis."""
 
     direction: list
     sigmas: list
     axis: int | None
     along: list
+    accel: object
 
 
 def _spread_direction(spread: _Spread | None, rt: Sequence[Sequence], k: int):
@@ -444,6 +447,9 @@ def newton_euler(
     sigma_a sigma_h less another (``_spread_direction``); when no other link needs the link's
     angular velocities off its axis (the next one is spread too, or there is none) those
     products are r_j r_l sigma_a sigma_h and r_j^2 sigma_a sigma_h (``_spread_reaches_next``).
+    The angular acceleration is then r qdd_1 + P r x e_k plus its part along the axis (the
+    transports of the parallel joints are P's terms), so after a parallel joint its components
+    off the axis take r_j qdd_1 and the products r_l P of Pi, not the rotation of the parent's.
 
     ``links`` holds each link's parameters about its frame origin (``inertia.LinkInertia``:
     m, s = m c, J_O), so the link wrench is ``F = m a + alpha x s + w x (w x s)``,
@@ -473,7 +479,7 @@ def newton_euler(
 
     products = None  # Pi of the previous link's angular velocities (velocity_products)
     spread: _Spread | None = None
-    alpha = [0.0, 0.0, 0.0]
+    alpha: list = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
     forces, moments = [], []  # per link, the terms of each component
     rotations = []  # parent -> frame of each link's wrench
@@ -524,7 +530,22 @@ def newton_euler(
                     known = {(min(j, k), max(j, k)): mul(u[k], inc[j]) for j in range(3) if j != k}
             else:
                 transport = vadd(vscale(cross(wa, u), rh[i]), vscale(cross(wh, u), ra[i]))
-            if revolute:
+            if spread_in is not None and spread is not None and spread.axis is not None:
+                # after a parallel joint the transports so far are P r x e_k: alpha = r qdd_1 + P r x e_k
+                # off the axis, no rotation of the parent's
+                p_along = lincomb(along)
+                along = [(1.0, p_along)]
+                r = spread_in[0]
+                alpha = [
+                    alpha[j]
+                    if j == k
+                    else lincomb(
+                        [_term(r[j], spread.accel)]
+                        + [(eps, mul(r[b], p_along)) for (a, b, c), eps in LEVI_CIVITA.items() if a == j and c == k]
+                    )
+                    for j in range(3)
+                ]
+            elif revolute:
                 alpha = vadd(alpha, transport)
             else:
                 accel = vadd(accel, vscale(transport, 2.0))
@@ -533,9 +554,9 @@ def newton_euler(
         if rates and k is not None:
             if direction is not None:
                 assert spread is not None
-                spread_out = _Spread(direction, spread.sigmas, k, along)
+                spread_out = _Spread(direction, spread.sigmas, k, along, spread.accel)
             elif i == 0:
-                spread_out = _Spread(list(u), [r[0] for r in rates], None, [])  # omega = u qd_1
+                spread_out = _Spread(list(u), [r[0] for r in rates], None, [], qdd[0])  # omega = u qd_1
         if direction is not None:
             assert k is not None and spread is not None  # a direction is only found along a joint axis k
             (wa, wh), (sa, sh) = omegas, spread.sigmas

@@ -3,8 +3,8 @@
 The count here reads the C text of ``<p>_control_law`` and ``<p>_integral_gain`` statement by
 statement (binary operators, unary minus, calls of the math macros and of ``<p>_sincos``),
 independently of the printer's own count (``codegen/cprinter.py``), and compares it with the
-figures in the header's comment. README, "What it measures": the RM-10's control law takes 425
-operations, the PUMA 560's (with its drives' armature) 448; the goal for both is at most 450.
+figures in the header's comment. README, "What it measures": the RM-10's control law takes 417
+operations, the PUMA 560's (with its drives' armature) 441; the goal for both is at most 450.
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from hinfgen.design.closed_form import particular_design
 from hinfgen.robot.robotfile import load_robot
 
 #: README, "What it measures": operations of each built-in 6-DOF arm's control law.
-README_LAW_OPS = {"rm10": 425, "puma560": 448}
+README_LAW_OPS = {"rm10": 417, "puma560": 441}
 
 #: The goal for every built-in 6-DOF arm's control law.
 LAW_OPS_GOAL = 450
