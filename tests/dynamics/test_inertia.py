@@ -9,7 +9,7 @@ import yaml
 import pytest
 from hypothesis import given, settings
 
-from hinfgen.dynamics import inertia, kinematics as kin, reference
+from hinfgen.dynamics import graphs, inertia, kinematics as kin, reference
 from hinfgen.robot.model import Joint, Robot
 from hinfgen.robot.robotfile import load_robot, parse_robot
 from support.robot_strategies import robots
@@ -85,7 +85,23 @@ def test_special_forms_on_parallel_and_perpendicular_axes(convention, flip):
     half = np.pi / 2
     for seed, alphas in enumerate([(half, 0.0, 0.0, -half, half, 0.0), (-half, np.pi, 0.0, half, -half, 0.0),
                                    (half, 0.0, np.pi, 0.0, half, -half), (0.0, half, 0.0, 0.0, -half, 0.0)]):
-        check_regrouping(_right_angle_arm(convention, alphas, flip, seed), seed)
+        robot = _right_angle_arm(convention, alphas, flip, seed)
+        check_regrouping(robot, seed)
+        check_model_functions(robot, seed)
+
+
+def check_model_functions(robot: Robot, seed: int) -> None:
+    """M (Newton-Euler without velocities), C and G as the generated C gets them, against the reference."""
+    rng = np.random.default_rng(seed)
+    q, qd = rng.uniform(-2, 2, robot.ndof), rng.uniform(-2, 2, robot.ndof)
+    n = robot.ndof
+    for function, args, want in [
+        (graphs.mass_matrix_function(robot), (q,), reference.mass_matrix(robot, q)),
+        (graphs.coriolis_matrix_function(robot), (q, qd), reference.coriolis_matrix(robot, q, qd)),
+        (graphs.gravity_function(robot), (q,), reference.gravity(robot, q)),
+    ]:
+        got = np.asarray(function(*args)).reshape(np.shape(want) if np.ndim(want) == 2 else (n,))
+        assert np.max(np.abs(got - want)) / max(1.0, float(np.max(np.abs(want)))) < 1e-12
 
 
 @pytest.mark.parametrize("name", ["puma560", "rm10", "planar2"])
