@@ -441,12 +441,13 @@ def newton_euler(
     its moment and the next link's acceleration, each a constant linear map of Pi. While the
     angular velocities are r sigma_t plus a part along the joint axis (r a unit vector off the
     axis: after the first revolute joint, and along joints parallel to the previous one), the
-    transport term takes one product r_j c per velocity pair, c = sigma_a h_i + a_i sigma_h, the
-    entries (j, k) of Pi are r_j P with P = sigma_a tau_h + tau_a sigma_h, the sum of the c of the
-    parallel joints so far (``_Spread``), and the off-axis entries are twice one product and
-    sigma_a sigma_h less another (``_spread_direction``); when no other link needs the link's
-    angular velocities off its axis (the next one is spread too, or there is none) those
-    products are r_j r_l sigma_a sigma_h and r_j^2 sigma_a sigma_h (``_spread_reaches_next``).
+    transport term takes one product r_j c per velocity pair, c = sigma_a h_i + a_i sigma_h (a_i,
+    h_i joint i's rates), the entries (j, k) of Pi are r_j P with P = sigma_a tau_h + tau_a sigma_h,
+    the signed sum of the c of the parallel joints so far (``_Spread``), and the off-axis entries are
+    twice one product and sigma_a sigma_h less another (``_spread_direction``); when no other link
+    needs the link's angular velocities off its axis (the next one is spread too, or there is
+    none) those products are r_j r_l sigma_a sigma_h and r_j^2 sigma_a sigma_h
+    (``_spread_reaches_next``).
     The angular acceleration is then r qdd_1 + P r x e_k plus its part along the axis (the
     transports of the parallel joints are P's terms), so after a parallel joint its components
     off the axis take r_j qdd_1 and the products r_l P of Pi, not the rotation of the parent's.
