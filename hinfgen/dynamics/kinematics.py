@@ -10,7 +10,7 @@ robot file reader) fold away instead of reaching the generated C.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 Number = (int, float)
 
@@ -214,19 +214,35 @@ def _coordinate_index(axis: Sequence[float]) -> int | None:
     return nonzero[0] if len(nonzero) == 1 else None
 
 
-def _spread_direction(spread, rt: Sequence[Sequence], k: int):
-    """r' = R^T r when the previous link's angular velocities r sigma_t + e_m tau_t (``spread``)
-    reach this link as r' sigma_t off its axis e_k and tau_t along it: R^T e_m = +-e_k and r'_k = 0
-    exactly; else None."""
+@dataclass
+class _Spread:
+    """The angular velocities of a link are ``direction`` sigma_t plus a part tau_t along e_axis only
+    (t = a, h; no such part for ``axis`` None); ``along`` holds the terms of
+    P = sigma_a tau_h + tau_a sigma_h, so that Pi's entries (j, axis) are direction_j P; the
+    angular acceleration is ``direction`` times the first joint's acceleration ``accel`` plus
+    P direction x e_axis plus a part along e_axis."""
+
+    direction: list
+    sigmas: list
+    axis: int | None
+    along: list
+    accel: object
+
+
+def _spread_direction(spread: _Spread | None, rt: Sequence[Sequence], k: int):
+    """(r', s) with r' = R^T r when the previous link's angular velocities r sigma_t + e_m tau_t
+    (``spread``) reach this link as r' sigma_t off its axis e_k and s tau_t along it: R e_k = s e_m
+    (s = +-1; s = 1 without an axis part) and r'_k = 0 exactly; else None."""
     if spread is None:
         return None
-    r, _, m = spread
+    m, sign = spread.axis, 1.0
     if m is not None:
         column = [rt[row][k] for row in range(3)]  # R e_k
         if not all(_num(c) and c == (c if row == m else 0) for row, c in enumerate(column)) or abs(column[m]) != 1:
             return None
-    direction = matTvec(rt, r)
-    return direction if _num(direction[k]) and direction[k] == 0 else None
+        sign = float(column[m])
+    direction = matTvec(rt, spread.direction)
+    return (direction, sign) if _num(direction[k]) and direction[k] == 0 else None
 
 
 def _share(pair: tuple[int, int], i: int, j: int) -> float:
@@ -342,6 +358,71 @@ def _axis_moment_only_here(robot, i: int) -> bool:
     return dot([float(c) for c in first.axis], matvec(origin, [float(c) for c in second.axis])) == 0
 
 
+def _first_axis_chain(robot, rotations: Sequence[Sequence[Sequence]]) -> list[tuple[list, float]]:
+    """(r_i, s_i) for the links i = 0..K (0-based) of the chain: r_i = R_i^T r_{i-1}, the first
+    (revolute) joint's axis in link i's frame (r_0 = u_0), off joint i's coordinate axis e_k
+    (r_i,k = 0 exactly), and for i >= 2 joint i parallel to joint i - 1 (on e_m): R_i e_k = s_i e_m,
+    s_i = +-1 (s_1 = 1); empty when there is no link 1 in it."""
+    joints = robot.joints
+    if len(joints) < 2 or joints[0].kind != "revolute":
+        return []
+    chain = [([float(c) for c in joints[0].axis], 1.0)]
+    for i in range(1, len(joints)):
+        k = _coordinate_index(joints[i].axis) if joints[i].kind == "revolute" else None
+        if k is None:
+            break
+        rt, sign = rotations[i], 1.0
+        if i >= 2:
+            m = _coordinate_index(joints[i - 1].axis)
+            assert m is not None  # joint i - 1 is in the chain
+            column = [rt[row][k] for row in range(3)]  # R e_k
+            if not all(_num(c) and c == (c if row == m else 0) for row, c in enumerate(column)) or abs(column[m]) != 1:
+                break
+            sign = float(column[m])
+        direction = matTvec(rt, chain[-1][0])
+        if not (_num(direction[k]) and direction[k] == 0):
+            break
+        chain.append((direction, sign))
+    return chain if len(chain) > 1 else []
+
+
+def _lever_terms(robot, poses: Sequence[LinkPose], chain: list, i: int, force: Sequence) -> list[list]:
+    """The terms of p x R f as they reach r_{i-1} . n_{i-1}, per component, for the force f of link
+    i (a parallel joint, i >= 2) in its own frame at p (``_first_axis_chain``): with R e_k = s e_m
+    (k, m the joints' axes), p = p_m e_m + p_perp and r_{i-1}, r_i off the axes,
+    r_{i-1} x p = p_m r_{i-1} x e_m + (r_{i-1} . (p_perp x e_m)) e_m, and a rotation keeps cross
+    products, so r_{i-1} . (p x R f) = r_i . (s p_m e_k x f) + r_{i-1} . (s f_k (p_perp x e_m)):
+    the first part (``own``) joins link i's moment, the second link i - 1's."""
+    s = chain[i][1]
+    m, k = _coordinate_index(robot.joints[i - 1].axis), _coordinate_index(robot.joints[i].axis)
+    assert m is not None and k is not None  # both joints are in the chain
+    p = [float(c) for c in poses[i].position]
+    axis_k = [1.0 if j == k else 0.0 for j in range(3)]
+    own = [[(s * p[m] * c, x) for c, x in terms] for terms in _cross_terms(axis_k, force)]
+    lever = cross([0.0 if j == m else p[j] for j in range(3)], [1.0 if j == m else 0.0 for j in range(3)])
+    return [own, [[(s * float(lever[j]), force[k])] for j in range(3)]]
+
+
+def _frame_rotation(robot, poses: Sequence[LinkPose], links: Sequence, i: int) -> list:
+    """The rotation from link i - 1's frame to the frame of link i's wrench: the joint's, but for an
+    axisymmetric last link (revolute) the one before the joint's own rotation (its wrench does not
+    depend on it)."""
+    joint = robot.joints[i]
+    if i == robot.ndof - 1 and joint.kind == "revolute" and _axisymmetric(links[i], joint.axis):
+        return [[float(v) for v in row[:3]] for row in joint.origin[:3]]
+    return poses[i].rotation
+
+
+def _spread_reaches_next(robot, poses: Sequence[LinkPose], links: Sequence, i: int, spread) -> bool:
+    """Whether no other link needs link i's angular velocities off its axis: it is the last link, or
+    the next one takes them as a spread direction times sigma (``_spread_direction``)."""
+    if i + 1 == robot.ndof:
+        return True
+    joint = robot.joints[i + 1]
+    k = _coordinate_index(joint.axis) if joint.kind == "revolute" else None
+    return k is not None and _spread_direction(spread, _frame_rotation(robot, poses, links, i + 1), k) is not None
+
+
 def newton_euler(
     robot, poses: Sequence[LinkPose], links: Sequence, velocities: tuple | None, qdd: Sequence, gravity: bool
 ) -> list:
@@ -360,8 +441,16 @@ def newton_euler(
     its moment and the next link's acceleration, each a constant linear map of Pi. While the
     angular velocities are r sigma_t plus a part along the joint axis (r a unit vector off the
     axis: after the first revolute joint, and along joints parallel to the previous one), the
-    transport term and the entries (j, k) of Pi take one product r_j c per velocity pair and the
-    off-axis entries are twice one product and sigma_a sigma_h less another (``_spread_direction``).
+    transport term takes one product r_j c per velocity pair, c = sigma_a h_i + a_i sigma_h (a_i,
+    h_i joint i's rates), the entries (j, k) of Pi are r_j P with P = sigma_a tau_h + tau_a sigma_h,
+    the signed sum of the c of the parallel joints so far (``_Spread``), and the off-axis entries are
+    twice one product and sigma_a sigma_h less another (``_spread_direction``); when no other link
+    needs the link's angular velocities off its axis (the next one is spread too, or there is
+    none) those products are r_j r_l sigma_a sigma_h and r_j^2 sigma_a sigma_h
+    (``_spread_reaches_next``).
+    The angular acceleration is then r qdd_1 + P r x e_k plus its part along the axis (the
+    transports of the parallel joints are P's terms), so after a parallel joint its components
+    off the axis take r_j qdd_1 and the products r_l P of Pi, not the rotation of the parent's.
 
     ``links`` holds each link's parameters about its frame origin (``inertia.LinkInertia``:
     m, s = m c, J_O), so the link wrench is ``F = m a + alpha x s + w x (w x s)``,
@@ -371,6 +460,15 @@ def newton_euler(
     rotation, F, N, and the backward pass's wrench sums) is one linear combination with constant
     coefficients (``lincomb``): the terms of equal coefficient, wherever they come from, share
     one multiplication.
+
+    The first (revolute) joint's torque is the moment of link 1's wrench along its axis u_1; only
+    that component of link 1's moment is needed, and when joint 2 is perpendicular to u_1 (on a
+    coordinate axis) and the joints 3..K are parallel to joint 2, u_1 is r_i in link i's frame
+    (``_first_axis_chain``), so the backward pass carries the scalar r_i . n_i = r_i . N_i +
+    r_{i+1} . n_{i+1} + r_i . (p_{i+1} x R_{i+1} f_{i+1}) instead of rotating each of these links'
+    moments off their axes into the parent frame; the last term, from the child's force in its own
+    frame, is one part along r_i and one along r_{i+1} (``_lever_terms``), each a term of that
+    link's moment components before their one product with r.
     """
     n = robot.ndof
     if velocities is None:
@@ -381,17 +479,15 @@ def newton_euler(
     omegas = [[0.0, 0.0, 0.0] for _ in rates]
 
     products = None  # Pi of the previous link's angular velocities (velocity_products)
-    spread: Any = None  # (r, sigmas, m): the angular velocities are r sigma_t plus a part along e_m only
-    alpha = [0.0, 0.0, 0.0]
+    spread: _Spread | None = None
+    alpha: list = [0.0, 0.0, 0.0]
     accel = [-float(g) for g in robot.gravity] if gravity else [0.0, 0.0, 0.0]
     forces, moments = [], []  # per link, the terms of each component
     rotations = []  # parent -> frame of each link's wrench
     for i in range(n):
         joint, pose, link = robot.joints[i], poses[i], links[i]
         u = [float(c) for c in joint.axis]
-        rt = pose.rotation
-        if i == n - 1 and joint.kind == "revolute" and _axisymmetric(link, joint.axis):
-            rt = [[float(v) for v in row[:3]] for row in joint.origin[:3]]  # before the joint's own rotation
+        rt = _frame_rotation(robot, poses, links, i)
         accel = matTvec(
             rt,
             _summed(
@@ -406,11 +502,14 @@ def newton_euler(
         alpha = vadd(matTvec(rt, alpha), vscale(u, qdd[i])) if revolute else matTvec(rt, alpha)
         omegas_in = [matTvec(rt, omega) for omega in omegas]
         k = _coordinate_index(u) if revolute else None
-        direction = _spread_direction(spread, rt, k) if rates and k is not None else None
-        if direction is not None:  # omegas_in = r sigma_t off the axis (r_k = 0)
+        spread_in = _spread_direction(spread, rt, k) if rates and k is not None else None
+        direction: list | None = None
+        along: list = []  # the terms of P for this link (_Spread)
+        if spread_in is not None:  # omegas_in = r sigma_t off the axis (r_k = 0)
+            assert spread is not None
+            direction = r = spread_in[0]
             omegas_in = [
-                [w[j] if j == k else mul(direction[j], sigma) for j in range(3)]
-                for w, sigma in zip(omegas_in, spread[1])
+                [w[j] if j == k else mul(r[j], sigma) for j in range(3)] for w, sigma in zip(omegas_in, spread.sigmas)
             ]
         known = {}  # entries of Pi that the transport term already holds
         if rates:
@@ -421,39 +520,66 @@ def newton_euler(
                 if direction is None:
                     inc = [0.0 if j == k else add(mul(wa[j], rh[i]), mul(ra[i], wh[j])) for j in range(3)]
                 else:
-                    common = add(mul(spread[1][0], rh[i]), mul(ra[i], spread[1][1]))
+                    assert spread is not None and spread_in is not None
+                    common = add(mul(spread.sigmas[0], rh[i]), mul(ra[i], spread.sigmas[1]))
                     inc = [0.0 if j == k else mul(direction[j], common) for j in range(3)]
+                    # P = s P_in + u_k common: the incoming axis part s tau plus this joint's rates
+                    along = [(spread_in[1] * c, x) for c, x in spread.along] + [(u[k], common)]
                 transport = cross(inc, u)
                 if all(_num(w[k]) and w[k] == 0 for w in omegas_in):
                     # no incoming velocity along the axis: Pi's entries (j, k) are u_k inc_j
                     known = {(min(j, k), max(j, k)): mul(u[k], inc[j]) for j in range(3) if j != k}
             else:
                 transport = vadd(vscale(cross(wa, u), rh[i]), vscale(cross(wh, u), ra[i]))
-            if revolute:
+            if spread_in is not None and spread is not None and spread.axis is not None:
+                # after a parallel joint the transports so far are P r x e_k: alpha = r qdd_1 + P r x e_k
+                # off the axis, no rotation of the parent's
+                p_along = lincomb(along)
+                along = [(1.0, p_along)]
+                r = spread_in[0]
+                alpha = [
+                    alpha[j]
+                    if j == k
+                    else lincomb(
+                        [_term(r[j], spread.accel)]
+                        + [(eps, mul(r[b], p_along)) for (a, b, c), eps in LEVI_CIVITA.items() if a == j and c == k]
+                    )
+                    for j in range(3)
+                ]
+            elif revolute:
                 alpha = vadd(alpha, transport)
             else:
                 accel = vadd(accel, vscale(transport, 2.0))
         omegas = [vadd(w, vscale(u, r[i])) if revolute else w for w, r in zip(omegas_in, rates)]
-        if direction is not None:
-            assert k is not None  # a direction is only found along a joint axis k
-            (wa, wh), (sa, sh) = omegas, spread[1]
-            if not known:
-                # Pi_jk = wa_j wh_k + wa_k wh_j = r_j (sigma_a wh_k + wa_k sigma_h)
-                common = add(mul(sa, wh[k]), mul(wa[k], sh))
-                known = {(min(j, k), max(j, k)): mul(direction[j], common) for j in range(3) if j != k}
-            j, l = (c for c in range(3) if c != k)
-            product = mul(wa[j], wh[l])  # = wa_l wh_j = r_j r_l sigma_a sigma_h
-            known[(j, l)] = add(product, product)
-            known[(l, l)] = sub(mul(sa, sh), mul(wa[j], wh[j]))  # r_j^2 + r_l^2 = 1: sigma_a sigma_h shared
+        spread_out: _Spread | None = None
         if rates and k is not None:
             if direction is not None:
-                spread = (direction, spread[1], k)
+                assert spread is not None
+                spread_out = _Spread(direction, spread.sigmas, k, along, spread.accel)
             elif i == 0:
-                spread = ([1.0 if j == k else 0.0 for j in range(3)], [r[0] for r in rates], None)
+                spread_out = _Spread(list(u), [r[0] for r in rates], None, [], qdd[0])  # omega = u qd_1
+        if direction is not None:
+            assert k is not None and spread is not None  # a direction is only found along a joint axis k
+            (wa, wh), (sa, sh) = omegas, spread.sigmas
+            if not known:
+                # Pi_jk = wa_j wh_k + wa_k wh_j = r_j (sigma_a wh_k + wa_k sigma_h) = r_j P
+                p_along = lincomb(along)
+                assert spread_out is not None
+                spread_out.along = [(1.0, p_along)]
+                known = {(min(j, k), max(j, k)): mul(direction[j], p_along) for j in range(3) if j != k}
+            j, l = (c for c in range(3) if c != k)
+            sigma2 = mul(sa, sh)
+            if _spread_reaches_next(robot, poses, links, i, spread_out):
+                # nothing else needs wa_j, wh_j, wh_l: T_jj = r_j^2 sigma_a sigma_h, Pi_jl = 2 r_j r_l sigma_a sigma_h
+                diagonal = mul(mul(direction[j], direction[j]), sigma2)
+                product = mul(mul(direction[j], direction[l]), sigma2)
             else:
-                spread = None
-        else:
-            spread = None
+                diagonal = mul(wa[j], wh[j])
+                product = mul(wa[j], wh[l])  # = wa_l wh_j = r_j r_l sigma_a sigma_h
+            known[(j, l)] = add(product, product)
+            known[(j, j)] = diagonal
+            known[(l, l)] = sub(sigma2, diagonal)  # r_j^2 + r_l^2 = 1: sigma_a sigma_h shared
+        spread = spread_out
         products = velocity_products(omegas[0], omegas[1], known) if rates else None
         if not revolute:
             accel = vadd(accel, vscale(u, qdd[i]))
@@ -471,22 +597,36 @@ def newton_euler(
             )
         )
     tau: list[object] = [None] * n
+    chain = _first_axis_chain(robot, rotations)
+    deepest = len(chain) - 1  # the links 1..deepest carry the projection r_i . n_i
     f_next, n_next = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    child_force: list = []  # the force of link i + 1 in its own frame
+    projected = None  # r_{i+1} . n_{i+1}
     for i in reversed(range(n)):
         joint = robot.joints[i]
         force = _summed(_joined(forces[i], _vector_terms(f_next)))
-        moment_terms = _joined(moments[i], _vector_terms(n_next))
+        moment_terms = _joined(moments[i], [[] for _ in range(3)] if i == 0 and chain else _vector_terms(n_next))
         if i + 1 < n:
             moment_terms = _joined(moment_terms, _cross_terms(poses[i + 1].position, f_next))
         moment = _summed(moment_terms)
         u = [float(c) for c in joint.axis]
         armature = (float(joint.armature), qdd[i])
         if joint.kind == "revolute" and _axis_moment_only_here(robot, i):
-            tau[i] = lincomb([(a * c, x) for a, terms in zip(u, moment_terms) for c, x in terms] + [armature])
+            extra = [(1.0, projected)] if i == 0 and chain else []
+            tau[i] = lincomb([(a * c, x) for a, terms in zip(u, moment_terms) for c, x in terms] + extra + [armature])
         else:
             tau[i] = lincomb(
                 [_term(a, m) for a, m in zip(u, moment if joint.kind == "revolute" else force)] + [armature]
             )
+        if 0 < i <= deepest:  # r_i . n_i, and its child's r_{i+1} . n_{i+1} with the child's lever
+            parts = [moment_terms if i == deepest else moments[i]]
+            if i >= 2:
+                parts.append(_lever_terms(robot, poses, chain, i, force)[0])
+            if i < deepest:
+                parts.append(_lever_terms(robot, poses, chain, i + 1, child_force)[1])
+            projection = [_term(r, lincomb(terms)) for r, terms in zip(chain[i][0], _joined(*parts))]
+            projected = lincomb(projection + ([(1.0, projected)] if i < deepest else []))
+        child_force = force
         f_next = matvec(rotations[i], force)
         n_next = matvec(rotations[i], moment)
     return tau
