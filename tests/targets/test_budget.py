@@ -35,13 +35,18 @@ def test_plugin_counts_a_loop_of_known_length(tmp_path):
     assert marks[3] - marks[2] == 2 * 1000 + 3
 
 
+#: README, "Cortex-M7 and Cortex-M4F": instructions of the RM-10's step.
+README_STEP = {"cortex-m4f": 1040, "cortex-m7": 1099}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("target,precision", [("cortex-m4f", "float"), ("cortex-m7", "double")])
 def test_rm10_step_within_the_instruction_goal(target, precision):
     require_tools()
     _, b = cortexm_bench.measure("rm10", target, precision)
-    # measured: 1051 (M4F float) and 1100 (M7 double) instructions; goal 2000 (README)
-    assert 900 < b.step <= cortexm_bench.GOAL
+    # README: 1040 (M4F float) and 1099 (M7 double) instructions, goal 2000; the count is exact for one
+    # compiler, 2 % leaves room for another release of arm-none-eabi-gcc
+    assert b.step == pytest.approx(README_STEP[target], rel=0.02) and b.step <= cortexm_bench.GOAL
     assert b.law < b.step < b.step_saturated and b.saturated_joints == 6
     # four sin/cos calls, as the header's op count says (an axisymmetric last link needs none of its angle)
     assert b.sincos_calls == 4 and 0 < b.sincos * b.sincos_calls < b.law / 3

@@ -81,6 +81,7 @@ def test_cortex_m4f_float_vectors_and_the_closed_loop_against_double():
                and r.against != "double build")
     loop = report.closed_loop
     assert loop["verdicts"] == ["PASS", "PASS"] and loop["periods"] == 5300
-    # measured: the largest max|e| 1.4e-4 rad, float moves it by at most 1.9e-6 rad (README)
-    assert max(loop["e_max_against"]) < 2e-4
-    assert 0.0 < loop["largest_e_max_difference"] < 5e-6
+    # README: the largest max|e| 1.38e-4 rad; float moves a joint's by at most 2.9e-6 rad, its final e by 2.5e-5
+    assert max(loop["e_max_against"]) == pytest.approx(1.38e-4, abs=0.005e-4)
+    assert 0.0 < loop["largest_e_max_difference"] < 3.5e-6
+    assert 0.0 < loop["largest_e_final_difference"] < 3e-5
