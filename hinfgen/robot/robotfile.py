@@ -27,7 +27,7 @@ from ..util.errors import InputFileError, Problem
 from ..util.yamlsource import LocatedYaml
 from .bodies import C_IDENTIFIER, combine_bodies, move_inertia, rot_x, rot_z, snap, trans
 from .model import Drive, Friction, Joint, Limits, Robot
-from .units import unit_warning
+from .units import friction_warning, unit_warning
 from .urdf import load_urdf
 
 BUILTIN_ALIASES = {"rm10_diagonal": ("rm10", "diagonal")}
@@ -289,7 +289,13 @@ def _parse_link(check: _Checker, link, path: str) -> dict | None:
     out["limits"] = _parse_limits(check, link.get("limits", {}), f"{path}.limits", kind or "revolute")
     out["drive"] = _parse_drive(check, link.get("drive", {}), f"{path}.drive")
     out["armature"] = _parse_armature(check, link, out["drive"], path, kind == "prismatic")
+    check.plausible(
+        f"{path}.armature" if "armature" in link else f"{path}.drive", "armature", out["armature"], kind or "revolute"
+    )
     out["friction"] = _parse_friction(check, link.get("friction", {}), f"{path}.friction", kind == "prismatic")
+    message = friction_warning(out["friction"], out["limits"].torque, kind or "revolute")
+    if message is not None:
+        check.warn(f"{path}.friction", message)
     return out
 
 

@@ -3,8 +3,11 @@
 Robot files and URDF are SI: angles in rad, lengths in m, masses in kg, inertias in kg m², joint
 velocities in rad/s (m/s), torques in N m (N), viscous friction in N m s/rad (N s/m), times in s.
 A value that a manipulator would only have in degrees, millimetres or grams — an ``alpha`` of 90,
-a link length of 400, a link mass of 8000 — is almost always a unit slip: :func:`unit_warning`
-says which unit the field is read in and what the value would be in SI from the likely unit.
+a link length of 400, a link mass of 8000, a link-side armature of 15 000 kg m² (a rotor inertia
+given in kg cm²) — is almost always a unit slip: :func:`unit_warning` says which unit the field is
+read in and what the value would be in SI from the likely unit. :func:`friction_warning` catches
+the friction that a joint's own torque limit could never overcome (a torque limit or a friction in
+the wrong unit, or a wrong field).
 """
 
 from __future__ import annotations
@@ -39,6 +42,9 @@ MAX_MASS = 1000.0
 MAX_GRAVITY = 100.0
 #: Joint velocities above this (rad/s, ten turns a second) look like deg/s or rpm.
 MAX_VELOCITY = 20 * math.pi
+#: Link-side armature above this (kg m², or kg on a prismatic joint) looks like kg cm² (or g): the
+#: largest industrial drives reach tens of kg m² (J_m G², e.g. 1e-3 kg m² through a 160:1 gear is 26).
+MAX_ARMATURE = 1000.0
 
 
 def _angle(value: float, field: str, limit: float) -> str | None:
@@ -82,6 +88,19 @@ def unit_warning(field: str, value: float, kind: str = "revolute", mass: float |
             f"velocity limit {value:g} rad/s is above {MAX_VELOCITY:.4g} rad/s (ten turns a second): joint "
             f"velocities are in rad/s (deg/s? {value:g} deg/s = {math.radians(value):.4g} rad/s)"
         )
+    if field == "armature":
+        if value <= MAX_ARMATURE:
+            return None
+        if kind == "prismatic":
+            return (
+                f"armature = {value:g} kg is above {MAX_ARMATURE:g} kg: the link-side drive inertia of a prismatic "
+                f"joint is in kg (grams? {value:g} g = {value / 1000:g} kg)"
+            )
+        return (
+            f"armature = {value:g} kg m^2 is above {MAX_ARMATURE:g} kg m^2: the link-side drive inertia is in "
+            f"kg m^2, rotor_inertia x gear_ratio^2 (rotor inertia in kg cm^2? {value:g} kg cm^2 = {value * 1e-4:g} "
+            f"kg m^2)"
+        )
     if field == "inertia" and mass is not None and mass > 0:
         if value <= mass * MAX_LENGTH**2:
             return None
@@ -91,3 +110,24 @@ def unit_warning(field: str, value: float, kind: str = "revolute", mass: float |
             f"= {value * 1e-6:g} kg m^2)"
         )
     return None
+
+
+def friction_warning(friction, torque_limit: float | None, kind: str = "revolute") -> str | None:
+    """The warning for a joint whose friction at rest (static, Coulomb) or actuator dead zone is at
+    least its torque limit: its drive could never move it. ``friction`` is a ``model.Friction``."""
+    if torque_limit is None:
+        return None
+    unit = "N" if kind == "prismatic" else "N m"
+    tc_plus, tc_minus = friction.coulomb
+    candidates = [
+        ("static friction", friction.static or 0.0),
+        ("Coulomb friction", max(tc_plus, -tc_minus)),
+        ("dead zone", friction.dead_zone),
+    ]
+    what, value = max(candidates, key=lambda c: c[1])
+    if value < torque_limit:
+        return None
+    return (
+        f"the {what} {value:g} {unit} is at least the torque limit {torque_limit:g} {unit}: the drive could "
+        f"never move the joint (friction and limits are link-side, in {unit}; check both units)"
+    )

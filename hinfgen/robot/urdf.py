@@ -50,7 +50,7 @@ from ..util import exact
 from ..util.errors import InputFileError, Problem
 from .bodies import C_IDENTIFIER, combine_bodies, move_inertia, snap
 from .model import Friction, Joint, Limits, Robot
-from .units import unit_warning
+from .units import friction_warning, unit_warning
 from .urdfxml import XmlIndex
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -633,9 +633,15 @@ class _Extraction:
 
     def _armature(self, joint) -> float:
         """``<hinfgen:armature value=.../>``: the link-side drive inertia (kg m^2 or kg), 0 when absent."""
-        if self.xml.extension(joint.name, "armature") is None:
+        element = self.xml.extension(joint.name, "armature")
+        if element is None:
             return 0.0
-        return self._extension_number(joint, "armature", "value")
+        value = self._extension_number(joint, "armature", "value")
+        message = unit_warning("armature", value, "prismatic" if joint.type == "prismatic" else "revolute")
+        if message is not None:
+            field = f"joint[name={joint.name}].hinfgen:armature"
+            self.warnings.append(Problem(self.file, element.sourceline, field, message))
+        return value
 
     def _gravity(self) -> np.ndarray:
         """Gravity, -z of the root link, in the base frame (at q = 0 above the base)."""
@@ -675,10 +681,15 @@ class _Extraction:
             limits = self._limits(joint)
             if axis is None:
                 continue
+            kind = "prismatic" if joint.type == "prismatic" else "revolute"
+            friction, armature = self._friction(joint), self._armature(joint)
+            message = friction_warning(friction, limits.torque, kind)
+            if message is not None:
+                self.warn("joint", joint.name, ("dynamics",), message)
             joints.append(
                 Joint(
                     name=joint.name,
-                    kind="prismatic" if joint.type == "prismatic" else "revolute",
+                    kind=kind,
                     origin=exact.to_array(snap(entry["origin"])),
                     axis=axis,
                     mass=exact.to_float(body.mass),
@@ -687,8 +698,8 @@ class _Extraction:
                         exact.scale(Fraction(1, 2), exact.add(body.inertia, exact.transpose(body.inertia)))
                     ),
                     limits=limits,
-                    friction=self._friction(joint),
-                    armature=self._armature(joint),
+                    friction=friction,
+                    armature=armature,
                 )
             )
         gravity = self._gravity()

@@ -65,6 +65,28 @@ def test_values_in_other_units_warn(old, new, expected):
     assert len(found) == 1 and expected in found[0], found
 
 
+@pytest.mark.parametrize("extra,expected", [
+    ("    armature: 15000.0\n", "arm.yaml:14: links[0].armature: armature = 15000 kg m^2 is above 1000 kg m^2: the "
+                              "link-side drive inertia is in kg m^2, rotor_inertia x gear_ratio^2 (rotor inertia in "
+                              "kg cm^2? 15000 kg cm^2 = 1.5 kg m^2)"),
+    ("    drive: {rotor_inertia: 1.5, gear_ratio: 100}\n", "arm.yaml:14: links[0].drive: armature = 15000 kg m^2 is "
+                                                         "above 1000 kg m^2"),
+    ("    friction: {coulomb: [120.0, -80.0]}\n", "arm.yaml:14: links[0].friction: the Coulomb friction 120 N m is at "
+                                               "least the torque limit 100 N m: the drive could never move the joint"),
+    ("    friction: {coulomb: [20.0, -20.0], static: 100.0}\n", "links[0].friction: the static friction 100 N m is at "
+                                                              "least the torque limit 100 N m"),
+    ("    friction: {dead_zone: 150.0}\n", "links[0].friction: the dead zone 150 N m is at least the torque limit"),
+])
+def test_drive_values_no_drive_could_have_warn(extra, expected):
+    found = warnings_of(GOOD + extra)
+    assert len(found) == 1 and expected in found[0], found
+
+
+def test_drive_values_a_drive_can_have_do_not_warn():
+    assert warnings_of(GOOD + "    armature: 26.0\n    friction: {coulomb: [30.0, -25.0], static: 40.0}\n") == []
+    assert warnings_of(GOOD + "    friction: {coulomb: [99.0, -99.0]}\n") == []
+
+
 def test_a_prismatic_range_in_millimetres_warns_in_metres():
     text = GOOD.replace("joint: revolute", "joint: prismatic").replace("position: [-2.9, 2.9]", "position: [0, 800]")
     (warning,) = warnings_of(text.replace("velocity: 3.0", "velocity: 0.5"))
@@ -98,3 +120,22 @@ def test_urdf_in_grams_and_degrees_warns(tmp_path):
     assert any("joint[name=j1].origin: origin xyz 400 m is above 5 m: lengths are in m (millimetres?" in w
                for w in found), found
     assert len(found) == 3, found
+
+
+def test_urdf_drive_values_no_drive_could_have_warn(tmp_path):
+    path = tmp_path / "arm.urdf"
+    path.write_text("""<robot name="arm" xmlns:hinfgen="urn:hinfgen:urdf">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="5"/>
+    <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/>
+    <dynamics damping="0.1" friction="12"/>
+    <hinfgen:armature value="20000"/></joint>
+</robot>
+""")
+    found = sorted(str(w) for w in load_urdf(path).warnings)
+    assert len(found) == 2, found
+    assert ("arm.urdf:7: joint[name=j1].dynamics: the Coulomb friction 12 N m is at least the torque limit 10 N m"
+            in found[0])
+    assert "arm.urdf:8: joint[name=j1].hinfgen:armature: armature = 20000 kg m^2 is above 1000 kg m^2" in found[1]
