@@ -276,6 +276,15 @@ def _motion_context(spec: ControllerSpec, lit: str) -> dict | None:
     }
 
 
+def _run_seconds(spec: ControllerSpec):
+    """The simulated time of the Cortex-M example (exact): its motion, or the paper's quintic, and one
+    second of holding (the SIL's ``t_end``)."""
+    motion = spec.motion if spec.reference is None else None
+    if motion is None:
+        return exact.rational(PAPER_T) + 1
+    return exact.rational(motion.run_time(motion.end_time + 1.0))
+
+
 def _compensation_context(compensation) -> dict | None:
     """The header's table of the feed-forward friction compensation (``compensation.py``)."""
     if compensation is None:
@@ -394,7 +403,7 @@ def render(spec: ControllerSpec, on_compile: Callable[[str], None] | None = None
         "cortexm_figures": None,
         "core_hz_text": f"{QEMU_SYSTICK_HZ:,}".replace(",", " "),
         "period_cycles": int(exact.rational(spec.dt) * QEMU_SYSTICK_HZ + exact.rational(0.5)),
-        "run_periods": int((exact.rational(PAPER_T) + 1) / exact.rational(spec.dt) + exact.rational(0.5)),
+        "run_periods": int(_run_seconds(spec) / exact.rational(spec.dt) + exact.rational(0.5)),
     }
     env = _environment()
 

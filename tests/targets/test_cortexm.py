@@ -5,13 +5,16 @@ missing tool fails, it does not skip.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
-from hinfgen.check.closedloop import parse_output
+from hinfgen.check.closedloop import compare_runs, parse_output, run_example
 from hinfgen.check.verify import verify_controller
 from hinfgen.codegen import render as codegen
 from hinfgen.codegen.spec import ControllerSpec
 from hinfgen.design.closed_form import particular_design
+from hinfgen.robot.motion import Motion
 from hinfgen.robot.robotfile import load_robot
 from hinfgen.targets import cortexm
 from hinfgen.util.errors import HinfgenError
@@ -41,6 +44,29 @@ def test_cortexm_files_add_the_bare_metal_example(target, precision):
     startup = core.files["planar2_cortexm_startup.c"]
     assert "0xE000ED88UL" in startup and "(0xFUL << 20)" in startup  # CPACR: CP10 and CP11 enabled
     assert " ".join(cortexm.CORES[target].cpu_flags) in core.files["Makefile"]
+
+
+@pytest.mark.slow
+def test_the_example_runs_the_programs_motion_on_the_core(tmp_path):
+    """With a motion (``--motion``, or the default one of a robot the paper's does not fit) the example
+    starts the simulated robot at its first waypoint and runs it for its whole run time, as the SIL does."""
+    require_tools()
+    robot = load_robot("planar2")
+    motion = Motion((0.0, 0.8, 1.5), ((0.2, -0.1), (0.5, 0.3), (0.4, -0.2)))
+    spec = ControllerSpec(robot, table2(2), precision="float", target="cortex-m4f", motion=motion)
+    directory = codegen.write(codegen.render(spec), tmp_path / "planar2")
+    main = (directory / "planar2_cortexm_main.c").read_text()
+    assert "planar2_rt_start_motion(" in main and "planar2_paper_qf" not in main
+    run = run_example(directory, cortexm.CORTEX_M4F)
+    assert run.passed and run.periods == 2500  # 1.5 s of motion + 1 s of holding at 1 ms
+    # tracked from the first waypoint (had it run the paper's move from q = 0, |e| would start at 0.2 rad);
+    # measured 9.2e-4 rad at most and 2.6e-4 at the end, with the SIL board's encoder velocity estimate
+    assert max(run.e_max) < 1.2e-3 and max(map(abs, run.e_final)) < 4e-4
+    double = dataclasses.replace(spec, precision="double", target="cortex-m7")
+    reference = run_example(codegen.write(codegen.render(double), tmp_path / "m7"), cortexm.CORTEX_M7)
+    assert reference.passed and max(reference.e_max) < 1.2e-3
+    # float against double: measured 5.1e-5 rad (the light planar2 amplifies the velocity estimate's rounding)
+    assert compare_runs(run, reference)["largest_e_max_difference"] < 8e-5
 
 
 def test_cortex_m4f_refuses_double_and_says_why():
