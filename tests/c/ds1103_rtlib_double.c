@@ -397,6 +397,11 @@ static void scenario_motion(long k)
     check(!FN(stopped), "the motion runs without a stop", k);
     if (k < start) {
         check(!FN(moving) && FN(qr)[0] == 0.0, "the arm holds q = 0 until the request", k);
+        ok = 1;
+        for (i = 0; i < N; ++i) {
+            ok = ok && (double)FN(move_qf)[i] == motion_q[MOTION_POINTS - 1][i];
+        }
+        check(ok, "the operator's move goes to the motion's last waypoint by default", k);
     }
     if (k == start) {
         check(FN(motion_request) == 0 && FN(motion_status) == STARTED && FN(moving)
