@@ -20,7 +20,6 @@ from .results import Exported, Generated, ModelSummary
 if TYPE_CHECKING:
     from ..check.binding import Controller
     from ..check.compare import Report
-    from ..design.compensation import FrictionCompensation
     from ..design.gains import Design
     from ..design.synthesis import Synthesis
     from ..robot.model import Robot
@@ -187,12 +186,6 @@ def gains(
     return design_of_weights(robot.ndof, chosen, gamma, search, tol, gamma_hi, inflate, progress)
 
 
-def _compensation(robot: Robot, fraction: float, velocity: float | None) -> FrictionCompensation | None:
-    from .inputs import compensation
-
-    return compensation(robot, fraction, velocity)
-
-
 def generate(
     robot: RobotSource,
     design: Design | Synthesis | None = None,
@@ -306,14 +299,17 @@ def verify(
     friction_velocity: float | None = None,
     tolerance: float | None = None,
     progress: Callable[[str], None] | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> Report:
     """Generate, compile and compare the C with the independent NumPy reference (``hinfgen verify``).
 
     ``states`` random states for M, C, G and the law, ``steps`` consecutive step calls, from
     ``seed``. Returns the :class:`~hinfgen.check.compare.Report` (``passed``, ``table()``,
-    ``worst(quantity)``); a mismatch is reported there, not raised.
+    ``worst(quantity)``); a mismatch is reported there, not raised. ``warn`` is told when a friction
+    compensation has no friction to compensate.
     """
     from ..check.verify import verify_controller
+    from .inputs import compensation
 
     for option, count in (("--states", states), ("--steps", steps), ("--jobs", jobs)):
         if count < 1:
@@ -334,14 +330,14 @@ def verify(
         out=out,
         jobs=jobs,
         sizes=sizes,
-        progress=progress if progress is not None else _silent,
-        compensation=_compensation(robot, friction_compensation, friction_velocity),
+        progress=progress if progress is not None else silent,
+        compensation=compensation(robot, friction_compensation, friction_velocity, warn),
         tolerance=tolerance,
     )
 
 
-def _silent(message: str) -> None:
-    """A progress callback that says nothing."""
+def silent(message: str) -> None:
+    """A progress (or note) callback that says nothing."""
 
 
 def export_robot(

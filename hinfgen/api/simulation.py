@@ -205,9 +205,9 @@ def simulate(
     from ..sim.friction import friction_model
     from ..sim.scenario import LAW_TITLES, PAPER_TRANSITION, Scenario
     from ..util.outdir import check_writable
-    from .functions import load_robot
+    from .functions import load_robot, silent
 
-    say = note or _silent
+    say = note or silent
     robot = load_robot(robot, reduction=reduction or ("diagonal" if paper else None))
     if not torque_limits:
         robot = _without_torque_limits(robot)
@@ -299,7 +299,3 @@ def simulate(
 def _quintic_text(scenario: Scenario, n: int) -> str:
     q0, qf = scenario.reference_postures(n)
     return f"quintic from {q0.tolist()} to {qf.tolist()} in {scenario.transition:g} s"
-
-
-def _silent(message: str) -> None:
-    """A callback that says nothing."""

@@ -265,7 +265,7 @@ def _motion_context(spec: ControllerSpec, lit: str) -> dict | None:
     if spec.motion is None or spec.reference is not None:
         return None
     m = spec.motion
-    duration = m.run_time(m.end_time + 1.0)
+    duration = float(_run_seconds(spec))
     return {
         "points": len(m.times),
         "time": [literal(t, lit) for t in m.times],
@@ -277,8 +277,8 @@ def _motion_context(spec: ControllerSpec, lit: str) -> dict | None:
 
 
 def _run_seconds(spec: ControllerSpec):
-    """The simulated time of the Cortex-M example (exact): its motion, or the paper's quintic, and one
-    second of holding (the SIL's ``t_end``)."""
+    """The run time of the SIL and Cortex-M programs (exact): the motion's (its ``duration``, else its last
+    waypoint and one second of holding), or the paper's quintic and one second of holding."""
     motion = spec.motion if spec.reference is None else None
     if motion is None:
         return exact.rational(PAPER_T) + 1

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..api.inputs import compensation
 from ..design.compensation import DEFAULT_VELOCITY
 from ..robot.model import Robot
 from ..robot.robotfile import builtin_names, load_robot
@@ -77,14 +76,4 @@ def add_compensation_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="VS",
         help="v_s of the smooth Coulomb saturation for joints without stribeck_velocity "
         f"(default {DEFAULT_VELOCITY:g} rad/s or m/s)",
-    )
-
-
-def warn_compensation(args: argparse.Namespace, robot: Robot) -> None:
-    """The warning of ``--friction-compensation`` on a robot without friction, checked like the API does."""
-    compensation(
-        robot,
-        args.friction_compensation,
-        args.friction_velocity,
-        lambda message: print(f"warning: {message}", file=sys.stderr),
     )

@@ -114,7 +114,6 @@ def _progress_printer():
 def run(args: argparse.Namespace) -> int:
     robot = common.robot_from_args(args, show_warnings=not args.json)
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    common.warn_compensation(args, robot)
     report = api.verify(
         robot,
         api.gains(robot, **common.design_options(args), dt=None),  # the C against the maths, stable or not
@@ -131,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
         friction_compensation=args.friction_compensation,
         friction_velocity=args.friction_velocity,
         tolerance=args.tolerance,
+        warn=lambda message: print(f"warning: {message}", file=sys.stderr),
     )
     if args.json:
         sys.stdout.write(json.dumps(report.to_dict(), indent=2, sort_keys=True) + "\n")
